@@ -1,0 +1,31 @@
+# eyeinhand: the two front-door commands are `make demo` and `make test`.
+# Every target runs `make setup` first (idempotent: installs only what is missing).
+SHELL := /bin/bash
+EIH := scripts/eyeinhand
+
+.PHONY: setup demo test lint unit integration clean
+
+setup:
+	@bash tools/setup.sh
+
+demo: setup
+	$(EIH) demo
+
+# Lint, then ROS-free unit tests (plain pytest, no master), then rostest integration tests.
+test: setup
+	@$(MAKE) --no-print-directory lint
+	@$(MAKE) --no-print-directory unit
+	@$(MAKE) --no-print-directory integration
+
+lint:
+	$(EIH) exec catkin_lint -W2 --offline . interfaces/baxter_core_msgs
+	$(EIH) exec ruff check .
+
+unit:
+	$(EIH) exec python -m pytest -q test/unit
+
+integration:
+	$(EIH) exec bash tools/rostests.sh
+
+clean:
+	rm -rf .ws

@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(baxter_core_msgs)
+
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs)
+
+add_message_files(FILES
+  AnalogIOState.msg
+  AnalogIOStates.msg
+  AnalogOutputCommand.msg
+  AssemblyState.msg
+  AssemblyStates.msg
+  CameraControl.msg
+  CameraSettings.msg
+  CollisionAvoidanceState.msg
+  CollisionDetectionState.msg
+  DigitalIOState.msg
+  DigitalIOStates.msg
+  DigitalOutputCommand.msg
+  EndEffectorCommand.msg
+  EndEffectorProperties.msg
+  EndEffectorState.msg
+  EndpointState.msg
+  EndpointStates.msg
+  HeadPanCommand.msg
+  HeadState.msg
+  JointCommand.msg
+  NavigatorState.msg
+  NavigatorStates.msg
+  RobustControllerStatus.msg
+  SEAJointState.msg
+  URDFConfiguration.msg
+)
+
+add_service_files(FILES
+  CloseCamera.srv
+  ListCameras.srv
+  OpenCamera.srv
+  SolvePositionIK.srv
+)
+
+generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs)

@@ -1,0 +1,3 @@
+# Several analog channels, names[i] belongs to states[i].
+string[] names
+AnalogIOState[] states

@@ -1,0 +1,3 @@
+# Several assemblies, names[i] belongs to states[i].
+string[] names
+AssemblyState[] states

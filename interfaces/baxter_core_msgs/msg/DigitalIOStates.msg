@@ -1,0 +1,3 @@
+# Several digital channels, names[i] belongs to states[i].
+string[] names
+DigitalIOState[] states

@@ -1,0 +1,3 @@
+# Set a digital output.
+string name   # channel name
+bool value    # new value

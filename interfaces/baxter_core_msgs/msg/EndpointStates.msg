@@ -1,0 +1,3 @@
+# Several endpoints, names[i] belongs to states[i].
+string[] names
+EndpointState[] states

@@ -1,0 +1,5 @@
+# State of the head.
+float32 pan        # rad
+bool isTurning
+bool isNodding
+bool isPanEnabled

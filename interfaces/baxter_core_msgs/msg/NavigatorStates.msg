@@ -1,0 +1,3 @@
+# Several navigators, names[i] belongs to states[i].
+string[] names
+NavigatorState[] states

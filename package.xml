@@ -1,0 +1,35 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>eyeinhand</name>
+  <version>0.1.0</version>
+  <description>
+    Eye-in-hand sensing and visual servo control for harvesting robots in dense crops: a ROS 1
+    replication of Barth, Hemming and van Henten (2016) with a simulated Baxter and sweet-pepper crop.
+  </description>
+  <maintainer email="eyeinhand@example.org">eyeinhand developers</maintainer>
+  <license>BSD</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <build_depend>message_generation</build_depend>
+  <build_export_depend>message_runtime</build_export_depend>
+  <exec_depend>message_runtime</exec_depend>
+
+  <depend>std_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>actionlib_msgs</depend>
+  <depend>baxter_core_msgs</depend>
+
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>actionlib</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>cv_bridge</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>rostest</test_depend>
+</package>

@@ -1,0 +1,22 @@
+# Run every rostest in test/integration (each .test sets its own time-limit); fail if any fails.
+# Usage (inside the environment): bash tools/rostests.sh [NAME.test ...]
+set -u
+cd "$(dirname "$0")/.."
+tests=("$@")
+((${#tests[@]})) || mapfile -t tests < <(cd test/integration && ls -1 ./*.test | sed 's|^\./||')
+failed=()
+for t in "${tests[@]}"; do
+  printf '== rostest %s\n' "$t"
+  if ! rostest --text eyeinhand "$t" > "/tmp/rostest-$$-$t.log" 2>&1; then
+    tail -n 40 "/tmp/rostest-$$-$t.log"
+    failed+=("$t")
+  else
+    grep -E 'RESULT|TESTS:' "/tmp/rostest-$$-$t.log" | sed 's/\x1b\[[0-9;]*m//g'
+  fi
+  rm -f "/tmp/rostest-$$-$t.log"
+done
+if ((${#failed[@]})); then
+  printf 'rostest: %d of %d failed: %s\n' "${#failed[@]}" "${#tests[@]}" "${failed[*]}" >&2
+  exit 1
+fi
+printf 'rostest: all %d passed\n' "${#tests[@]}"

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# make setup: install what is missing, then build. Idempotent; a second run with nothing missing
+# touches no package registry.
+#   1. Debian packages from tools/apt-packages.txt (apt-get update first, only when one is missing)
+#   2. .venv from /usr/bin/python3 --system-site-packages, pip-installed from requirements.txt
+#      (only when requirements.txt changed since the last install)
+#   3. the catkin workspace .ws/ (eyeinhand + baxter_core_msgs), built with the venv's interpreter
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+say() { printf 'setup: %s\n' "$*"; }
+
+# --- 1. Debian packages -------------------------------------------------------------------------
+mapfile -t wanted < <(sed -e 's/#.*//' tools/apt-packages.txt | tr ' ' '\n' | sed '/^$/d')
+missing=()
+for pkg in "${wanted[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
+  [[ "$status" == "install ok installed" ]] || missing+=("$pkg")
+done
+if ((${#missing[@]})); then
+  sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo="sudo"
+  say "installing ${#missing[@]} Debian package(s): ${missing[*]}"
+  $sudo apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+# --- 2. Python virtual environment ---------------------------------------------------------------
+if [[ ! -x .venv/bin/python ]]; then
+  say "creating .venv from /usr/bin/python3 (with system site packages, for Debian's ROS modules)"
+  /usr/bin/python3 -m venv --system-site-packages .venv
+fi
+req_sum=$(sha256sum requirements.txt | cut -d' ' -f1)
+if [[ "$(cat .venv/.requirements.sha256 2>/dev/null || true)" != "$req_sum" ]]; then
+  say "installing Python requirements into .venv"
+  .venv/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt
+  echo "$req_sum" > .venv/.requirements.sha256
+fi
+
+# --- 3. catkin workspace -------------------------------------------------------------------------
+mkdir -p .ws/src
+ln -sfn "$root" .ws/src/eyeinhand
+ln -sfn "$root/interfaces/baxter_core_msgs" .ws/src/baxter_core_msgs
+say "building the catkin workspace in .ws/"
+log=.ws/build.log
+if ! PATH="$root/.venv/bin:$PATH" catkin_make -C .ws \
+      -DPYTHON_EXECUTABLE="$root/.venv/bin/python" -DCATKIN_ENABLE_TESTING=ON \
+      -DCMAKE_BUILD_TYPE=Release > "$log" 2>&1; then
+  tail -n 40 "$log" >&2
+  say "catkin build failed; the full log is $log" >&2
+  exit 1
+fi
+say "done (run commands inside the environment with scripts/eyeinhand exec CMD)"
