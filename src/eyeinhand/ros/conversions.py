@@ -1,0 +1,101 @@
+"""The one place where ROS messages become numpy/core objects and back.
+
+Every converter validates what it receives and raises :class:`~eyeinhand.errors.InputError` with a
+one-line reason, so a node can log it and keep serving.
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from sensor_msgs.msg import CameraInfo, Image
+
+from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.errors import InputError
+
+# encoding -> (dtype, channels)
+_ENCODINGS = {
+    "rgb8": (np.uint8, 3),
+    "bgr8": (np.uint8, 3),
+    "rgba8": (np.uint8, 4),
+    "bgra8": (np.uint8, 4),
+    "mono8": (np.uint8, 1),
+    "32FC1": (np.float32, 1),
+}
+
+
+def image_to_array(msg: Image, allowed: tuple[str, ...] = tuple(_ENCODINGS)) -> np.ndarray:
+    """sensor_msgs/Image -> (H, W[, C]) array in the message's own channel order (a copy)."""
+    if msg.encoding not in allowed:
+        raise InputError(f"unsupported image encoding {msg.encoding!r}; expected one of {', '.join(allowed)}")
+    dtype, channels = _ENCODINGS[msg.encoding]
+    if msg.width == 0 or msg.height == 0:
+        raise InputError(f"empty image ({msg.width}x{msg.height})")
+    row_bytes = msg.width * channels * np.dtype(dtype).itemsize
+    if msg.step < row_bytes or len(msg.data) != msg.step * msg.height:
+        raise InputError(f"truncated or inconsistent image: {len(msg.data)} bytes for {msg.width}x{msg.height} "
+                         f"{msg.encoding} with step {msg.step}")
+    big_endian = bool(msg.is_bigendian) and np.dtype(dtype).itemsize > 1
+    buf = np.frombuffer(msg.data, dtype=np.uint8).reshape(msg.height, msg.step)[:, :row_bytes]
+    array = buf.copy().view(np.dtype(dtype).newbyteorder(">" if big_endian else "<"))
+    array = array.reshape(msg.height, msg.width, channels).astype(dtype, copy=False)
+    if np.issubdtype(dtype, np.floating) and not np.isfinite(array).all():
+        raise InputError("image contains NaN or inf values")
+    return array[:, :, 0] if channels == 1 else array
+
+
+def array_to_image(array: np.ndarray, encoding: str, header=None) -> Image:
+    """(H, W[, C]) array -> sensor_msgs/Image with the given encoding and header."""
+    if encoding not in _ENCODINGS:
+        raise InputError(f"unsupported image encoding {encoding!r}")
+    dtype, channels = _ENCODINGS[encoding]
+    array = np.ascontiguousarray(array, dtype=dtype)
+    shape_ok = array.ndim == 2 if channels == 1 else (array.ndim == 3 and array.shape[2] == channels)
+    if not shape_ok:
+        raise InputError(f"array of shape {array.shape} does not fit encoding {encoding}")
+    msg = Image(height=array.shape[0], width=array.shape[1], encoding=encoding, is_bigendian=0,
+                step=array.shape[1] * channels * array.itemsize, data=array.tobytes())
+    if header is not None:
+        msg.header = header
+    return msg
+
+
+def camera_info_to_model(msg: CameraInfo) -> PinholeCamera:
+    """sensor_msgs/CameraInfo -> PinholeCamera; raises InputError if it is uncalibrated (K[0] == 0)."""
+    if len(msg.K) != 9 or msg.K[0] == 0.0:
+        raise InputError("camera_info is uncalibrated (K[0] == 0)")
+    try:
+        return PinholeCamera(msg.width, msg.height, msg.K[0], msg.K[4], msg.K[2], msg.K[5],
+                             tuple(msg.D) if len(msg.D) else (0.0,) * 5, msg.header.frame_id or "camera")
+    except Exception as err:  # ConfigError from the model's checks
+        raise InputError(f"invalid camera_info: {err}") from None
+
+
+def model_to_camera_info(camera: PinholeCamera, header=None) -> CameraInfo:
+    """PinholeCamera -> sensor_msgs/CameraInfo (plumb_bob, identity rectification)."""
+    k = camera.K
+    msg = CameraInfo(width=camera.width, height=camera.height, distortion_model="plumb_bob",
+                     D=list(camera.distortion), K=list(k.ravel()), R=list(np.eye(3).ravel()),
+                     P=list(np.hstack([k, np.zeros((3, 1))]).ravel()))
+    if header is not None:
+        msg.header = header
+    return msg
+
+
+def pose_to_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """geometry_msgs/Pose -> (position (3,), quaternion xyzw (4,))."""
+    p, q = pose.position, pose.orientation
+    return np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])
+
+
+def arrays_to_pose(position, quaternion) -> Pose:
+    """(position (3,), quaternion xyzw (4,)) -> geometry_msgs/Pose."""
+    p = [float(v) for v in position]
+    q = [float(v) for v in quaternion]
+    return Pose(position=Point(*p), orientation=Quaternion(*q))
+
+
+def arrays_to_pose_stamped(position, quaternion, frame_id: str, stamp) -> PoseStamped:
+    msg = PoseStamped(pose=arrays_to_pose(position, quaternion))
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    return msg
