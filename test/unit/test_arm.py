@@ -1,0 +1,105 @@
+"""Motion maths of the robot control node: trajectories within limits, twist -> pose steps, step limits."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from eyeinhand.arm import poses, servo, trajectory
+from eyeinhand.errors import InputError
+
+LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
+
+
+@pytest.mark.parametrize("ratio", [0.1, 0.3, 1.0])
+def test_trajectory_respects_velocity_limits_and_ends_at_goal(ratio):
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q0 = rng.uniform(-1.5, 1.5, 7)
+        q1 = rng.uniform(-1.5, 1.5, 7)
+        traj = trajectory.plan(q0, q1, LIMITS, ratio)
+        times = np.linspace(0.0, traj.duration_s, 2001)
+        samples = np.array([traj.sample(t) for t in times])
+        numeric = np.abs(np.diff(samples, axis=0)) / np.diff(times)[:, None]
+        assert (numeric.max(axis=0) <= LIMITS * ratio * 1.001).all()
+        # the slowest joint is at its limit: the move is not needlessly slow
+        assert np.isclose((traj.peak_velocity() / (LIMITS * ratio)).max(), 1.0)
+        np.testing.assert_allclose(traj.sample(0.0), q0)
+        np.testing.assert_allclose(traj.sample(traj.duration_s + 1.0), q1)
+        np.testing.assert_allclose(traj.velocity(0.0), 0.0, atol=1e-12)
+        np.testing.assert_allclose(traj.velocity(traj.duration_s), 0.0, atol=1e-12)
+
+
+def test_trajectory_bad_input():
+    with pytest.raises(InputError, match="speed ratio"):
+        trajectory.plan(np.zeros(7), np.ones(7), LIMITS, 0.0)
+    with pytest.raises(InputError, match="same length"):
+        trajectory.plan(np.zeros(6), np.ones(7), LIMITS, 0.5)
+    with pytest.raises(InputError, match="finite"):
+        trajectory.plan(np.full(7, np.nan), np.ones(7), LIMITS, 0.5)
+
+
+def test_limit_step_keeps_direction_and_bound():
+    q = np.zeros(7)
+    target = np.array([1.0, -0.5, 0, 0, 2.0, 0, 0])
+    step = trajectory.limit_step(q, target, LIMITS * 0.2, 0.05)
+    assert (np.abs(step - q) <= LIMITS * 0.2 * 0.05 + 1e-12).all()
+    direction = (step - q) / np.linalg.norm(step - q)
+    np.testing.assert_allclose(direction, target / np.linalg.norm(target))
+    small = q + 1e-4
+    np.testing.assert_allclose(trajectory.limit_step(q, small, LIMITS, 0.05), small)
+
+
+def test_twist_exp_pure_rotation_and_pure_translation():
+    rot = poses.twist_exp([0, 0, 0, 0, 0, 0.5], 2.0)
+    np.testing.assert_allclose(rot[:3, 3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(rot[:3, :3], Rotation.from_rotvec([0, 0, 1.0]).as_matrix(), atol=1e-12)
+    tr = poses.twist_exp([0.1, 0.0, 0.03, 0, 0, 0], 0.5)
+    np.testing.assert_allclose(tr[:3, 3], [0.05, 0.0, 0.015])
+
+
+def test_camera_forward_twist_moves_the_gripper_along_the_optical_axis():
+    # gripper facing +x in base (tool z along base x), camera 5 cm above with a -90 deg yaw (2015 code)
+    base_T_ee = poses.matrix([0.7, -0.9, 0.45], [0.0, 0.7071068, 0.0, 0.7071068])
+    ee_T_cam = poses.matrix([0.0, 0.05, 0.0], Rotation.from_euler("z", -np.pi / 2).as_quat())
+    new = servo.camera_twist_to_ee_pose(base_T_ee, ee_T_cam, [0, 0, 0.03, 0, 0, 0], 1.0)
+    np.testing.assert_allclose(new[:3, 3] - base_T_ee[:3, 3], [0.03, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(new[:3, :3], base_T_ee[:3, :3], atol=1e-12)
+    # a rotation about the optical axis keeps the camera centre in place
+    spun = servo.camera_twist_to_ee_pose(base_T_ee, ee_T_cam, [0, 0, 0, 0, 0, 0.3], 1.0)
+    np.testing.assert_allclose((spun @ ee_T_cam)[:3, 3], (base_T_ee @ ee_T_cam)[:3, 3], atol=1e-12)
+    # camera x (image right) is base -y... whatever the mounting, the step is that axis in base
+    side = servo.camera_twist_to_ee_pose(base_T_ee, ee_T_cam, [0.01, 0, 0, 0, 0, 0], 1.0)
+    cam_x_in_base = (base_T_ee @ ee_T_cam)[:3, 0]
+    np.testing.assert_allclose(side[:3, 3] - base_T_ee[:3, 3], 0.01 * cam_x_in_base, atol=1e-12)
+
+
+def test_saturate_twist():
+    out = servo.saturate_twist([0.3, 0.4, 0.0, 0.0, 0.0, 2.0], 0.1, 0.5)
+    assert np.isclose(np.linalg.norm(out[:3]), 0.1) and np.isclose(np.linalg.norm(out[3:]), 0.5)
+    np.testing.assert_allclose(out[:3] / 0.1, [0.6, 0.8, 0.0])
+    small = [0.01, 0, 0, 0, 0.01, 0]
+    np.testing.assert_allclose(servo.saturate_twist(small, 0.1, 0.5), small)
+    with pytest.raises(InputError):
+        servo.saturate_twist([np.nan] * 6, 0.1, 0.5)
+
+
+def test_clamp_lead_and_pose_round_trip():
+    measured = poses.matrix([0, 0, 0], [0, 0, 0, 1])
+    goal = poses.matrix([0.2, 0, 0], [0, 0, 0, 1])
+    np.testing.assert_allclose(servo.clamp_lead(goal, measured, 0.05)[:3, 3], [0.05, 0, 0])
+    p, q = poses.from_matrix(poses.matrix([1, 2, 3], [0.0, 0.7071068, 0.0, 0.7071068]))
+    np.testing.assert_allclose(p, [1, 2, 3])
+    np.testing.assert_allclose(q, [0.0, 0.7071068, 0.0, 0.7071068], atol=1e-6)
+    with pytest.raises(InputError, match="not normalised"):
+        poses.check_quaternion([0, 0, 0, 2])
+    with pytest.raises(InputError, match="finite"):
+        poses.check_quaternion([0, 0, np.inf, 1])
+
+
+def test_look_rotation_is_a_rotation_with_z_forward_and_y_down():
+    rot = poses.look_rotation([1.0, 0.2, 0.0])
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    assert np.isclose(np.linalg.det(rot), 1.0)
+    np.testing.assert_allclose(rot[:, 2], np.array([1.0, 0.2, 0.0]) / np.hypot(1.0, 0.2))
+    assert rot[2, 1] < 0  # image y points down
