@@ -1,0 +1,41 @@
+# fruit_detection_node and `eyeinhand detect --params FILE.yaml` (paper section 3.3.3).
+# A --params file / the node's private parameters have the same shape and may give only what they
+# change: top-level keys replace these, `detectors.<name>` entries are merged key by key.
+
+# Which detector runs: a registered name (cielab_blob, hsv_range, hsi_range) or a plug-in
+# "package.module:factory" (called with the mapping under detectors."package.module:factory").
+detector: cielab_blob
+
+# Node only: publish the ~segmentation overlay (Fig. 6/9 style) in streaming mode.
+publish_segmentation: true
+
+detectors:
+  # The paper's pipeline: RGB -> CIELab by eq. (2)-(6) (no gamma, no white point), a in [a_min, a_max],
+  # opening with a round element, largest region.
+  cielab_blob:
+    a_min: 25.0               # lower bound of the a channel, inclusive; range [-200, 200]
+    a_max: 70.0               # upper bound of the a channel, inclusive; range [-200, 200]
+    opening_diameter_px: 5    # diameter of the round opening element, px; [1, 51] (1 = no opening)
+    min_region_px: 1          # ignore regions smaller than this after the opening, px; >= 1
+
+  # Hexcone HSV ranges. Defaults pick a yellow fruit; a red one is hue_min_deg 340, hue_max_deg 20 (wraps).
+  hsv_range:
+    hue_min_deg: 40.0         # deg in [0, 360]; min > max wraps through 0
+    hue_max_deg: 75.0         # deg in [0, 360], inclusive
+    saturation_min: 0.45      # [0, 1]
+    saturation_max: 1.0       # [0, 1]
+    value_min: 0.25           # [0, 1]
+    value_max: 1.0            # [0, 1]
+    opening_diameter_px: 5
+    min_region_px: 1
+
+  # HSI ranges (the paper: "for other use cases or colours ... the HSI colourspace might be more suitable").
+  hsi_range:
+    hue_min_deg: 40.0         # deg in [0, 360]; min > max wraps through 0
+    hue_max_deg: 75.0
+    saturation_min: 0.4       # HSI saturation 1 - min/I, [0, 1]
+    saturation_max: 1.0
+    intensity_min: 0.12       # (R + G + B) / 3, [0, 1]
+    intensity_max: 1.0
+    opening_diameter_px: 5
+    min_region_px: 1
