@@ -43,6 +43,16 @@ catkin_install_python(PROGRAMS
 
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
+# --- visual servo: eyeinhand._visp, a pybind11 module around Debian's ViSP 3.5 (vpServo) -------------
+find_package(VISP REQUIRED COMPONENTS visp_core visp_vs visp_visual_features)
+find_package(pybind11 CONFIG REQUIRED)
+pybind11_add_module(eyeinhand_visp cpp/visp_servo.cpp)
+target_include_directories(eyeinhand_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
+target_link_libraries(eyeinhand_visp PRIVATE ${VISP_LIBRARIES})
+set_target_properties(eyeinhand_visp PROPERTIES OUTPUT_NAME _visp
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+install(TARGETS eyeinhand_visp LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_install_python(PROGRAMS

@@ -17,6 +17,7 @@ from eyeinhand.errors import EyeInHandError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "exec": ("eyeinhand.cli", "run CMD ARGS... inside the project environment (venv + catkin devel space)"),
     "demo": ("eyeinhand.demo", "run the main job: one simulated harvest cycle, headless"),
+    "servo-check": ("eyeinhand.servo.check", "check the ViSP IBVS binding against numpy; closed-loop convergence"),
 }
 
 USAGE = "usage: eyeinhand [-h] SUBCOMMAND [ARGS...]"
