@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test lint unit integration clean
+.PHONY: setup demo test bench lint unit integration clean
 
 setup:
 	@bash tools/setup.sh
@@ -16,6 +16,11 @@ test: setup
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory unit
 	@$(MAKE) --no-print-directory integration
+
+# The quantitative study: report.md, plots and bench.json in bench/out/, then the README's results table.
+bench: setup
+	$(EIH) bench $(BENCH_ARGS)
+	$(EIH) exec python tools/readme_results.py bench/out/bench.json README.md
 
 lint:
 	$(EIH) exec catkin_lint -W2 --offline . interfaces/baxter_core_msgs

@@ -1,0 +1,18 @@
+# eyeinhand bench: what the quantitative study runs (see src/eyeinhand/bench/).
+micro:
+  timeout_s: 900            # per micro-benchmark program under bench/, s
+harvest:
+  scenes: config/scenes/paper/*.yaml   # the paper's 10 locations x 3 occlusion levels
+  seeds: [1, 2, 3]          # full run: every scene with every seed (>= 90 trials)
+  quick_seeds: [1]
+  quick_scenes: 6           # --quick: this many scenes, spread over the set
+  workers: 2                # trials in parallel (one roscore each); this machine has 2 cores
+  trial_timeout_s: 300      # wall clock per trial, s; a timeout counts as a failure
+displacement:
+  scenes: config/scenes/paper/*medium*.yaml
+  seeds: [0, 1, 2]
+  quick_seeds: [1]
+  quick_scenes: 2
+  workers: 2
+  trial_timeout_s: 300
+  push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; seed i uses push_cm[i % 3]

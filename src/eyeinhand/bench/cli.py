@@ -1,0 +1,53 @@
+"""``eyeinhand bench [--quick] [--only SECTION] [--out DIR] [--json]``: the quantitative study."""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from eyeinhand import config
+from eyeinhand.bench import report
+from eyeinhand.bench.sections import SECTIONS, Options
+from eyeinhand.errors import EyeInHandError
+
+# viewpoint rates come from the harvest trials themselves
+ALIASES = {"viewpoints": "harvest"}
+
+SPEC = [
+    config.Param("micro", dict, "micro-benchmark settings: timeout_s"),
+    config.Param("harvest", dict, "harvest trials: scenes (glob), seeds, quick_seeds, quick_scenes, workers, "
+                 "trial_timeout_s"),
+    config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
+]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="fewer trials and seeds (fits in ~10 minutes)")
+    parser.add_argument("--only", action="append", choices=sorted(SECTIONS) + sorted(ALIASES), metavar="SECTION",
+                        help=f"run only this section (repeatable): {', '.join(list(SECTIONS) + list(ALIASES))}")
+    parser.add_argument("--out", type=Path, default=config.PACKAGE_ROOT / "bench" / "out",
+                        help="output folder for report.md, plots and bench.json (default bench/out/)")
+    parser.add_argument("--json", action="store_true", help="print bench.json to stdout at the end")
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = config.check(SPEC, config.defaults("bench"), where="config/bench.yaml")
+    names = [ALIASES.get(n, n) for n in (args.only or SECTIONS)]
+    names = [n for n in SECTIONS if n in names]
+    opts = Options(quick=args.quick, out_dir=args.out.resolve(), settings=settings)
+    results = []
+    for name in names:
+        started = time.monotonic()
+        try:
+            res = SECTIONS[name](opts)
+        except EyeInHandError as err:
+            res = report.SectionResult(name, error=str(err))
+        res.seconds = time.monotonic() - started
+        print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
+        results.append(res)
+    data = report.write(results, opts.out_dir, args.quick)
+    print(f"bench: wrote {opts.out_dir / 'report.md'} and {opts.out_dir / 'bench.json'}")
+    if args.json:
+        print(json.dumps(data, sort_keys=True))
+    return 1 if any(r.error for r in results) else 0

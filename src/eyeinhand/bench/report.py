@@ -1,0 +1,166 @@
+"""Writing ``bench.json``, ``report.md`` and its PNG plots from the sections' results."""
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+
+from eyeinhand.bench.run import SectionResult
+
+# published anchors the report compares against (from the benchmark issue and the paper)
+ANCHORS = {
+    "hemming2014_single_view": 0.69,
+    "hemming2014_five_views": 0.90,
+    "sweeper_success": 0.61,
+    "sweeper_cycle_s": 24.0,
+    "harvey_success": 0.58,
+    "paper_cycle_s": 45.0,
+}
+
+
+def nest(flat: dict) -> dict:
+    """``{"harvest.trials": 3}`` -> ``{"harvest": {"trials": 3}}``."""
+    out: dict = {}
+    for key, value in flat.items():
+        node = out
+        *heads, last = key.split(".")
+        for head in heads:
+            node = node.setdefault(head, {})
+        node[last] = value
+    return out
+
+
+def bench_json(results: list[SectionResult], quick: bool) -> dict:
+    flat: dict = {}
+    for res in results:
+        flat.update(res.values)
+    data = nest(flat)
+    data["meta"] = {
+        "quick": quick,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "machine": f"{platform.machine()}, {platform.system()}, {__import__('os').cpu_count()} cores",
+        "sections": {r.name: {"seconds": round(r.seconds, 1), "error": r.error} for r in results},
+    }
+    return data
+
+
+def _fmt(value, digits: int = 3) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _plot_viewpoints(details: dict, path: Path) -> bool:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    views = {k: v for k, v in details.get("viewpoints", {}).items() if v.get("trials")}
+    if not views:
+        return False
+    levels = list(views)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    xs = range(len(levels))
+    ax.bar([x - 0.2 for x in xs], [views[k]["single_rate"] for k in levels], 0.4, label="home view only")
+    ax.bar([x + 0.2 for x in xs], [views[k]["multi_rate"] for k in levels], 0.4, label="after the scan")
+    ax.axhline(ANCHORS["hemming2014_single_view"], ls="--", c="grey", label="Hemming 2014: best single view 69%")
+    ax.axhline(ANCHORS["hemming2014_five_views"], ls=":", c="k", label="Hemming 2014: five views 90%")
+    ax.set_xticks(list(xs), levels)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("fruit detection rate")
+    ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return True
+
+
+def _plot_hist(trials: list[dict], key: str, label: str, path: Path, limit: float | None = None) -> bool:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    values = [float(t[key]) for t in trials if t.get(key) is not None]
+    if not values:
+        return False
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.hist(values, bins=min(20, max(5, len(values) // 3)))
+    if limit is not None:
+        ax.axvline(limit, c="r", ls="--", label=f"limit {limit:g}")
+        ax.legend(fontsize=8)
+    ax.set_xlabel(label)
+    ax.set_ylabel("trials")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return True
+
+
+def write(results: list[SectionResult], out_dir: Path, quick: bool) -> dict:
+    """Write bench.json, report.md and the plots into ``out_dir``; return the bench.json mapping."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = bench_json(results, quick)
+    (out_dir / "bench.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    by_name = {r.name: r for r in results}
+    lines = ["# eyeinhand benchmark report", "",
+             f"{data['meta']['date']}, {data['meta']['machine']}, {'quick' if quick else 'full'} run. "
+             "Every number below was measured in this run; `bench.json` holds them.", ""]
+    lines += ["## Sections", "", "| section | seconds | status |", "|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.name} | {r.seconds:.0f} | {'error: ' + r.error if r.error else 'ok'} |")
+    lines.append("")
+    flat_rows = [(k, v) for r in results for k, v in r.values.items()]
+    if flat_rows:
+        lines += ["## Key numbers", "", "| key | value |", "|---|---|"]
+        lines += [f"| `{k}` | {_fmt(v)} |" for k, v in flat_rows]
+        lines.append("")
+    harvest = by_name.get("harvest")
+    if harvest and harvest.details:
+        s = harvest.details["summary"]
+        lines += ["## Harvest trials", "",
+                  f"{s['trials']} trials, {s['successes']} successes ({100 * s['success_rate']:.0f}%). "
+                  f"Anchors: SWEEPER {ANCHORS['sweeper_success']:.0%} / {ANCHORS['sweeper_cycle_s']:.0f} s, "
+                  f"Harvey {ANCHORS['harvey_success']:.0%}, the paper ~{ANCHORS['paper_cycle_s']:.0f} s per cycle.",
+                  "", "| occlusion | trials | success | cycle s (median) | lateral mm (median / p90) |",
+                  "|---|---|---|---|---|"]
+        for level, g in harvest.details["by_occlusion"].items():
+            lines.append(f"| {level} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['cycle_time_s_median'])} | "
+                         f"{_fmt(g['lateral_error_mm_median'])} / {_fmt(g['lateral_error_mm_p90'])} |")
+        lines += ["", "Failure causes:", "", "| cause | trials |", "|---|---|"]
+        lines += [f"| {c} | {n} |" for c, n in s["failure_causes"].items()] or ["| none | 0 |"]
+        lines += ["", "Every trial, with its seed (rerun one with "
+                  "`scripts/eyeinhand harvest --scene SCENE --seed SEED --json`):", "",
+                  "| trial | scene | seed | success | lateral mm | stop mm | cycle s | failure |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for t in harvest.details["trials"]:
+            lines.append(f"| {t['id']} | {t['scene']} | {t['seed']} | {t.get('success')} | "
+                         f"{_fmt(t.get('lateral_error_mm'))} | {_fmt(t.get('stop_distance_mm'))} | "
+                         f"{_fmt(t.get('cycle_time_s'))} | {t.get('failure') or ''} |")
+        lines.append("")
+        if _plot_viewpoints(harvest.details, out_dir / "viewpoints.png"):
+            lines += ["## Viewpoints", "", "![detection rate: single vs multiple viewpoints](viewpoints.png)", ""]
+        if _plot_hist(harvest.details["trials"], "lateral_error_mm", "final lateral error, mm",
+                      out_dir / "lateral_error.png", 10.0):
+            lines += ["![lateral error](lateral_error.png)", ""]
+        if _plot_hist([t for t in harvest.details["trials"] if t.get("success")], "cycle_time_s",
+                      "cycle time (successful trials), sim s", out_dir / "cycle_time.png", ANCHORS["paper_cycle_s"]):
+            lines += ["![cycle time](cycle_time.png)", ""]
+    disp = by_name.get("displacement")
+    if disp and disp.details:
+        lines += ["## Fruit displacement: visual servo vs look-and-move", "",
+                  "| strategy | trials | success |", "|---|---|---|"]
+        for name, g in disp.details["by_strategy"].items():
+            lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} |")
+        lines.append("")
+    for name in ("detection", "ibvs", "sim", "slam"):
+        r = by_name.get(name)
+        if r and r.details:
+            lines += [f"## {name} (raw result)", "", "```json", json.dumps(r.details, indent=2, sort_keys=True),
+                      "```", ""]
+    (out_dir / "report.md").write_text("\n".join(lines))
+    return data

@@ -1,0 +1,218 @@
+"""The benchmark sections. Each takes the run's options and returns a SectionResult.
+
+Micro-benchmarks are the programs under ``bench/``; harvest-level sections run ``eyeinhand harvest``
+trials as subprocesses (each starts its own roscore on a free port), so a crash in one trial is a
+counted failure, never a dropped trial.
+"""
+from __future__ import annotations
+
+import glob
+import json
+import statistics
+import subprocess
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from eyeinhand.bench.run import EIH, PACKAGE_ROOT, Progress, SectionResult, parallel_map, run_script
+from eyeinhand.errors import EyeInHandError
+
+PYTHON = sys.executable
+
+
+@dataclass(frozen=True)
+class Options:
+    quick: bool
+    out_dir: Path
+    settings: dict  # config/bench.yaml
+
+
+def _micro(name: str, keys: dict[str, str], opts: Options) -> SectionResult:
+    """Run bench/bench_<name>.py and pick ``keys`` (bench.json key -> key in its JSON line)."""
+    cfg = opts.settings["micro"]
+    args = [PYTHON, str(PACKAGE_ROOT / "bench" / f"bench_{name}.py")] + (["--quick"] if opts.quick else [])
+    data = run_script(args, cfg["timeout_s"], f"bench/bench_{name}.py")
+    values = {}
+    for out_key, in_key in keys.items():
+        value = data.get(in_key, data.get(out_key))
+        if value is None and "." in in_key:  # nested form, e.g. slam.pose_hz
+            head, tail = in_key.split(".", 1)
+            value = (data.get(head) or {}).get(tail)
+        if value is None:
+            raise EyeInHandError(f"bench/bench_{name}.py did not report {in_key!r}")
+        values[out_key] = value
+    return SectionResult(name, values=values, details=data)
+
+
+def detection(opts: Options) -> SectionResult:
+    return _micro("detection", {k: k for k in (
+        "detection_ms", "detection_speedup_vs_reference", "detection_speedup_vs_skimage")}, opts)
+
+
+def ibvs(opts: Options) -> SectionResult:
+    return _micro("ibvs", {k: k for k in ("ibvs_us_visp", "ibvs_us_numpy", "ibvs_max_abs_diff")}, opts)
+
+
+def sim(opts: Options) -> SectionResult:
+    return _micro("sim", {"sim_rtf": "sim_rtf", "render_ms": "render_ms"}, opts)
+
+
+def slam(opts: Options) -> SectionResult:
+    keys = {f"slam.{k}": f"slam_{k}" for k in (
+        "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic")}
+    return _micro("slam", keys, opts)
+
+
+# --- harvest trials --------------------------------------------------------------------------------
+def scene_files(pattern: str) -> list[Path]:
+    files = sorted(Path(p) for p in glob.glob(str(PACKAGE_ROOT / pattern)))
+    if not files:
+        raise EyeInHandError(f"no scene files match {pattern!r}")
+    return files
+
+
+def scene_occlusion(path: Path) -> str:
+    """The scene's occlusion level (its ``occlusion`` field, else a low/medium/high word in its name)."""
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        data = {}
+    level = data.get("occlusion") if isinstance(data, dict) else None
+    if isinstance(level, dict):
+        level = level.get("level")
+    if isinstance(level, str):
+        return level
+    for word in ("low", "medium", "high"):
+        if word in path.stem:
+            return word
+    return "unknown"
+
+
+def run_trial(trial: dict, timeout_s: float) -> dict:
+    """One ``eyeinhand harvest`` run; any crash or timeout is returned as a failed trial with its cause."""
+    args = [EIH, "harvest", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--json"]
+    if trial.get("bag"):
+        args += ["--record", trial["bag"]]
+    args += trial.get("extra_args", [])
+    started = time.monotonic()
+    result = {"success": False, "reached": False, "failure": None}
+    try:
+        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, cwd=PACKAGE_ROOT)
+        lines = [ln for ln in proc.stdout.strip().splitlines() if ln.startswith("{")]
+        if lines:
+            result.update(json.loads(lines[-1]))
+        else:
+            tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+            result["failure"] = f"crashed (exit {proc.returncode}): {tail}"
+    except subprocess.TimeoutExpired:
+        result["failure"] = f"trial timed out after {timeout_s:.0f} s"
+    except json.JSONDecodeError:
+        result["failure"] = "trial printed malformed JSON"
+    result.setdefault("wall_time_s", time.monotonic() - started)
+    return {**{k: v for k, v in trial.items() if k != "extra_args"}, **result}
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    if not values:
+        return None
+    values = sorted(values)
+    pos = (len(values) - 1) * q
+    lo, hi = int(pos), min(int(pos) + 1, len(values) - 1)
+    return values[lo] + (values[hi] - values[lo]) * (pos - lo)
+
+
+def summarise(trials: list[dict]) -> dict:
+    """Success rate and distributions over trials; every trial counts, failures as failures."""
+    ok = [t for t in trials if t.get("success")]
+    reached = [t for t in trials if t.get("lateral_error_mm") is not None]
+    lateral = [float(t["lateral_error_mm"]) for t in reached]
+    cycle = [float(t["cycle_time_s"]) for t in ok if t.get("cycle_time_s") is not None]
+    stop = [float(t["stop_distance_mm"]) for t in reached if t.get("stop_distance_mm") is not None]
+    causes = Counter((t.get("failure") or "none") for t in trials if not t.get("success"))
+    return {
+        "trials": len(trials),
+        "successes": len(ok),
+        "success_rate": len(ok) / len(trials) if trials else 0.0,
+        "cycle_time_s_median": statistics.median(cycle) if cycle else None,
+        "cycle_time_s_p90": _percentile(cycle, 0.9),
+        "lateral_error_mm_median": statistics.median(lateral) if lateral else None,
+        "lateral_error_mm_p90": _percentile(lateral, 0.9),
+        "stop_distance_mm_median": statistics.median(stop) if stop else None,
+        "failure_causes": dict(causes.most_common()),
+    }
+
+
+def _trials(opts: Options, section: str, variants: Callable[[int], list[tuple[str, list[str]]]]) -> list[dict]:
+    """Every scene x seed x variant of ``section``; ``variants(seed)`` gives (name, extra harvest args)."""
+    cfg = opts.settings[section]
+    scenes = scene_files(cfg["scenes"])
+    seeds = cfg["quick_seeds"] if opts.quick else cfg["seeds"]
+    if opts.quick:
+        scenes = scenes[:: max(1, len(scenes) // cfg["quick_scenes"])][: cfg["quick_scenes"]]
+    bag_dir = opts.out_dir / "bags"
+    bag_dir.mkdir(parents=True, exist_ok=True)
+    trials = []
+    for scene in scenes:
+        for seed in seeds:
+            for variant, extra in variants(seed):
+                tag = f"{section}-{scene.stem}-s{seed}" + (f"-{variant}" if variant else "")
+                trials.append({"id": tag, "scene": str(scene.relative_to(PACKAGE_ROOT)), "seed": seed,
+                               "variant": variant, "occlusion": scene_occlusion(scene),
+                               "bag": str(bag_dir / f"{tag}.bag"), "extra_args": extra})
+    progress = Progress(section, len(trials))
+    return parallel_map(lambda t: run_trial(t, cfg["trial_timeout_s"]), trials, cfg["workers"], progress)
+
+
+def harvest(opts: Options) -> SectionResult:
+    trials = _trials(opts, "harvest", lambda seed: [("", [])])
+    summary = summarise(trials)
+    values = {f"harvest.{k}": summary[k] for k in (
+        "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90")}
+    by_level = {}
+    for level in sorted({t["occlusion"] for t in trials}):
+        by_level[level] = summarise([t for t in trials if t["occlusion"] == level])
+    # viewpoints come from the same trials: was the fruit seen from home, and after the whole scan?
+    views = {}
+    for level in sorted({t["occlusion"] for t in trials}) + ["all"]:
+        group = [t for t in trials if level == "all" or t["occlusion"] == level]
+        known = [t for t in group if t.get("detected_home") is not None and t.get("detected_scan") is not None]
+        views[level] = {
+            "trials": len(known),
+            "single_rate": sum(bool(t["detected_home"]) for t in known) / len(known) if known else None,
+            "multi_rate": sum(bool(t["detected_scan"]) for t in known) / len(known) if known else None,
+        }
+    values["viewpoints.single_rate"] = views["all"]["single_rate"]
+    values["viewpoints.multi_rate"] = views["all"]["multi_rate"]
+    return SectionResult("harvest", values=values,
+                         details={"summary": summary, "by_occlusion": by_level, "viewpoints": views,
+                                  "trials": trials})
+
+
+def displacement(opts: Options) -> SectionResult:
+    pushes = opts.settings["displacement"]["push_cm"]
+
+    def variants(seed: int) -> list[tuple[str, list[str]]]:
+        # the same push for both strategies; seeds cycle through the configured push sizes
+        push = ["--push-cm", str(pushes[seed % len(pushes)])]
+        return [(name, ["--strategy", name, *push]) for name in ("servo", "look-and-move")]
+
+    trials = _trials(opts, "displacement", variants)
+    per = {name: summarise([t for t in trials if t["variant"] == name]) for name in ("servo", "look-and-move")}
+    values = {"displacement.servo_success": per["servo"]["success_rate"],
+              "displacement.look_and_move_success": per["look-and-move"]["success_rate"]}
+    return SectionResult("displacement", values=values, details={"by_strategy": per, "trials": trials})
+
+
+SECTIONS = {
+    "detection": detection,
+    "ibvs": ibvs,
+    "sim": sim,
+    "harvest": harvest,
+    "displacement": displacement,
+    "slam": slam,
+}
