@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import yaml
 
+from eyeinhand.config import load_yaml
 from eyeinhand.errors import ConfigError, InputError
 
 
@@ -108,3 +111,17 @@ def check_image_size(camera: PinholeCamera, width: int, height: int) -> None:
     if (width, height) != (camera.width, camera.height):
         raise InputError(f"image is {width}x{height} but camera {camera.name!r} is calibrated for "
                          f"{camera.width}x{camera.height}")
+
+
+def load_camera_info(path) -> PinholeCamera:
+    """Read a camera_info YAML file (ROS camera_calibration / camera_info_manager format)."""
+    return PinholeCamera.from_yaml_dict(load_yaml(path), source=str(path))
+
+
+def save_camera_info(camera: PinholeCamera, path) -> None:
+    """Write ``camera`` as a camera_info YAML file that :func:`load_camera_info` and camera_info_manager read."""
+    text = yaml.safe_dump(camera.to_yaml_dict(), sort_keys=False, default_flow_style=None)
+    try:
+        Path(path).write_text(text)
+    except OSError as err:
+        raise ConfigError(f"cannot write {path}: {err.strerror or err}") from None

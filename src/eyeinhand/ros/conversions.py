@@ -5,6 +5,7 @@ one-line reason, so a node can log it and keep serving.
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from sensor_msgs.msg import CameraInfo, Image
@@ -41,6 +42,25 @@ def image_to_array(msg: Image, allowed: tuple[str, ...] = tuple(_ENCODINGS)) -> 
     if np.issubdtype(dtype, np.floating) and not np.isfinite(array).all():
         raise InputError("image contains NaN or inf values")
     return array[:, :, 0] if channels == 1 else array
+
+
+def image_to_rgb(msg) -> np.ndarray:
+    """sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8) or CompressedImage -> (H, W, 3) uint8 RGB.
+
+    Duck-typed, so messages deserialised by rosbags work too. Float and Bayer images are refused
+    with an InputError naming the encoding.
+    """
+    if hasattr(msg, "format") and not hasattr(msg, "encoding"):  # sensor_msgs/CompressedImage
+        data = np.frombuffer(bytes(msg.data), np.uint8)
+        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+        if bgr is None:
+            raise InputError(f"compressed image ({msg.format or 'unknown format'}) cannot be decoded")
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    colour = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")
+    array = image_to_array(msg, allowed=colour)
+    code = {"bgr8": cv2.COLOR_BGR2RGB, "rgba8": cv2.COLOR_RGBA2RGB, "bgra8": cv2.COLOR_BGRA2RGB,
+            "mono8": cv2.COLOR_GRAY2RGB}.get(msg.encoding)
+    return np.ascontiguousarray(array) if code is None else cv2.cvtColor(array, code)
 
 
 def array_to_image(array: np.ndarray, encoding: str, header=None) -> Image:
