@@ -38,6 +38,7 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs sensor_msgs geometry_msgs
 
 catkin_install_python(PROGRAMS
   scripts/eyeinhand
+  scripts/visual_servo_control_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -58,7 +59,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_install_python(PROGRAMS
     test/integration/features_fixture
     test/integration/test_interfaces
+    test/integration/test_servo
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
+  add_rostest(test/integration/servo.test)
 endif()
