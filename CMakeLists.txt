@@ -52,6 +52,8 @@ target_include_directories(eyeinhand_visp SYSTEM PRIVATE ${VISP_INCLUDE_DIRS})
 target_link_libraries(eyeinhand_visp PRIVATE ${VISP_LIBRARIES})
 set_target_properties(eyeinhand_visp PROPERTIES OUTPUT_NAME _visp
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+# catkin_lint does not know that pybind11_add_module defines a target
+#catkin_lint: ignore_once undefined_target
 install(TARGETS eyeinhand_visp LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)

@@ -21,6 +21,10 @@
   <depend>actionlib_msgs</depend>
   <depend>baxter_core_msgs</depend>
 
+  <!-- the eyeinhand._visp module (cpp/): ViSP 3.5 (Debian libvisp-dev) and pybind11 -->
+  <depend>visp</depend>
+  <build_depend>pybind11-dev</build_depend>
+
   <exec_depend>rospy</exec_depend>
   <exec_depend>actionlib</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -165,7 +165,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"ViSP backend: {'ViSP ' + report['visp_version'] if have_visp else 'NOT available'}")
         if have_visp:
-            print(f"backends agree on {report['cases']} random cases: max |visp - numpy| = {report['max_abs_diff']:.3g}")
+            print(f"backends agree on {report['cases']} random cases: max |visp - numpy| = "
+                  f"{report['max_abs_diff']:.3g} (relative {report['max_rel_diff']:.3g})")
         print("control-law call: " + ", ".join(f"{k} {t:.1f} us" for k, t in timings.items()))
         print(f"closed loop: {report['converged']}/{report['convergence_runs']} converged, decay rate within "
               f"{report['decay_rate_max_rel_err']:.2g} of lambda = {lam}")
