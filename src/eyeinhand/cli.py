@@ -17,6 +17,10 @@ from eyeinhand.errors import EyeInHandError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "exec": ("eyeinhand.cli", "run CMD ARGS... inside the project environment (venv + catkin devel space)"),
     "demo": ("eyeinhand.demo", "run the main job: one simulated harvest cycle, headless"),
+    "detect": ("eyeinhand.detection.cli", "fruit features of image files (the paper's CIELab blob by default)"),
+    "calibrate-gains": ("eyeinhand.camera.cli_gains", "colour gains from an image of a grey reference"),
+    "calibrate-camera": ("eyeinhand.camera.cli_calibrate", "camera_info YAML from chessboard images"),
+    "bench": ("eyeinhand.bench.cli", "the quantitative study: micro-benchmarks, harvest trials, report"),
     "servo-check": ("eyeinhand.servo.check", "check the ViSP IBVS binding against numpy; closed-loop convergence"),
 }
 
