@@ -1,0 +1,43 @@
+# baxter_sim: the pybullet Baxter shim (node baxter_sim and eyeinhand.sim.Simulator).
+# Every key is documented in eyeinhand/sim/simulator.py (SPEC) with its unit and range.
+
+# --- scene and pacing ---
+scene: ""                       # scene YAML; "" = config/scenes/default.yaml; relative paths: from the package root
+real_time_factor: 1.0           # pacing of sim time against wall time: 1.0 = real time, 0 = as fast as possible
+step_s: 0.005                   # simulation step and /clock period, s
+renderer: auto                  # auto (EGL if it loads, else tiny), egl, tiny
+
+# --- publishing (sim-time rates) ---
+joint_state_rate_hz: 100.0      # /robot/joint_states and /robot/limb/right/endpoint_state
+robot_state_rate_hz: 20.0       # /robot/state
+ground_truth_rate_hz: 5.0       # /sim/ground_truth (evaluation only)
+
+# --- robot ---
+start_enabled: true             # the real robot boots disabled; publish true on /robot/set_super_enable to enable
+command_timeout_s: 0.2          # no joint_command for this long -> leave the mode and hold (Baxter: 0.2 s)
+speed_ratio: 0.3                # POSITION mode speed as a fraction of the joint velocity limits (Baxter default)
+position_gain: 10.0             # motor position servo gain, 1/s (deceleration near the target)
+series_elastic: true            # spring/damper between motor and link (Baxter's SEAs)
+# per joint, order right_s0 s1 e0 e1 w0 w1 w2: spring (1/s^2 = omega_n^2) and damper (1/s = 2 zeta omega_n)
+sea_stiffness: [150.0, 150.0, 150.0, 150.0, 250.0, 250.0, 250.0]
+sea_damping: [5.0, 5.0, 5.0, 5.0, 7.0, 7.0, 7.0]
+initial_right_positions: [0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.5]   # rad, Baxter's "untuck" pose
+left_positions: [-0.08, -1.0, -1.19, 1.94, 0.67, 1.03, -0.5]          # rad, the left arm stays untucked
+ik_position_tolerance_m: 0.001  # a valid IK solution is at most this far from the requested position
+ik_orientation_tolerance_rad: 0.005
+ik_fallback_seeds: 12           # extra deterministic seeds tried in SEED_AUTO after the user/current seeds
+
+# --- hand camera (the paper's DFK 72AUC02 with a 4.6 mm lens at 640x480) ---
+camera_rate_hz: 20.0
+camera_width: 640
+camera_height: 480
+camera_fx: 517.0                # px
+camera_fy: 517.0                # px
+camera_cx: 320.0                # px
+camera_cy: 240.0                # px
+camera_near_m: 0.02
+camera_far_m: 6.0
+camera_noise_std: 0.01          # additive Gaussian noise, fraction of full scale (a scene may override)
+camera_exposure_ms: 50.0        # exposure (a scene may override); brightness scales with exposure/reference
+camera_reference_exposure_ms: 50.0
+camera_noise_seed: 1

@@ -1,0 +1,83 @@
+"""Joint-level dynamics of the simulated arm: velocity-limited position servos, optionally series-elastic.
+
+Each joint has a *motor* angle ``theta`` and a *link* angle ``q`` (the one reported and rendered).
+
+* The motor tracks its target with a saturated proportional law: ``theta_dot = clip(gain * (target -
+  theta), +-speed)``, where ``speed`` is the joint's velocity limit times the speed ratio (POSITION
+  mode), or follows a commanded velocity (VELOCITY mode, clipped to the velocity limit). The motor
+  never leaves the joint limits.
+* Rigid model (``series_elastic=False``): ``q = theta``.
+* Series-elastic model (Baxter's SEAs): the link is coupled to the motor by a spring and damper,
+  ``q_ddot = k * (theta - q) + d * (theta_dot - q_dot)`` (per unit inertia, so ``k = omega_n^2`` in
+  1/s^2 and ``d = 2 zeta omega_n`` in 1/s). A fast move reaches the target with a large link velocity
+  and rings about it; a slow move arrives with little and does not overshoot (Barth et al. 2016, sec. 5).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class JointDynamics:
+    """Integrates motor and link angles of n joints. All arrays have shape (n,); SI units (rad, s)."""
+
+    def __init__(self, q0, lower, upper, velocity_limits, position_gain: float = 10.0, series_elastic: bool = False,
+                 stiffness=None, damping=None, substep_s: float = 0.001):
+        self.lower = np.asarray(lower, float)
+        self.upper = np.asarray(upper, float)
+        self.velocity_limits = np.asarray(velocity_limits, float)
+        self.position_gain = float(position_gain)
+        self.series_elastic = bool(series_elastic)
+        n = len(self.lower)
+        self.stiffness = np.full(n, 150.0) if stiffness is None else np.asarray(stiffness, float)
+        self.damping = np.full(n, 5.0) if damping is None else np.asarray(damping, float)
+        self.substep_s = float(substep_s)
+        self.theta = np.clip(np.asarray(q0, float), self.lower, self.upper)
+        self.theta_dot = np.zeros(n)
+        self.q = self.theta.copy()
+        self.q_dot = np.zeros(n)
+        self.target = self.theta.copy()
+        self.mode = "position"
+        self.speed_ratio = 1.0
+        self.velocity_command = np.zeros(n)
+
+    def set_position_target(self, target, speed_ratio: float | None = None) -> None:
+        self.target = np.clip(np.asarray(target, float), self.lower, self.upper)
+        if speed_ratio is not None:
+            self.speed_ratio = float(np.clip(speed_ratio, 0.0, 1.0))
+        self.mode = "position"
+
+    def set_velocity(self, velocity) -> None:
+        self.velocity_command = np.clip(np.asarray(velocity, float), -self.velocity_limits, self.velocity_limits)
+        self.mode = "velocity"
+
+    def hold(self) -> None:
+        """Stop where the motor is now (what Baxter does when commands stop arriving)."""
+        self.set_position_target(self.theta.copy())
+
+    def reset(self, q) -> None:
+        self.theta = np.clip(np.asarray(q, float), self.lower, self.upper)
+        self.q = self.theta.copy()
+        self.theta_dot[:] = 0.0
+        self.q_dot[:] = 0.0
+        self.target = self.theta.copy()
+        self.mode = "position"
+
+    def step(self, dt: float) -> None:
+        steps = max(1, int(round(dt / self.substep_s)))
+        h = dt / steps
+        for _ in range(steps):
+            if self.mode == "velocity":
+                vel = self.velocity_command.copy()
+            else:
+                speed = self.velocity_limits * self.speed_ratio
+                vel = np.clip(self.position_gain * (self.target - self.theta), -speed, speed)
+            theta = np.clip(self.theta + vel * h, self.lower, self.upper)
+            self.theta_dot = (theta - self.theta) / h
+            self.theta = theta
+            if self.series_elastic:
+                acc = self.stiffness * (self.theta - self.q) + self.damping * (self.theta_dot - self.q_dot)
+                self.q_dot = self.q_dot + acc * h          # semi-implicit Euler: stable for k h^2 << 1
+                self.q = self.q + self.q_dot * h
+            else:
+                self.q = self.theta.copy()
+                self.q_dot = self.theta_dot.copy()

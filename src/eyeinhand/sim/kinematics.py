@@ -1,0 +1,306 @@
+"""Forward and inverse kinematics of a URDF chain in numpy (no pybullet, no ROS).
+
+:class:`Kinematics` reads a URDF (by default the project's ``urdf/baxter.urdf``) and gives
+
+* ``fk(q, link)`` -> (position (3,), quaternion xyzw (4,)) of ``link`` in the root frame ``base``;
+* ``transform(q, link)`` -> 4x4 homogeneous matrix;
+* ``jacobian(q, link)`` -> 6x7 geometric Jacobian (linear; angular) in ``base``;
+* ``ik(position, quaternion, seeds)`` -> :class:`IKResult` with the real Baxter service's semantics:
+  a solution within the joint limits whose position error is at most ``position_tolerance_m`` and whose
+  orientation error is at most ``orientation_tolerance_rad``, or ``valid=False``. Never a silently wrong
+  solution: every returned solution is re-checked by forward kinematics.
+
+``q`` is always the 7 right-arm joints in Baxter's order (``RIGHT_ARM_JOINTS``) unless another chain
+is requested with ``joints=``.
+"""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.sim.description import RIGHT_ARM_JOINTS, URDF_PATH
+
+# result types of baxter_core_msgs/SolvePositionIK
+RESULT_INVALID, SEED_USER, SEED_CURRENT, SEED_NS_MAP = 0, 1, 2, 3
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), \
+        math.sin(yaw)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    x, y, z = axis
+    c, s, t = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
+    return np.array([[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
+                     [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
+                     [t * x * z - s * y, t * y * z + s * x, t * z * z + c]])
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Quaternion xyzw (need not be unit) -> 3x3 rotation."""
+    x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def matrix_to_quat(r: np.ndarray) -> np.ndarray:
+    """3x3 rotation -> unit quaternion xyzw with w >= 0."""
+    m = np.asarray(r, float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
+
+
+def rotation_error(r_goal: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle, in the base frame) that turns ``r`` into ``r_goal``."""
+    e = r_goal @ r.T
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(e) - 1.0) / 2.0)))
+    if angle < 1e-9:
+        return np.zeros(3)
+    v = np.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
+    if math.pi - angle < 1e-6:  # 180 degrees: the skew part vanishes, use the symmetric part
+        axis = np.sqrt(np.maximum((np.diag(e) + 1.0) / 2.0, 0.0))
+        k = int(np.argmax(axis))
+        axis = (e[:, k] + np.eye(3)[:, k]) / (2 * axis[k])
+        return axis / np.linalg.norm(axis) * angle
+    return v / (2 * math.sin(angle)) * angle
+
+
+def check_quaternion(q, tolerance: float = 1e-3) -> np.ndarray:
+    """Return ``q`` (xyzw) as an array; InputError if it is not finite or not unit within ``tolerance``."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.shape != (4,) or not np.isfinite(q).all():
+        raise InputError(f"quaternion must be 4 finite numbers, got {q.tolist()}")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > tolerance:
+        raise InputError(f"quaternion is not normalised (|q| = {norm:.6g}, must be 1 within {tolerance})")
+    return q / norm
+
+
+@dataclass
+class _Joint:
+    name: str
+    kind: str
+    parent: str
+    child: str
+    origin: np.ndarray  # 4x4
+    axis: np.ndarray
+    lower: float = -math.inf
+    upper: float = math.inf
+    velocity: float = math.inf
+
+
+@dataclass
+class IKResult:
+    """Outcome of one IK request. ``q`` is None unless ``valid``."""
+
+    valid: bool
+    q: np.ndarray | None
+    result_type: int
+    position_error_m: float = math.inf
+    orientation_error_rad: float = math.inf
+    reason: str = ""
+
+
+@dataclass
+class Kinematics:
+    """Kinematic tree of a URDF with FK, Jacobian and IK for one chain of revolute joints."""
+
+    joints_by_child: dict
+    joints: tuple = RIGHT_ARM_JOINTS
+    lower: np.ndarray = field(default=None)
+    upper: np.ndarray = field(default=None)
+    velocity_limits: np.ndarray = field(default=None)
+    position_tolerance_m: float = 0.001
+    orientation_tolerance_rad: float = 0.005
+    root: str = "base"
+
+    @classmethod
+    def from_urdf(cls, path: str | Path = URDF_PATH, joints=RIGHT_ARM_JOINTS, **kwargs) -> Kinematics:
+        try:
+            tree = ET.parse(str(path))
+        except (OSError, ET.ParseError) as err:
+            raise ConfigError(f"cannot read URDF {path}: {err}") from None
+        by_child, by_name = {}, {}
+        for el in tree.getroot().iter("joint"):
+            origin = el.find("origin")
+            xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            t = np.eye(4)
+            t[:3, :3] = rpy_matrix(*rpy)
+            t[:3, 3] = xyz
+            axis_el = el.find("axis")
+            axis = np.array([float(v) for v in axis_el.get("xyz").split()]) if axis_el is not None else np.zeros(3)
+            j = _Joint(el.get("name"), el.get("type"), el.find("parent").get("link"), el.find("child").get("link"),
+                       t, axis)
+            lim = el.find("limit")
+            if lim is not None and j.kind == "revolute":
+                j.lower, j.upper = float(lim.get("lower")), float(lim.get("upper"))
+                j.velocity = float(lim.get("velocity"))
+            by_child[j.child] = j
+            by_name[j.name] = j
+        missing = [n for n in joints if n not in by_name]
+        if missing:
+            raise ConfigError(f"URDF {path} lacks joint(s) {', '.join(missing)}")
+        kin = cls(by_child, tuple(joints), **kwargs)
+        kin.lower = np.array([by_name[n].lower for n in joints])
+        kin.upper = np.array([by_name[n].upper for n in joints])
+        kin.velocity_limits = np.array([by_name[n].velocity for n in joints])
+        kin._chains = {}
+        return kin
+
+    # --- forward kinematics ------------------------------------------------------------------------
+    def has_link(self, link: str) -> bool:
+        return link == self.root or link in self.joints_by_child
+
+    def _chain(self, link: str) -> list:
+        chains = self.__dict__.setdefault("_chains", {})
+        if link not in chains:
+            if not self.has_link(link):
+                raise InputError(f"unknown link {link!r}")
+            chain, cur = [], link
+            while cur != self.root:
+                j = self.joints_by_child.get(cur)
+                if j is None:
+                    raise InputError(f"link {link!r} is not connected to {self.root!r}")
+                chain.append(j)
+                cur = j.parent
+            chains[link] = chain[::-1]
+        return chains[link]
+
+    def _walk(self, q, link):
+        """Yield (transform after each joint, joint) along the chain from root to ``link``."""
+        values = dict(zip(self.joints, np.asarray(q, float)))
+        t = np.eye(4)
+        for j in self._chain(link):
+            t = t @ j.origin
+            if j.kind in ("revolute", "continuous"):
+                r = np.eye(4)
+                r[:3, :3] = axis_angle_matrix(j.axis, values.get(j.name, 0.0))
+                t = t @ r
+            yield t, j
+
+    def transform(self, q, link: str = "right_gripper") -> np.ndarray:
+        """4x4 pose of ``link`` in ``base`` for the arm joint values ``q``."""
+        last = np.eye(4)
+        for last, _ in self._walk(q, link):  # noqa: B007 - only the final transform is wanted
+            pass
+        return last.copy()
+
+    def fk(self, q, link: str = "right_gripper") -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), quaternion xyzw (4,)) of ``link`` in ``base``."""
+        t = self.transform(q, link)
+        return t[:3, 3].copy(), matrix_to_quat(t[:3, :3])
+
+    def jacobian(self, q, link: str = "right_gripper") -> np.ndarray:
+        """6x7 geometric Jacobian of ``link``'s origin: rows vx vy vz wx wy wz in ``base``."""
+        frames = []
+        t_end = np.eye(4)
+        for t, j in self._walk(q, link):
+            if j.name in self.joints:
+                frames.append((self.joints.index(j.name), t[:3, 3].copy(), t[:3, :3] @ j.axis))
+            t_end = t
+        jac = np.zeros((6, len(self.joints)))
+        p_end = t_end[:3, 3]
+        for i, p, z in frames:
+            jac[:3, i] = np.cross(z, p_end - p)
+            jac[3:, i] = z
+        return jac
+
+    # --- inverse kinematics ------------------------------------------------------------------------
+    def within_limits(self, q, margin: float = 1e-9) -> bool:
+        q = np.asarray(q, float)
+        return bool(np.all(q >= self.lower - margin) and np.all(q <= self.upper + margin))
+
+    def errors(self, q, position, rotation, link="right_gripper") -> tuple[float, float]:
+        t = self.transform(q, link)
+        return float(np.linalg.norm(position - t[:3, 3])), float(np.linalg.norm(rotation_error(rotation, t[:3, :3])))
+
+    def solve(self, position, rotation, seed, link="right_gripper", iterations: int = 150) -> np.ndarray:
+        """Damped least squares from ``seed``, projected onto the joint limits at every step."""
+        q = np.clip(np.asarray(seed, float), self.lower, self.upper)
+        damping = 0.05
+        for _ in range(iterations):
+            t = self.transform(q, link)
+            err = np.concatenate([position - t[:3, 3], rotation_error(rotation, t[:3, :3])])
+            if np.linalg.norm(err[:3]) < 1e-6 and np.linalg.norm(err[3:]) < 1e-6:
+                break
+            step = np.linalg.norm(err)
+            if step > 0.2:  # keep each Cartesian correction small so the linearisation holds
+                err *= 0.2 / step
+            jac = self.jacobian(q, link)
+            lam = damping * damping * (1.0 + 10.0 * min(step, 1.0))
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * np.eye(6), err)
+            q = np.clip(q + dq, self.lower, self.upper)
+        return q
+
+    def fallback_seeds(self, count: int = 12, rng_seed: int = 7) -> list[np.ndarray]:
+        """Deterministic seeds spread over the joint space (the solver's 'null-space map' stand-in)."""
+        rng = np.random.default_rng(rng_seed)
+        named = [np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]),     # neutral
+                 np.array([0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.50]),  # untuck
+                 np.array([0.3, -0.3, 0.0, 0.3, 0.0, 1.57, 0.0])]
+        lo, hi = np.maximum(self.lower, -2.5), np.minimum(self.upper, 2.5)
+        return named + [rng.uniform(lo, hi) for _ in range(max(0, count - len(named)))]
+
+    def ik(self, position, quaternion, user_seed=None, current=None, seed_mode: int = 0,
+           link: str = "right_gripper", fallback_count: int = 12) -> IKResult:
+        """Solve for ``link`` at (``position``, ``quaternion`` xyzw) in ``base``.
+
+        Seeds follow Baxter's IK service: the user seed (if given and the mode allows), then the
+        current joint angles, then (SEED_AUTO only) deterministic fallback seeds; ``result_type`` names
+        the seed that produced the valid solution, or RESULT_INVALID.
+        """
+        position = np.asarray(position, float).reshape(-1)
+        if position.shape != (3,) or not np.isfinite(position).all():
+            return IKResult(False, None, RESULT_INVALID, reason=f"position must be 3 finite numbers, got {position}")
+        try:
+            rotation = quat_to_matrix(check_quaternion(quaternion))
+        except InputError as err:
+            return IKResult(False, None, RESULT_INVALID, reason=str(err))
+        attempts = []
+        if user_seed is not None and seed_mode in (0, SEED_USER):
+            attempts.append((SEED_USER, user_seed))
+        if current is not None and seed_mode in (0, SEED_CURRENT):
+            attempts.append((SEED_CURRENT, current))
+        if seed_mode in (0, SEED_NS_MAP):
+            attempts += [(SEED_NS_MAP, s) for s in self.fallback_seeds(fallback_count)]
+        best = IKResult(False, None, RESULT_INVALID, reason="no seed")
+        for kind, seed in attempts:
+            seed = np.asarray(seed, float).reshape(-1)
+            if seed.shape != (len(self.joints),) or not np.isfinite(seed).all():
+                continue
+            q = self.solve(position, rotation, seed, link)
+            pos_err, rot_err = self.errors(q, position, rotation, link)
+            if pos_err <= self.position_tolerance_m and rot_err <= self.orientation_tolerance_rad \
+                    and self.within_limits(q):
+                return IKResult(True, q, kind, pos_err, rot_err)
+            if pos_err < best.position_error_m:
+                best = IKResult(False, None, RESULT_INVALID, pos_err, rot_err,
+                                reason=f"not reachable within joint limits (best error {pos_err * 1000:.1f} mm, "
+                                       f"{math.degrees(rot_err):.2f} deg)")
+        return best
