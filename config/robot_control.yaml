@@ -1,0 +1,21 @@
+# robot_control_right_arm (src/eyeinhand/ros/robot_control.py): pre-emptable MoveArm moves and servo
+# streaming for Baxter's right arm, through Baxter's IK service. Units in the comments.
+joint_names: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
+velocity_limits_radps: [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0]  # Baxter URDF limits, rad/s
+speed_ratio: 0.3              # MoveArm peak joint speed = speed_ratio x limit; Baxter oversteers when fast (paper 3.3.1)
+servo_speed_ratio: 0.15       # joint speed cap while servo streaming, fraction of the limits
+command_rate_hz: 50.0         # JointCommand rate, Hz (the robot holds 0.2 s after the last command)
+feedback_rate_hz: 20.0        # MoveArm feedback (distance_to_goal) rate, Hz (>= 10)
+position_tolerance_m: 0.005   # goal reached within 5 mm (the 2015 code's tolerance), m
+orientation_tolerance_rad: 0.05
+settle_timeout_s: 3.0         # after the trajectory ends, time allowed to get within tolerance, s
+ik_wait_s: 10.0               # how long ColdBoot-style waits for the IK service may take, s
+tf_timeout_s: 0.2             # tf lookup timeout, s
+base_frame: base
+tip_frame: right_gripper
+servo_rate_hz: 20.0           # IK solves per second for streamed servo goals, Hz
+servo_goal_timeout_s: 0.3     # a servo goal or camera twist older than this is ignored: the arm holds, s
+max_linear_speed_mps: 0.08    # camera_twist saturation, m/s
+max_angular_speed_radps: 0.4  # camera_twist saturation, rad/s
+max_goal_lead_m: 0.03         # an integrated twist goal leads the measured gripper by at most this, m
+state_timeout_s: 0.5          # joint states older than this abort a move, s

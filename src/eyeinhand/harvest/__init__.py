@@ -1,0 +1,8 @@
+"""The harvesting application's states (paper section 3.3.5, Fig. 7), ROS-free.
+
+:mod:`~eyeinhand.harvest.ports` declares what the states need from the outside world (arm, camera
+features, servo law, clock); the ROS layer implements it (``eyeinhand.ros.application_control``)
+and the unit tests implement it with a kinematic fake. :mod:`~eyeinhand.harvest.states` holds
+ColdBoot, Ready, MoveToHome, ScanPlant, VisualServo, RecoverView and Error;
+:func:`~eyeinhand.harvest.machine.build_machine` wires them with config/transitions.yaml.
+"""

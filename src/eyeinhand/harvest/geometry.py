@@ -1,0 +1,52 @@
+"""Where the camera goes: the home pose in front of the plant and the scan waypoints (paper 3.3.5).
+
+All poses are in the robot's ``base`` frame. The approach direction is horizontal, from
+``approach_origin`` (the right shoulder, seen from above) to the plant's stem; the home camera pose
+is ``distance`` before the stem, looking at it; scan waypoints lie on the horizontal circle of the
+same radius around the stem at the given angles, each looking at the stem (the approach angle
+stays within +-90 degrees of the frontal one).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from eyeinhand.arm import poses
+from eyeinhand.errors import ConfigError
+
+
+def camera_looking_at(camera_position, target) -> np.ndarray:
+    """base_T_camera (REP 103 optical: z forward, y down) at ``camera_position`` looking at ``target``."""
+    position = np.asarray(camera_position, float)
+    forward = np.asarray(target, float) - position
+    if np.linalg.norm(forward) < 1e-6:
+        raise ConfigError("camera position and target coincide")
+    out = np.eye(4)
+    out[:3, :3] = poses.look_rotation(forward)
+    out[:3, 3] = position
+    return out
+
+
+def tip_for_camera(base_T_cam: np.ndarray, tip_T_cam: np.ndarray) -> np.ndarray:
+    """The end-effector pose that puts the camera at ``base_T_cam``."""
+    return base_T_cam @ poses.invert(tip_T_cam)
+
+
+def scan_camera_poses(plant_xy: Sequence[float], height_m: float, approach_origin_xy: Sequence[float],
+                      radius_m: float, angles_deg: Sequence[float]) -> list[np.ndarray]:
+    """Camera poses on a horizontal circle around the stem, facing it; angle 0 is the home pose."""
+    plant = np.array([plant_xy[0], plant_xy[1], height_m], dtype=float)
+    direction = plant[:2] - np.asarray(approach_origin_xy, float)
+    if np.linalg.norm(direction) < 1e-6:
+        raise ConfigError("plant_position_m coincides with approach_origin_m")
+    base_angle = math.atan2(direction[1], direction[0])
+    out = []
+    for angle in angles_deg:
+        if abs(angle) >= 90.0:
+            raise ConfigError(f"scan angle {angle} deg is not within (-90, 90) of the frontal approach")
+        a = base_angle + math.radians(angle)
+        camera = plant - radius_m * np.array([math.cos(a), math.sin(a), 0.0])
+        out.append(camera_looking_at(camera, plant))
+    return out

@@ -1,0 +1,23 @@
+"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states` wired by the transition table."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from eyeinhand.config import CONFIG_DIR
+from eyeinhand.fsm import StateMachine, build_state_machine, load_transitions
+from eyeinhand.harvest.ports import HarvestPorts
+from eyeinhand.harvest.states import all_states
+
+
+def transitions_path(name: str) -> Path:
+    path = Path(name)
+    return path if path.is_absolute() else CONFIG_DIR / path
+
+
+def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
+    """Load the transition table named in ``cfg`` and build the machine (TransitionTableError if they do not fit)."""
+    table = load_transitions(transitions_path(cfg["transitions_file"]))
+    machine = build_state_machine(table, all_states(ports, cfg), outcomes=("preempted",), log=log)
+    machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
+                             "error_cause": "", "servo_result": None, "resume_from_current": False})
+    return machine

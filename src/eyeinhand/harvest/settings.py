@@ -1,0 +1,56 @@
+"""The parameters of the application control node (defaults in config/application_control.yaml)."""
+from __future__ import annotations
+
+from eyeinhand import config
+from eyeinhand.config import Param
+
+SPEC = [
+    Param("transitions_file", str, "transition table; relative paths are under the package's config/"),
+    Param("auto_start", bool, "start one cycle as soon as Ready is reached"),
+    Param("required_nodes", list, "nodes ColdBoot waits for (resolved names)"),
+    Param("required_services", list, "services ColdBoot waits for (resolved names)"),
+    Param("required_topics", list, "topics that must have a publisher before Ready"),
+    Param("coldboot_timeout_s", float, "ColdBoot gives up after this, naming what is missing, s", 0.5, 600.0),
+    Param("plant_position_m", list, "stem position [x, y] in base, m (the operator places the plant there)"),
+    Param("home_pose", list, "gripper home pose [x y z qx qy qz qw] in base; empty: computed from the plant"),
+    Param("approach_origin_m", list, "[x, y] in base from which the plant is approached (right shoulder), m"),
+    Param("scan_height_m", float, "height of the home pose and the scan plane in base, m", -0.5, 1.5),
+    Param("home_distance_m", float, "camera distance in front of the stem at home (paper: 0.40), m", 0.1, 1.0),
+    Param("scan_angles_deg", list, "scan waypoints: angles around the stem from the frontal view, deg"),
+    Param("move_timeout_s", float, "a MoveArm goal without a result after this is a fault, s", 1.0, 300.0),
+    Param("feature_rate_hz", float, "rate at which features are taken during scan and servo, Hz", 1.0, 100.0),
+    Param("feature_timeout_s", float, "no features for this long means the detection node is dead or slow, s",
+          0.05, 10.0),
+    Param("min_fruit_area_px", int, "smaller regions are not fruit, px", 1, 1000000),
+    Param("servo_rate_hz", float, "visual servo loop rate (paper: 20), Hz", 1.0, 100.0),
+    Param("forward_speed_mps", float, "forward motion along the camera axis (paper: 0.03), m/s", 0.0, 0.2),
+    Param("forward_gate_px", float, "forward speed fades to 0 as the pixel error grows to this, px", 1.0, 1000.0),
+    Param("centre_tolerance_px", float, "centred when the fruit's centre is this close to the image centre, px",
+          1.0, 300.0),
+    Param("stop_coverage", float, "at the stand-off when the fruit covers this fraction of the image", 0.05, 1.0),
+    Param("standoff_m", float, "stop this far from the fruit surface when a metric depth is known, m", 0.0, 0.3),
+    Param("nominal_fruit_radius_m", float, "sweet-pepper radius used for size-based depth, m", 0.01, 0.2),
+    Param("max_servo_time_s", float, "visual servoing longer than this is a fault, s", 1.0, 600.0),
+    Param("max_approach_m", float, "the camera travels at most this far during one servo, m", 0.05, 2.0),
+    Param("lost_timeout_s", float, "fruit out of view this long during servo -> recovery, s", 0.05, 10.0),
+    Param("recover_look_s", float, "time to look for the fruit at the last pose that saw it, s", 0.1, 10.0),
+    Param("max_recoveries", int, "recovery attempts per cycle before Error", 0, 20),
+    Param("extension_window_s", float, "no progress along the camera axis over this window = fully extended, s",
+          0.2, 10.0),
+    Param("extension_min_progress_m", float, "progress below this in the window = fully extended, m", 0.0, 0.1),
+    Param("max_goal_lead_m", float, "streamed servo goal leads the measured gripper by at most, m", 0.001, 0.5),
+    Param("max_linear_speed_mps", float, "camera velocity saturation, linear, m/s", 0.001, 1.0),
+    Param("max_angular_speed_radps", float, "camera velocity saturation, angular, rad/s", 0.001, 3.0),
+]
+
+
+def defaults() -> dict:
+    """The checked defaults of config/application_control.yaml."""
+    return config.check(SPEC, config.defaults("application_control"), where="config/application_control.yaml",
+                        allow_extra=True)
+
+
+def merged(overrides: dict) -> dict:
+    values = dict(config.defaults("application_control"))
+    values.update(overrides)
+    return config.check(SPEC, values, where="application_control", allow_extra=True)

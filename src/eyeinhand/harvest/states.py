@@ -1,0 +1,410 @@
+"""The application's states (paper Fig. 7) plus the recovery the paper left open.
+
+Every state gets the :class:`~eyeinhand.harvest.ports.HarvestPorts` and the checked settings.
+Userdata keys shared by the states:
+
+* ``best_pose``: base_T_tip of the scan pose that saw the largest fruit area;
+* ``best_area_px``: that area;
+* ``last_seen_pose``: base_T_tip when the fruit was last seen during servoing;
+* ``recovery_attempts``: recoveries used in this cycle;
+* ``error_cause``: why the machine went to Error;
+* ``servo_result``: a dict describing how VisualServo ended (reason, pixel error, coverage, ...).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eyeinhand.arm import poses, servo
+from eyeinhand.fsm import State
+from eyeinhand.harvest import geometry
+from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOutcome
+
+PREEMPTED = "preempted"
+
+
+class HarvestState(State):
+    """Common helpers: pre-emptable, pausable moves and preemption-aware sleeping."""
+
+    def __init__(self, ports: HarvestPorts, cfg: dict, outcomes, input_keys=(), output_keys=()):
+        super().__init__(outcomes, input_keys, output_keys)
+        self.ports = ports
+        self.cfg = cfg
+
+    def stopping(self) -> bool:
+        return self.preempt_requested() or self.ports.shutdown_requested()
+
+    def wait_while_paused(self) -> bool:
+        """Block while paused (the arm holds); returns False if preempted meanwhile."""
+        while self.ports.paused():
+            if self.stopping():
+                return False
+            self.ports.sleep(0.05)
+        return True
+
+    def move(self, target: np.ndarray, what: str, on_tick=None) -> MoveOutcome:
+        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt cancels it."""
+        period = 1.0 / self.cfg["feature_rate_hz"]
+        handle = self.ports.move_to(target)
+        deadline = self.ports.now() + self.cfg["move_timeout_s"]
+        while True:
+            if self.stopping():
+                handle.cancel()
+                return MoveOutcome(False, f"{what}: preempted", preempted=True)
+            if self.ports.paused():
+                handle.cancel()
+                self.ports.log("info", f"{what}: paused, the arm holds")
+                if not self.wait_while_paused():
+                    return MoveOutcome(False, f"{what}: preempted", preempted=True)
+                self.ports.log("info", f"{what}: resumed")
+                handle = self.ports.move_to(target)
+                deadline = self.ports.now() + self.cfg["move_timeout_s"]
+            if on_tick is not None:
+                on_tick()
+            if handle.done():
+                result = handle.outcome()
+                if on_tick is not None:
+                    on_tick()
+                return result
+            if self.ports.now() > deadline:
+                handle.cancel()
+                raise HarvestFault(f"{what}: MoveArm gave no result within {self.cfg['move_timeout_s']:.0f} s "
+                                   "(is robot_control_right_arm alive?)")
+            self.ports.sleep(period)
+
+    def scan_cameras(self) -> list[np.ndarray]:
+        """Camera poses of the scan waypoints (angle 0 = home), from the plant position or home_pose."""
+        cfg = self.cfg
+        plant = cfg["plant_position_m"][:2]
+        home = self.home_camera()
+        origin = home[:2, 3]
+        radius = float(np.linalg.norm(np.asarray(plant, float) - origin))
+        cameras = geometry.scan_camera_poses(plant, float(home[2, 3]), origin, radius, cfg["scan_angles_deg"])
+        return [home if abs(angle) < 1e-9 else cam for angle, cam in zip(cfg["scan_angles_deg"], cameras)]
+
+    def home_camera(self) -> np.ndarray:
+        cfg = self.cfg
+        if cfg["home_pose"]:
+            values = [float(v) for v in cfg["home_pose"]]
+            if len(values) != 7:
+                raise HarvestFault(f"home_pose needs 7 numbers [x y z qx qy qz qw], got {len(values)}")
+            return poses.matrix(values[:3], poses.check_quaternion(values[3:], "home_pose orientation")) \
+                @ self.ports.hand_eye()
+        return geometry.scan_camera_poses(cfg["plant_position_m"][:2], cfg["scan_height_m"],
+                                          cfg["approach_origin_m"][:2], cfg["home_distance_m"], [0.0])[0]
+
+    def home_tip_pose(self) -> np.ndarray:
+        return geometry.tip_for_camera(self.home_camera(), self.ports.hand_eye())
+
+
+class ColdBoot(HarvestState):
+    """Waits for every required node, topic and service; names what is still missing at the timeout."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["ready", "not ready", PREEMPTED], output_keys=["error_cause"])
+
+    def execute(self, ud) -> str:
+        deadline = self.ports.now() + self.cfg["coldboot_timeout_s"]
+        announced: list[str] = []
+        while True:
+            missing = self.ports.missing_requirements()
+            if not missing:
+                self.ports.log("info", "ColdBoot: every required node, topic and service is up")
+                return "ready"
+            if missing != announced:
+                self.ports.log("info", f"ColdBoot: waiting for {', '.join(missing)}")
+                announced = missing
+            if self.stopping():
+                return PREEMPTED
+            if self.ports.now() > deadline:
+                ud.error_cause = (f"ColdBoot: still missing after {self.cfg['coldboot_timeout_s']:.0f} s: "
+                                  f"{', '.join(missing)}")
+                return "not ready"
+            self.ports.sleep(0.2)
+
+
+class Ready(HarvestState):
+    """Waits for a start request (or starts at once with auto_start)."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["start", "shutdown"], output_keys=["recovery_attempts"])
+        self._auto_pending = bool(cfg["auto_start"])
+
+    def execute(self, ud) -> str:
+        while True:
+            if self.stopping():
+                return "shutdown"
+            request = self.ports.take_start_request()
+            if request is not None or self._auto_pending:
+                self._auto_pending = False
+                ud.recovery_attempts = 0
+                self.ports.log("info", f"Ready: start ({request or 'auto_start'})")
+                return "start"
+            self.ports.sleep(0.05)
+
+
+class MoveToHome(HarvestState):
+    """Moves the camera 0.40 m in front of the plant, looking at it."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["goal reached", "goal not reached", PREEMPTED], output_keys=["error_cause"])
+
+    def execute(self, ud) -> str:
+        result = self.move(self.home_tip_pose(), "MoveToHome")
+        if result.preempted:
+            return PREEMPTED
+        if not result.reached:
+            ud.error_cause = f"MoveToHome: {result.message or 'home pose not reached'}"
+            return "goal not reached"
+        return "goal reached"
+
+
+class ScanPlant(HarvestState):
+    """Moves along the scan waypoints taking features at 20 Hz; keeps the pose with the largest fruit area."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["fruit found", "no fruit", "goal not reached", PREEMPTED],
+                         output_keys=["best_pose", "best_area_px", "error_cause"])
+
+    def execute(self, ud) -> str:
+        best = {"area": 0, "pose": None}
+        last = {"stamp": None, "arrival": self.ports.now()}
+        timeout = self.cfg["feature_timeout_s"]
+
+        def on_tick():
+            features = self.ports.latest_features()
+            now = self.ports.now()
+            if features is None or features.stamp_s == last["stamp"]:
+                if now - last["arrival"] > max(timeout, 0.0):
+                    raise HarvestFault(f"ScanPlant: no fruit features for {now - last['arrival']:.1f} s "
+                                       "(is fruit_detection_node alive?)")
+                return
+            last["stamp"], last["arrival"] = features.stamp_s, now
+            if features.found and features.size_px >= self.cfg["min_fruit_area_px"] \
+                    and features.size_px > best["area"]:
+                pose = self.ports.endpoint_at(features.stamp_s)
+                if pose is not None:
+                    best["area"], best["pose"] = features.size_px, pose
+
+        reached_any = False
+        reasons = []
+        cameras = self.scan_cameras()
+        tip_T_cam = self.ports.hand_eye()
+        for index, camera in enumerate(cameras):
+            result = self.move(geometry.tip_for_camera(camera, tip_T_cam), f"ScanPlant waypoint {index + 1}",
+                               on_tick)
+            if result.preempted:
+                return PREEMPTED
+            if result.reached:
+                reached_any = True
+            else:
+                reasons.append(result.message)
+                self.ports.log("warn", f"ScanPlant: waypoint {index + 1} skipped: {result.message}")
+        if not reached_any:
+            ud.error_cause = "ScanPlant: no waypoint reached: " + "; ".join(reasons)
+            return "goal not reached"
+        if best["pose"] is None:
+            self.ports.log("info", "ScanPlant: no fruit seen from any waypoint")
+            return "no fruit"
+        self.ports.log("info", f"ScanPlant: largest fruit area {best['area']} px")
+        ud.best_pose = best["pose"]
+        ud.best_area_px = best["area"]
+        return "fruit found"
+
+
+class VisualServo(HarvestState):
+    """Moves to the best scan pose, then servos at 20 Hz with forward motion until the fruit is reached."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["goal reached", "fruit lost", "goal not reached", PREEMPTED],
+                         input_keys=["best_pose", "last_seen_pose", "resume_from_current"],
+                         output_keys=["last_seen_pose", "servo_result", "error_cause", "resume_from_current"])
+
+    def execute(self, ud) -> str:
+        if not ud.get("resume_from_current", False):
+            result = self.move(ud.best_pose, "VisualServo start pose")
+            if result.preempted:
+                return PREEMPTED
+            if not result.reached:
+                ud.error_cause = f"VisualServo: start pose not reached: {result.message}"
+                return "goal not reached"
+        ud.resume_from_current = False
+        return self._servo(ud)
+
+    def depth_estimate(self, features: Features, camera_fx: float) -> tuple[float, str]:
+        """Depth of the fruit centre, m: metric depth when published, else from its apparent size."""
+        depth = self.ports.fruit_depth()
+        if depth is not None and math.isfinite(depth) and depth > 0.0:
+            return depth, "metric"
+        radius = self.cfg["nominal_fruit_radius_m"]
+        radius_px = math.sqrt(max(features.size_px, 1) / math.pi)
+        return math.sqrt((camera_fx * radius / radius_px) ** 2 + radius ** 2), "size"
+
+    def _servo(self, ud) -> str:
+        cfg = self.cfg
+        ports = self.ports
+        period = 1.0 / cfg["servo_rate_hz"]
+        ports.servo_initialize()
+        tip_T_cam = ports.hand_eye()
+        start_pose = ports.endpoint()
+        if start_pose is None:
+            raise HarvestFault("VisualServo: no endpoint state")
+        goal = start_pose.copy()
+        start_cam = start_pose @ tip_T_cam
+        t_start = ports.now()
+        last_stamp = None
+        last_arrival = t_start
+        lost_since = None
+        velocity = np.zeros(6)
+        progress: list[tuple[float, float]] = []
+        ik_failed_since = None
+        fx, cx, cy = ports.camera_intrinsics()
+        centre = (cx, cy)
+        while True:
+            if self.stopping():
+                return PREEMPTED
+            if ports.paused():
+                ports.log("info", "VisualServo: paused, the arm holds")
+                if not self.wait_while_paused():
+                    return PREEMPTED
+                ports.log("info", "VisualServo: resumed")
+                goal = ports.endpoint()
+                last_arrival = ports.now()
+                progress.clear()
+            now = ports.now()
+            measured = ports.endpoint()
+            features = ports.latest_features()
+            if features is not None and features.stamp_s != last_stamp:
+                last_stamp, last_arrival = features.stamp_s, now
+                seen = features.found and features.size_px >= cfg["min_fruit_area_px"]
+                if seen:
+                    lost_since = None
+                    ud.last_seen_pose = ports.endpoint_at(features.stamp_s)
+                    err_px = math.hypot(features.cog_x - centre[0], features.cog_y - centre[1])
+                    depth, source = self.depth_estimate(features, fx)
+                    at_standoff = features.coverage >= cfg["stop_coverage"] or (
+                        source == "metric" and depth - cfg["nominal_fruit_radius_m"] <= cfg["standoff_m"])
+                    if err_px <= cfg["centre_tolerance_px"] and at_standoff:
+                        return self._finish(ud, "fruit reached: centred at the stand-off", features, err_px,
+                                            depth, source, t_start)
+                    velocity = np.asarray(ports.servo_velocity(features, depth), dtype=float)
+                    gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
+                    velocity[2] += cfg["forward_speed_mps"] * gate
+                    velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"],
+                                                    cfg["max_angular_speed_radps"])
+                else:
+                    velocity = np.zeros(6)
+                    lost_since = lost_since if lost_since is not None else now
+                    if now - lost_since >= cfg["lost_timeout_s"]:
+                        ports.log("warn", f"VisualServo: fruit out of view for {now - lost_since:.1f} s")
+                        return "fruit lost"
+            elif now - last_arrival > cfg["feature_timeout_s"]:
+                raise HarvestFault(f"VisualServo: no fruit features for {now - last_arrival:.1f} s "
+                                   "(is fruit_detection_node alive?)")
+            if measured is not None:
+                cam = measured @ tip_T_cam
+                travelled = float(np.dot(cam[:3, 3] - start_cam[:3, 3], start_cam[:3, 2]))
+                progress.append((now, travelled))
+                while progress and now - progress[0][0] > cfg["extension_window_s"]:
+                    progress.pop(0)
+                status = ports.servo_status()
+                if status.startswith("ik_failed"):
+                    ik_failed_since = ik_failed_since if ik_failed_since is not None else now
+                else:
+                    ik_failed_since = None
+                pushing = velocity[2] > 0.5 * cfg["forward_speed_mps"]
+                stalled = (pushing and progress and now - t_start > cfg["extension_window_s"]
+                           and now - progress[0][0] >= 0.9 * cfg["extension_window_s"]
+                           and travelled - progress[0][1] < cfg["extension_min_progress_m"])
+                if (ik_failed_since is not None and now - ik_failed_since > 0.5) or stalled:
+                    feats = features if features is not None else Features(now, False)
+                    err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
+                    return self._finish(ud, "arm fully extended", feats, err_px, float("nan"), "none", t_start)
+                if travelled > cfg["max_approach_m"]:
+                    feats = features if features is not None else Features(now, False)
+                    err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
+                    return self._finish(ud, f"maximum approach of {cfg['max_approach_m']:.2f} m travelled", feats,
+                                        err_px, float("nan"), "none", t_start)
+                goal = servo.camera_twist_to_ee_pose(goal, tip_T_cam, velocity, period)
+                goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
+                ports.send_servo_goal(goal)
+            if now - t_start > cfg["max_servo_time_s"]:
+                ud.error_cause = f"VisualServo: not converged within {cfg['max_servo_time_s']:.0f} s"
+                return "goal not reached"
+            ports.sleep(period)
+
+    def _finish(self, ud, reason, features, err_px, depth, source, t_start) -> str:
+        ud.servo_result = {"reason": reason, "pixel_error_px": err_px, "coverage": features.coverage,
+                           "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - t_start}
+        self.ports.log("info", f"VisualServo: {reason} (pixel error {err_px:.1f} px, coverage "
+                               f"{features.coverage:.2f})")
+        return "goal reached"
+
+
+class RecoverView(HarvestState):
+    """Beyond the paper: return to the last pose that saw the fruit; if still lost, scan again (bounded)."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["fruit seen", "still lost", "retries exhausted", PREEMPTED],
+                         input_keys=["last_seen_pose", "recovery_attempts"],
+                         output_keys=["recovery_attempts", "error_cause", "resume_from_current"])
+
+    def execute(self, ud) -> str:
+        attempts = int(ud.get("recovery_attempts", 0) or 0)
+        if attempts >= self.cfg["max_recoveries"]:
+            ud.error_cause = f"RecoverView: fruit lost again after {attempts} recovery attempt(s)"
+            return "retries exhausted"
+        ud.recovery_attempts = attempts + 1
+        pose = ud.get("last_seen_pose")
+        if pose is None:
+            return "still lost"
+        result = self.move(pose, "RecoverView")
+        if result.preempted:
+            return PREEMPTED
+        if not result.reached:
+            self.ports.log("warn", f"RecoverView: last view not reached: {result.message}")
+            return "still lost"
+        deadline = self.ports.now() + self.cfg["recover_look_s"]
+        last_stamp = None
+        while self.ports.now() < deadline:
+            if self.stopping():
+                return PREEMPTED
+            features = self.ports.latest_features()
+            if features is not None and features.stamp_s != last_stamp:
+                last_stamp = features.stamp_s
+                if features.found and features.size_px >= self.cfg["min_fruit_area_px"]:
+                    self.ports.log("info", f"RecoverView: fruit seen again (attempt {attempts + 1})")
+                    ud.resume_from_current = True
+                    return "fruit seen"
+            self.ports.sleep(1.0 / self.cfg["feature_rate_hz"])
+        self.ports.log("info", "RecoverView: fruit still lost; scanning again")
+        return "still lost"
+
+
+class ErrorState(HarvestState):
+    """Logs the cause and returns to Ready (the arm holds: no goal is active any more)."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["recovered"], input_keys=["error_cause"], output_keys=["error_cause"])
+        self.causes: list[str] = []
+
+    def execute(self, ud) -> str:
+        cause = ud.get("error_cause") or "unknown cause"
+        self.causes.append(cause)
+        self.ports.log("error", f"Error: {cause}")
+        ud.error_cause = ""
+        return "recovered"
+
+
+def all_states(ports: HarvestPorts, cfg: dict) -> dict[str, State]:
+    """The states by their labels in config/transitions.yaml."""
+    return {
+        "ColdBoot": ColdBoot(ports, cfg),
+        "Ready": Ready(ports, cfg),
+        "MoveToHome": MoveToHome(ports, cfg),
+        "ScanPlant": ScanPlant(ports, cfg),
+        "VisualServo": VisualServo(ports, cfg),
+        "RecoverView": RecoverView(ports, cfg),
+        "Error": ErrorState(ports, cfg),
+    }

@@ -1,0 +1,408 @@
+"""``robot_control_right_arm``: pre-emptable moves and servo streaming for Baxter's right arm.
+
+Paper sections 2.1.5 and 3.3.1. The node speaks Baxter's own interface, so the same code drives the
+pybullet shim and the real robot.
+
+Action
+    ``robot_control_right_arm`` (eyeinhand/MoveArm): goal PoseStamped of ``right_gripper`` in any tf
+    frame -> Baxter IK -> quintic joint-space move within ``speed_ratio`` x the velocity limits.
+    Feedback ``distance_to_goal`` (m) at ``feedback_rate_hz``; a cancel holds the measured joints at
+    once; the goal aborts with the reason when tf, IK or settling fails.
+Subscribed
+    ``robot/joint_states`` (sensor_msgs/JointState), ``robot/limb/right/endpoint_state``
+    (baxter_core_msgs/EndpointState), ``servo_set_goal`` (geometry_msgs/PoseStamped, streamed at
+    >= 20 Hz), ``camera_twist`` (geometry_msgs/TwistStamped in the camera optical frame).
+Published
+    ``robot/limb/right/joint_command`` (baxter_core_msgs/JointCommand, POSITION_MODE, at
+    ``command_rate_hz``, faster than the robot's 0.2 s timeout), ``~servo_status`` (std_msgs/String:
+    ``idle``, ``tracking`` or ``ik_failed: ...``).
+Services
+    ``request_right_endpoint_state`` (eyeinhand/RequestEndpointState);
+    uses ``ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
+Parameters
+    see config/robot_control.yaml (each documented there, with units).
+"""
+from __future__ import annotations
+
+import threading
+
+import actionlib
+import numpy as np
+import rospy
+import tf2_ros
+from baxter_core_msgs.msg import EndpointState, JointCommand
+from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from eyeinhand.arm import poses, servo, trajectory
+from eyeinhand.config import Param
+from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.msg import MoveArmAction, MoveArmFeedback, MoveArmResult
+from eyeinhand.ros import conversions
+from eyeinhand.ros.params import read_private
+from eyeinhand.srv import RequestEndpointState, RequestEndpointStateResponse
+
+SPEC = [
+    Param("joint_names", list, "the 7 right-arm joints, in command order"),
+    Param("velocity_limits_radps", list, "per-joint velocity limits, rad/s (Baxter URDF)"),
+    Param("speed_ratio", float, "fraction of the velocity limits used by MoveArm moves", 0.01, 1.0),
+    Param("servo_speed_ratio", float, "fraction of the velocity limits allowed while servo streaming", 0.01, 1.0),
+    Param("command_rate_hz", float, "joint command rate, Hz (> 5 Hz: the robot holds after 0.2 s)", 10.0, 500.0),
+    Param("feedback_rate_hz", float, "MoveArm feedback rate, Hz", 10.0, 100.0),
+    Param("position_tolerance_m", float, "goal reached when the gripper is this close, m", 0.0005, 0.1),
+    Param("orientation_tolerance_rad", float, "and its orientation this close, rad", 0.001, 1.0),
+    Param("settle_timeout_s", float, "time allowed after the trajectory to reach tolerance, s", 0.1, 30.0),
+    Param("ik_wait_s", float, "how long to wait for the IK service to appear, s", 0.1, 60.0),
+    Param("tf_timeout_s", float, "tf lookup timeout, s", 0.01, 5.0),
+    Param("base_frame", str, "the robot's base frame"),
+    Param("tip_frame", str, "the end-effector frame MoveArm and servo goals refer to"),
+    Param("servo_rate_hz", float, "rate of IK solves for streamed servo goals, Hz", 5.0, 100.0),
+    Param("servo_goal_timeout_s", float, "a streamed goal/twist older than this is ignored (the arm holds), s",
+          0.05, 5.0),
+    Param("max_linear_speed_mps", float, "saturation of camera twists, linear, m/s", 0.001, 1.0),
+    Param("max_angular_speed_radps", float, "saturation of camera twists, angular, rad/s", 0.001, 3.0),
+    Param("max_goal_lead_m", float, "an integrated twist goal leads the measured pose by at most this, m",
+          0.001, 0.5),
+    Param("state_timeout_s", float, "joint/endpoint states older than this make the arm hold, s", 0.05, 5.0),
+]
+
+
+def load_config() -> dict:
+    cfg = read_private("robot_control", SPEC)
+    if len(cfg["joint_names"]) != 7 or len(cfg["velocity_limits_radps"]) != 7:
+        raise ConfigError(f"{rospy.get_name()}: joint_names and velocity_limits_radps need 7 entries each")
+    if any(not isinstance(v, (int, float)) or v <= 0 for v in cfg["velocity_limits_radps"]):
+        raise ConfigError(f"{rospy.get_name()}: velocity_limits_radps must be positive numbers")
+    return cfg
+
+
+class RobotControlNode:
+    """The robot control node; see the module docstring for its interface."""
+
+    def __init__(self, cfg: dict | None = None):
+        self.cfg = cfg or load_config()
+        self.names = list(self.cfg["joint_names"])
+        self.limits = np.asarray(self.cfg["velocity_limits_radps"], dtype=float)
+        self._lock = threading.Lock()
+        self._joints: np.ndarray | None = None
+        self._joints_stamp = rospy.Time(0)
+        self._endpoint: np.ndarray | None = None  # base_T_tip 4x4
+        self._endpoint_twist = None
+        self._endpoint_stamp = rospy.Time(0)
+        self._command: np.ndarray | None = None
+        self._action_active = False
+        self._servo_goal: np.ndarray | None = None  # base_T_tip wanted by the servo stream
+        self._servo_goal_stamp = rospy.Time(0)
+        self._servo_target: np.ndarray | None = None  # joints solved for it
+        self._twist_goal: np.ndarray | None = None
+        self._twist_stamp: rospy.Time | None = None
+        self._hand_eye: dict[str, np.ndarray] = {}
+        self._last_tick: rospy.Time | None = None
+        self._status = ""
+
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.ik_name = "ExternalTools/right/PositionKinematicsNode/IKService"
+        self.ik = rospy.ServiceProxy(self.ik_name, SolvePositionIK)
+        self.command_pub = rospy.Publisher("robot/limb/right/joint_command", JointCommand, queue_size=1,
+                                           tcp_nodelay=True)
+        self.status_pub = rospy.Publisher("~servo_status", String, queue_size=1, latch=True)
+        rospy.Subscriber("robot/joint_states", JointState, self._on_joints, queue_size=1, tcp_nodelay=True)
+        rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1,
+                         tcp_nodelay=True)
+        rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1)
+        rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1)
+        rospy.Service("request_right_endpoint_state", RequestEndpointState, self._on_request_endpoint)
+        self.server = actionlib.SimpleActionServer("robot_control_right_arm", MoveArmAction,
+                                                   execute_cb=self._execute_move, auto_start=False)
+        self._set_status("idle")
+        self.command_timer = rospy.Timer(rospy.Duration(1.0 / self.cfg["command_rate_hz"]), self._on_command_tick)
+        self._servo_thread = threading.Thread(target=self._servo_loop, name="servo_ik", daemon=True)
+        self._servo_thread.start()
+        self.server.start()
+        rospy.loginfo("%s: ready (IK %s, speed ratio %.2f, servo ratio %.2f)", rospy.get_name(),
+                      rospy.resolve_name(self.ik_name), self.cfg["speed_ratio"], self.cfg["servo_speed_ratio"])
+
+    # --- inputs -----------------------------------------------------------------------------------
+    def _on_joints(self, msg: JointState) -> None:
+        index = {name: i for i, name in enumerate(msg.name)}
+        if not all(name in index for name in self.names) or len(msg.position) != len(msg.name):
+            return  # another limb's or a partial message
+        q = np.array([msg.position[index[name]] for name in self.names])
+        if not np.isfinite(q).all():
+            rospy.logwarn_throttle(5.0, "%s: joint_states with non-finite positions ignored", rospy.get_name())
+            return
+        with self._lock:
+            self._joints = q
+            self._joints_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
+            if self._command is None:
+                self._command = q.copy()  # start by holding where the arm is
+
+    def _on_endpoint(self, msg: EndpointState) -> None:
+        try:
+            p, q = conversions.pose_to_arrays(msg.pose)
+            transform = poses.matrix(poses.check_position(p), poses.check_quaternion(q))
+        except InputError as err:
+            rospy.logwarn_throttle(5.0, "%s: endpoint_state ignored: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            self._endpoint = transform
+            self._endpoint_twist = msg.twist
+            self._endpoint_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
+
+    def _on_servo_goal(self, msg: PoseStamped) -> None:
+        try:
+            goal = self._to_base(msg)
+        except InputError as err:
+            rospy.logwarn_throttle(2.0, "%s: servo_set_goal ignored: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            self._servo_goal = goal
+            self._servo_goal_stamp = rospy.Time.now()
+            self._twist_goal = None
+
+    def _on_camera_twist(self, msg: TwistStamped) -> None:
+        lin, ang = msg.twist.linear, msg.twist.angular
+        twist = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
+        try:
+            twist = servo.saturate_twist(twist, self.cfg["max_linear_speed_mps"], self.cfg["max_angular_speed_radps"])
+            tip_T_cam = self._hand_eye_of(msg.header.frame_id or self.cfg["tip_frame"])
+        except InputError as err:
+            rospy.logwarn_throttle(2.0, "%s: camera_twist ignored: %s", rospy.get_name(), err)
+            return
+        now = rospy.Time.now()
+        with self._lock:
+            measured = self._endpoint
+            if measured is None:
+                return
+            fresh = self._twist_stamp is not None and (now - self._twist_stamp).to_sec() < self.cfg[
+                "servo_goal_timeout_s"]
+            base = self._twist_goal if (fresh and self._twist_goal is not None) else measured
+            dt = (now - self._twist_stamp).to_sec() if fresh else 1.0 / self.cfg["servo_rate_hz"]
+            self._twist_stamp = now
+        if not np.any(twist):
+            goal = measured  # a zero twist means hold here
+        else:
+            goal = servo.camera_twist_to_ee_pose(base, tip_T_cam, twist, max(dt, 0.0))
+            goal = servo.clamp_lead(goal, measured, self.cfg["max_goal_lead_m"])
+        with self._lock:
+            self._twist_goal = goal
+            self._servo_goal = goal
+            self._servo_goal_stamp = now
+
+    def _on_request_endpoint(self, req) -> RequestEndpointStateResponse:
+        with self._lock:
+            endpoint, twist, stamp = self._endpoint, self._endpoint_twist, self._endpoint_stamp
+        if endpoint is None:
+            return RequestEndpointStateResponse(valid=False)
+        p, q = poses.from_matrix(endpoint)
+        pose = conversions.arrays_to_pose_stamped(p, q, self.cfg["base_frame"], stamp)
+        return RequestEndpointStateResponse(valid=True, pose=pose, twist=twist)
+
+    # --- helpers ----------------------------------------------------------------------------------
+    def _lookup(self, target: str, source: str) -> np.ndarray:
+        try:
+            tf = self.tf_buffer.lookup_transform(target, source, rospy.Time(0),
+                                                 rospy.Duration(self.cfg["tf_timeout_s"]))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+            raise InputError(f"no transform {source} -> {target}: {err}") from None
+        t, r = tf.transform.translation, tf.transform.rotation
+        return poses.matrix([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
+
+    def _hand_eye_of(self, frame: str) -> np.ndarray:
+        if frame == self.cfg["tip_frame"]:
+            return np.eye(4)
+        if frame not in self._hand_eye:
+            self._hand_eye[frame] = self._lookup(self.cfg["tip_frame"], frame)  # static: cache it
+        return self._hand_eye[frame]
+
+    def _to_base(self, msg: PoseStamped) -> np.ndarray:
+        p, q = conversions.pose_to_arrays(msg.pose)
+        goal = poses.matrix(poses.check_position(p, "goal position"), poses.check_quaternion(q, "goal orientation"))
+        frame = msg.header.frame_id or self.cfg["base_frame"]
+        if frame != self.cfg["base_frame"]:
+            goal = self._lookup(self.cfg["base_frame"], frame) @ goal
+        return goal
+
+    def _solve_ik(self, goal: np.ndarray, seed: np.ndarray | None) -> np.ndarray:
+        """Joint angles for ``goal`` (base_T_tip) from Baxter's IK service; InputError when none exist."""
+        p, q = poses.from_matrix(goal)
+        req = SolvePositionIKRequest()
+        req.pose_stamp.append(conversions.arrays_to_pose_stamped(p, q, self.cfg["base_frame"], rospy.Time.now()))
+        if seed is not None:
+            req.seed_angles.append(JointState(name=list(self.names), position=list(seed)))
+        req.seed_mode = SolvePositionIKRequest.SEED_AUTO
+        try:
+            resp = self.ik(req)
+        except (rospy.ServiceException, rospy.ROSException) as err:
+            raise InputError(f"IK service {rospy.resolve_name(self.ik_name)} failed: {err}") from None
+        result = resp.result_type[0] if len(resp.result_type) else 0
+        if isinstance(result, (bytes, str)):
+            result = ord(result)
+        if not resp.joints or result == 0 or not resp.joints[0].position:
+            raise InputError(f"IK found no solution for position ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, "
+                             f"orientation ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}, {q[3]:.3f}) in "
+                             f"{self.cfg['base_frame']}")
+        solution = dict(zip(resp.joints[0].name, resp.joints[0].position))
+        missing = [n for n in self.names if n not in solution]
+        if missing:
+            raise InputError(f"IK answer lacks joint(s) {', '.join(missing)}")
+        return np.array([solution[n] for n in self.names])
+
+    def _state(self):
+        with self._lock:
+            joints, endpoint = self._joints, self._endpoint
+            age = (rospy.Time.now() - self._joints_stamp).to_sec()
+        return joints, endpoint, age
+
+    def _hold(self) -> None:
+        """Command the measured joints: the arm stops where it is."""
+        with self._lock:
+            if self._joints is not None:
+                self._command = self._joints.copy()
+            self._servo_target = None
+            self._servo_goal = None
+            self._twist_goal = None
+
+    def _set_status(self, text: str) -> None:
+        if text != self._status:
+            self._status = text
+            self.status_pub.publish(String(data=text))
+
+    # --- control ----------------------------------------------------------------------------------
+    def _on_command_tick(self, event) -> None:
+        now = rospy.Time.now()
+        dt = (now - self._last_tick).to_sec() if self._last_tick is not None else 0.0
+        self._last_tick = now
+        dt = min(max(dt, 0.0), 2.0 / self.cfg["command_rate_hz"])
+        with self._lock:
+            if self._command is None:
+                return
+            servo_fresh = (self._servo_goal is not None
+                           and (now - self._servo_goal_stamp).to_sec() < self.cfg["servo_goal_timeout_s"])
+            if not self._action_active and servo_fresh and self._servo_target is not None:
+                self._command = trajectory.limit_step(self._command, self._servo_target,
+                                                      self.limits * self.cfg["servo_speed_ratio"], dt)
+            command = self._command.copy()
+        self.command_pub.publish(JointCommand(mode=JointCommand.POSITION_MODE, command=list(command),
+                                              names=list(self.names)))
+
+    def _servo_loop(self) -> None:
+        rate = rospy.Rate(self.cfg["servo_rate_hz"])
+        while not rospy.is_shutdown():
+            try:
+                self._servo_step()
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                return
+            except rospy.ROSTimeMovedBackwardsException:
+                continue
+
+    def _servo_step(self) -> None:
+        now = rospy.Time.now()
+        with self._lock:
+            goal = self._servo_goal
+            fresh = goal is not None and (now - self._servo_goal_stamp).to_sec() < self.cfg["servo_goal_timeout_s"]
+            joints = self._joints
+            active = self._action_active
+        if active or joints is None:
+            return
+        if not fresh:
+            with self._lock:
+                self._servo_target = None
+            if self._status != "idle":
+                self._set_status("idle")
+            return
+        try:
+            target = self._solve_ik(goal, joints)
+        except InputError as err:
+            with self._lock:
+                self._servo_target = None
+            self._set_status(f"ik_failed: {err}")
+            rospy.logwarn_throttle(2.0, "%s: servo goal not reachable, holding: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            if not self._action_active:
+                self._servo_target = target
+        self._set_status("tracking")
+
+    def _execute_move(self, goal_msg) -> None:
+        result = MoveArmResult(goal_reached=False, message="")
+        name = rospy.get_name()
+        joints, endpoint, age = self._state()
+        if joints is None or endpoint is None or age > self.cfg["state_timeout_s"]:
+            result.message = (f"no fresh robot state (joint_states {age:.2f} s old); is the robot or "
+                              "the simulator running?")
+            rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
+            self.server.set_aborted(result, result.message)
+            return
+        try:
+            goal = self._to_base(goal_msg.goal_pose)
+            q_goal = self._solve_ik(goal, joints)
+        except InputError as err:
+            result.message = str(err)
+            rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
+            self.server.set_aborted(result, result.message)
+            return
+        with self._lock:
+            self._action_active = True
+            self._servo_target = None
+            self._servo_goal = None
+            start = self._command.copy() if self._command is not None else joints
+        try:
+            self._follow(trajectory.plan(start, q_goal, self.limits, self.cfg["speed_ratio"]), goal, result)
+        finally:
+            with self._lock:
+                self._action_active = False
+
+    def _follow(self, traj: trajectory.JointTrajectory, goal: np.ndarray, result: MoveArmResult) -> None:
+        name = rospy.get_name()
+        rate = rospy.Rate(self.cfg["command_rate_hz"])
+        feedback_period = 1.0 / self.cfg["feedback_rate_hz"]
+        t0 = rospy.Time.now()
+        last_feedback = None
+        while True:
+            if self.server.is_preempt_requested() or rospy.is_shutdown():
+                self._hold()
+                result.message = "preempted: the arm holds its current position"
+                self.server.set_preempted(result, result.message)
+                return
+            now = rospy.Time.now()
+            elapsed = (now - t0).to_sec()
+            with self._lock:
+                self._command = traj.sample(elapsed)
+            _, endpoint, age = self._state()
+            distance = poses.position_distance(endpoint, goal) if endpoint is not None else float("nan")
+            if last_feedback is None or (now - last_feedback).to_sec() >= feedback_period * 0.9:
+                self.server.publish_feedback(MoveArmFeedback(distance_to_goal=distance))
+                last_feedback = now
+            if age > self.cfg["state_timeout_s"]:
+                self._hold()
+                result.message = f"robot state stopped arriving ({age:.2f} s old) during the move"
+                rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
+                self.server.set_aborted(result, result.message)
+                return
+            if elapsed >= traj.duration_s:
+                angle = poses.angle_distance(endpoint, goal)
+                if distance <= self.cfg["position_tolerance_m"] and angle <= self.cfg["orientation_tolerance_rad"]:
+                    result.goal_reached = True
+                    self.server.set_succeeded(result)
+                    return
+                if elapsed > traj.duration_s + self.cfg["settle_timeout_s"]:
+                    result.message = (f"did not settle: {distance * 1000:.1f} mm and {angle:.3f} rad from the goal "
+                                      f"{self.cfg['settle_timeout_s']:.1f} s after the trajectory ended")
+                    rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
+                    self.server.set_aborted(result, result.message)
+                    return
+            try:
+                rate.sleep()
+            except rospy.ROSTimeMovedBackwardsException:
+                pass
+            except rospy.ROSInterruptException:
+                continue
+
+    def shutdown(self) -> None:
+        """Leave the arm holding its measured position."""
+        self._hold()

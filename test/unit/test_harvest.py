@@ -1,0 +1,449 @@
+"""The harvest states against a kinematic fake world: no ROS, a simulated clock, a projected fruit.
+
+The fake arm moves its end effector in straight lines at a bounded speed, refuses poses beyond its
+reach like Baxter's IK, and carries the URDF's eye-in-hand camera; the fake camera projects a
+spherical fruit; the fake servo node evaluates the IBVS law. Everything the states decide comes from
+these images, never from the fruit's true position.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+from eyeinhand.arm import poses
+from eyeinhand.harvest import settings
+from eyeinhand.harvest.machine import build_machine
+from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
+from eyeinhand.servo.ibvs import interaction_matrix
+
+FX, CX, CY, W, H = 517.0, 320.0, 240.0, 640, 480
+
+
+def urdf_hand_eye() -> np.ndarray:
+    """right_gripper -> eih_camera_optical as in urdf/baxter.urdf (rpy = extrinsic xyz)."""
+    mount = np.eye(4)
+    mount[:3, :3] = Rotation.from_euler("xyz", [0, -math.pi / 2, 0]).as_matrix()
+    mount[:3, 3] = [-0.05, 0, 0]
+    optical = np.eye(4)
+    optical[:3, :3] = Rotation.from_euler("xyz", [-math.pi / 2, 0, -math.pi / 2]).as_matrix()
+    return mount @ optical
+
+
+class FakeMove(MoveHandle):
+    def __init__(self, world, target):
+        self.world = world
+        self.start = world.pose.copy()
+        self.target = target
+        self.t0 = world.t
+        dist = poses.position_distance(self.start, target)
+        self.duration = max(dist / world.move_speed, 0.2)
+        rots = Rotation.from_matrix([self.start[:3, :3], target[:3, :3]])
+        self.slerp = Slerp([0.0, 1.0], rots)
+        self.reachable = target[0, 3] <= world.reach_x
+        self.cancelled = False
+        self.finished = not self.reachable
+
+    def step(self):
+        if self.finished or self.cancelled:
+            return
+        s = min((self.world.t - self.t0) / self.duration, 1.0)
+        pose = np.eye(4)
+        pose[:3, :3] = self.slerp([s]).as_matrix()[0]
+        pose[:3, 3] = self.start[:3, 3] + s * (self.target[:3, 3] - self.start[:3, 3])
+        self.world.pose = pose
+        self.finished = s >= 1.0
+
+    def done(self):
+        return self.finished or self.cancelled
+
+    def outcome(self):
+        if not self.reachable:
+            return MoveOutcome(False, "IK found no solution")
+        if self.cancelled:
+            return MoveOutcome(False, "preempted", preempted=True)
+        return MoveOutcome(True)
+
+    def cancel(self):
+        self.cancelled = True
+        self.world.cancels += 1
+
+
+class FakeWorld(HarvestPorts):
+    def __init__(self, fruit=(1.10, -0.50, 0.20), radius=0.045, reach_x=1.06):
+        self.t = 0.0
+        self.pose = poses.matrix([0.55, -0.6, 0.1], [0.0, 0.7071068, 0.0, 0.7071068])
+        self.fruit = np.array(fruit, float)
+        self.radius = radius
+        self.reach_x = reach_x
+        self.move_speed = 0.25
+        self.servo_speed = 0.08
+        self.tip_T_cam = urdf_hand_eye()
+        self.missing = []
+        self.start_requests = ["start"]
+        self.stop = False
+        self.pause_window = None
+        self.detection_dead_after = None
+        self.hidden = lambda world: False  # occlusion model: True hides the fruit
+        self.events = []  # (time, fn)
+        self.move = None
+        self.servo_goal = None
+        self.servo_goals = []
+        self.features = None
+        self.next_frame = 0.0
+        self.cancels = 0
+        self.logs = []
+        self.history = []
+        self.ik_failed = False
+
+    # --- clock ----------------------------------------------------------------------------------
+    def now(self):
+        return self.t
+
+    def sleep(self, seconds):
+        end = self.t + max(seconds, 1e-3)
+        while self.t < end - 1e-12:
+            dt = min(0.01, end - self.t)
+            self.t += dt
+            self._step(dt)
+        if self.t > 600.0:
+            raise RuntimeError("fake world ran for 600 s: the machine hangs")
+
+    def _step(self, dt):
+        for event in [e for e in self.events if e[0] <= self.t]:
+            self.events.remove(event)
+            event[1](self)
+        if self.move is not None:
+            self.move.step()
+        elif self.servo_goal is not None:
+            offset = self.servo_goal[:3, 3] - self.pose[:3, 3]
+            dist = np.linalg.norm(offset)
+            self.ik_failed = self.servo_goal[0, 3] > self.reach_x
+            if not self.ik_failed:
+                step = min(dist, self.servo_speed * dt)
+                pose = self.servo_goal.copy()
+                pose[:3, 3] = self.pose[:3, 3] + (offset / dist * step if dist > 0 else 0)
+                self.pose = pose
+        self.history.append((self.t, self.pose.copy()))
+        if self.t >= self.next_frame:
+            self.next_frame = self.t + 0.05
+            dead = self.detection_dead_after is not None and self.t >= self.detection_dead_after
+            if not dead:
+                self.features = self._render()
+
+    def _render(self) -> Features:
+        cam = self.pose @ self.tip_T_cam
+        p = poses.invert(cam) @ np.append(self.fruit, 1.0)
+        d = float(np.linalg.norm(p[:3]))
+        if p[2] <= self.radius or self.hidden(self) or d <= self.radius:
+            return Features(self.t, False, image_width=W, image_height=H)
+        u, v = FX * p[0] / p[2] + CX, FX * p[1] / p[2] + CY
+        r_px = FX * self.radius / math.sqrt(d * d - self.radius ** 2)
+        xs, ys = np.meshgrid(np.arange(2, W, 4), np.arange(2, H, 4))
+        inside = (xs - u) ** 2 + (ys - v) ** 2 <= r_px ** 2
+        area = int(inside.sum()) * 16
+        if area == 0:
+            return Features(self.t, False, image_width=W, image_height=H)
+        return Features(self.t, True, float(xs[inside].mean()), float(ys[inside].mean()), area, (0, 0, 0, 0), W, H)
+
+    # --- ports ----------------------------------------------------------------------------------
+    def shutdown_requested(self):
+        return self.stop
+
+    def paused(self):
+        return self.pause_window is not None and self.pause_window[0] <= self.t < self.pause_window[1]
+
+    def take_start_request(self):
+        return self.start_requests.pop(0) if self.start_requests else None
+
+    def missing_requirements(self):
+        return list(self.missing)
+
+    def hand_eye(self):
+        return self.tip_T_cam
+
+    def endpoint(self):
+        return self.pose.copy()
+
+    def endpoint_at(self, stamp_s):
+        for t, pose in reversed(self.history):
+            if t <= stamp_s + 1e-9:
+                return pose.copy()
+        return self.pose.copy()
+
+    def move_to(self, target):
+        self.servo_goal = None
+        self.move = FakeMove(self, target)
+        return self.move
+
+    def send_servo_goal(self, target):
+        self.move = None
+        if self.servo_goals:
+            prev = self.servo_goals[-1]
+            assert np.linalg.norm(target[:3, 3] - prev[:3, 3]) < 0.5
+        self.servo_goal = target
+        self.servo_goals.append(target.copy())
+
+    def servo_status(self):
+        return "ik_failed: beyond reach" if self.ik_failed else "tracking"
+
+    def latest_features(self):
+        return self.features
+
+    def servo_initialize(self):
+        pass
+
+    def servo_velocity(self, features, depth_m):
+        x, y = (features.cog_x - CX) / FX, (features.cog_y - CY) / FX
+        return -0.3 * np.linalg.pinv(interaction_matrix(x, y, depth_m)) @ np.array([x, y])
+
+    def camera_intrinsics(self):
+        return FX, CX, CY
+
+    def fruit_depth(self):
+        return None
+
+    def log(self, level, message):
+        self.logs.append((level, message))
+
+    # --- measures -------------------------------------------------------------------------------
+    def lateral_error_m(self):
+        cam = self.pose @ self.tip_T_cam
+        p = poses.invert(cam) @ np.append(self.fruit, 1.0)
+        return float(math.hypot(p[0], p[1]))
+
+    def stop_distance_m(self):
+        cam = self.pose @ self.tip_T_cam
+        return float(np.linalg.norm(cam[:3, 3] - self.fruit)) - self.radius
+
+
+def config(**overrides):
+    cfg = settings.merged({"plant_position_m": [1.17, -0.50],
+                           "home_pose": [0.70, -0.50, 0.20, 0.0, 0.7071068, 0.0, 0.7071068], **overrides})
+    return cfg
+
+
+def run_cycle(world, cfg=None, cycles=1):
+    """Run the machine until it has come back to Ready ``cycles`` times after starting; returns the trace."""
+    machine = build_machine(world, cfg or config())
+    trace = []
+    ready_count = {"n": 0}
+
+    def on_start(label, ud):
+        trace.append((label, round(world.t, 2)))
+        if label == "Ready":
+            ready_count["n"] += 1
+            if ready_count["n"] > cycles:
+                world.stop = True
+
+    machine.register_start_cb(on_start)
+    outcome = machine.execute()
+    return machine, [label for label, _ in trace], outcome
+
+
+def test_settings_defaults_are_valid():
+    cfg = settings.defaults()
+    assert cfg["forward_speed_mps"] == 0.03 and cfg["servo_rate_hz"] == 20.0 and cfg["home_distance_m"] == 0.40
+
+
+def test_full_cycle_reaches_the_fruit_centred_at_the_standoff():
+    world = FakeWorld()
+    machine, states, outcome = run_cycle(world)
+    assert outcome == "shutdown"
+    assert states == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo", "Ready"]
+    result = machine.userdata["servo_result"]
+    assert result["reason"].startswith("fruit reached")
+    assert world.lateral_error_m() <= 0.010
+    assert 0.0 <= world.stop_distance_m() <= 0.060
+    # the streamed goals never ask for more than the configured camera speed
+    cfg = config()
+    goals = np.array([g[:3, 3] for g in world.servo_goals])
+    step = np.linalg.norm(np.diff(goals, axis=0), axis=1)
+    lever = 0.06 * cfg["max_angular_speed_radps"]  # gripper displacement from camera rotation (5 cm offset)
+    assert step.max() <= (cfg["max_linear_speed_mps"] + lever) / cfg["servo_rate_hz"] + 1e-9
+
+
+def test_computed_home_is_040_m_in_front_of_the_plant():
+    world = FakeWorld()
+    cfg = config(home_pose=[])
+    from eyeinhand.harvest.states import MoveToHome
+    state = MoveToHome(world, cfg)
+    camera = state.home_camera()
+    plant = np.array([1.17, -0.50, cfg["scan_height_m"]])
+    assert np.isclose(np.linalg.norm(plant - camera[:3, 3]), 0.40)
+    assert np.isclose(camera[2, 3], cfg["scan_height_m"])
+    axis = camera[:3, 2]
+    np.testing.assert_allclose(axis, (plant - camera[:3, 3]) / 0.40, atol=1e-12)  # looking at the stem
+    assert camera[2, 1] < 0  # image y down
+
+
+def test_coldboot_names_what_is_missing_then_error_then_ready():
+    world = FakeWorld()
+    world.missing = ["node /fruit_detection_node", "service /request_right_endpoint_state"]
+    world.start_requests = []
+    machine, states, _ = run_cycle(world, config(coldboot_timeout_s=1.0), cycles=0)
+    assert states[:3] == ["ColdBoot", "Error", "Ready"]
+    errors = [m for level, m in world.logs if level == "error"]
+    assert "node /fruit_detection_node" in errors[0] and "service /request_right_endpoint_state" in errors[0]
+
+
+def test_no_fruit_in_any_view_goes_back_to_ready():
+    world = FakeWorld()
+    world.hidden = lambda w: True
+    _, states, _ = run_cycle(world)
+    assert states == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "Ready"]
+
+
+def test_scan_keeps_the_pose_with_the_largest_area():
+    world = FakeWorld()
+    # the fruit is hidden from the frontal view and visible only from the +35 deg waypoint's side
+    world.hidden = lambda w: (w.pose @ w.tip_T_cam)[1, 3] < -0.40
+    machine, states, _ = run_cycle(world)
+    assert states[:5] == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo"]
+    best = machine.userdata["best_pose"] @ world.tip_T_cam
+    assert best[1, 3] >= -0.40
+
+
+def test_detection_dying_mid_servo_goes_through_error_to_ready():
+    world = FakeWorld()
+    world.events.append((0.0, lambda w: None))
+
+    def kill_when_servoing(w):
+        w.detection_dead_after = w.t
+
+    machine = build_machine(world, config())
+    trace = []
+
+    def on_start(label, ud):
+        trace.append((label, world.t))
+        if label == "VisualServo":
+            world.events.append((world.t + 3.0, kill_when_servoing))
+        if label == "Ready" and len(trace) > 2:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    labels = [label for label, _ in trace]
+    assert labels[-3:] == ["VisualServo", "Error", "Ready"]
+    t_servo = [t for label, t in trace if label == "VisualServo"][-1]
+    t_ready = trace[-1][1]
+    assert t_ready - (t_servo + 3.0) < 2.0  # detected within feature_timeout plus a tick
+    assert any("fruit_detection_node" in m for level, m in world.logs if level == "error")
+
+
+def test_fruit_leaving_view_recovers_at_last_pose_then_rescans_bounded():
+    world = FakeWorld()
+    servo_started = {}
+
+    def hidden(w):
+        return "t" in servo_started and w.t > servo_started["t"] + 2.0
+
+    world.hidden = hidden
+    machine = build_machine(world, config(max_recoveries=1))
+    trace = []
+
+    def on_start(label, ud):
+        trace.append(label)
+        if label == "VisualServo" and "t" not in servo_started:
+            servo_started["t"] = world.t
+        if label == "Ready" and len(trace) > 2:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    assert trace[:6] == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo", "RecoverView"]
+    assert trace[6] == "ScanPlant"  # still lost: scan again
+    assert trace[-1] == "Ready"
+    assert trace.count("RecoverView") <= 1 + 1
+
+
+def test_recovery_finds_fruit_again_and_resumes_servo():
+    world = FakeWorld()
+    window = {}
+
+    def hidden(w):
+        return "t" in window and window["t"] + 2.0 < w.t < window["t"] + 3.5
+
+    world.hidden = hidden
+    machine = build_machine(world, config())
+    trace = []
+
+    def on_start(label, ud):
+        trace.append(label)
+        if label == "VisualServo" and "t" not in window:
+            window["t"] = world.t
+        if label == "Ready" and len(trace) > 2:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    assert trace == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo", "RecoverView", "VisualServo",
+                     "Ready"]
+    assert world.lateral_error_m() <= 0.010
+
+
+def test_pushed_fruit_is_followed():
+    world = FakeWorld()
+    machine = build_machine(world, config())
+    pushed = {}
+
+    def on_start(label, ud):
+        if label == "VisualServo" and not pushed:
+            pushed["t"] = world.t
+            world.events.append((world.t + 5.0, lambda w: w.fruit.__iadd__(np.array([0.0, 0.04, 0.02]))))
+        if label == "Ready" and pushed:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    np.testing.assert_allclose(world.fruit, [1.10, -0.46, 0.22])
+    assert machine.userdata["servo_result"]["reason"].startswith("fruit reached")
+    assert world.lateral_error_m() <= 0.010
+
+
+def test_pause_during_a_move_holds_and_resumes():
+    world = FakeWorld()
+    world.pause_window = (1.0, 3.0)
+    _, states, _ = run_cycle(world)
+    assert states == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo", "Ready"]
+    assert world.cancels >= 1
+    held = [pose[:3, 3] for t, pose in world.history if 1.05 <= t <= 2.95]
+    assert np.ptp(np.array(held), axis=0).max() < 1e-9
+
+
+def test_unreachable_waypoint_is_skipped_all_unreachable_is_an_error():
+    world = FakeWorld(reach_x=0.72)  # only the home pose and nothing deeper
+    _, states, _ = run_cycle(world)
+    assert states[:4] == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant"]
+    assert any("skipped" in m for level, m in world.logs if level == "warn")
+    world = FakeWorld(reach_x=0.5)
+    _, states, _ = run_cycle(world)
+    assert states[:4] == ["ColdBoot", "Ready", "MoveToHome", "Error"]
+
+
+def test_fruit_out_of_reach_stops_at_full_extension():
+    world = FakeWorld(fruit=(1.10, -0.50, 0.20), reach_x=0.90)
+    machine, states, _ = run_cycle(world)
+    assert states[-2:] == ["VisualServo", "Ready"]
+    assert machine.userdata["servo_result"]["reason"] == "arm fully extended"
+
+
+def test_a_state_raising_goes_to_error_not_hang():
+    world = FakeWorld()
+
+    def boom(target):
+        raise HarvestFault("robot_control_right_arm is gone")
+
+    world.move_to = boom
+    _, states, _ = run_cycle(world)
+    assert states[:4] == ["ColdBoot", "Ready", "MoveToHome", "Error"]
+    assert any("robot_control_right_arm is gone" in m for level, m in world.logs if level == "error")
+
+
+@pytest.mark.parametrize("bad", [{"scan_angles_deg": [95.0]}, {"home_pose": [1, 2, 3]}])
+def test_bad_geometry_is_an_error_with_the_reason(bad):
+    world = FakeWorld()
+    _, states, _ = run_cycle(world, config(**bad))
+    assert "Error" in states
