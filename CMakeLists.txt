@@ -39,6 +39,8 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs sensor_msgs geometry_msgs
 catkin_install_python(PROGRAMS
   scripts/eyeinhand
   scripts/visual_servo_control_node
+  scripts/robot_control_right_arm
+  scripts/application_control_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

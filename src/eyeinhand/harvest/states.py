@@ -266,6 +266,9 @@ class VisualServo(HarvestState):
                 return PREEMPTED
             if ports.paused():
                 ports.log("info", "VisualServo: paused, the arm holds")
+                held = ports.endpoint()
+                if held is not None:
+                    ports.send_servo_goal(held)
                 if not self.wait_while_paused():
                     return PREEMPTED
                 ports.log("info", "VisualServo: resumed")

@@ -1,0 +1,368 @@
+"""``application_control_node``: the coordinating state machine of the harvest cycle (paper 2.1.1, 3.3.5).
+
+The states live in :mod:`eyeinhand.harvest.states` (ROS-free); this module implements their ports
+with ROS and runs the machine in a worker thread.
+
+Published
+    ``~current_state`` (eyeinhand/State, latched): on every transition.
+Subscribed
+    ``/state_machine_start`` (std_msgs/String, as in the 2015 code; data "start"), ``~change_state``
+    (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
+    ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
+    ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
+    ``robot_control_right_arm/servo_status`` (std_msgs/String).
+Services
+    ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
+    paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
+Actions used
+    ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped).
+Parameters
+    config/application_control.yaml (documented there); ``~camera_frame``, ``~tip_frame`` name the
+    frames of the hand-eye transform.
+"""
+from __future__ import annotations
+
+import collections
+import math
+import threading
+
+import actionlib
+import numpy as np
+import rosgraph
+import rospy
+import tf2_ros
+from actionlib_msgs.msg import GoalStatus
+from baxter_core_msgs.msg import EndpointState
+from geometry_msgs.msg import PointStamped, PoseStamped
+from sensor_msgs.msg import CameraInfo
+from std_msgs.msg import String
+from std_srvs.srv import Trigger, TriggerResponse
+
+from eyeinhand.arm import poses
+from eyeinhand.errors import EyeInHandError, InputError
+from eyeinhand.fsm import FSMError
+from eyeinhand.harvest import settings
+from eyeinhand.harvest.machine import build_machine
+from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
+from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
+from eyeinhand.ros import conversions
+from eyeinhand.ros.params import read_private
+from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
+
+START_WORDS = ("start",)
+TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, GoalStatus.REJECTED,
+            GoalStatus.RECALLED, GoalStatus.LOST)
+
+
+class RosMove(MoveHandle):
+    """A MoveArm goal sent through actionlib."""
+
+    def __init__(self, client: actionlib.SimpleActionClient, target: np.ndarray, frame: str):
+        self.client = client
+        p, q = poses.from_matrix(target)
+        goal = MoveArmGoal(goal_pose=conversions.arrays_to_pose_stamped(p, q, frame, rospy.Time.now()))
+        self._done = threading.Event()
+        self._result = None
+        self._state = None
+        client.send_goal(goal, done_cb=self._on_done)
+
+    def _on_done(self, state, result):
+        self._state, self._result = state, result
+        self._done.set()
+
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def outcome(self) -> MoveOutcome:
+        result = self._result
+        message = (result.message if result is not None else "") or self.client.get_goal_status_text()
+        if self._state == GoalStatus.SUCCEEDED and result is not None and result.goal_reached:
+            return MoveOutcome(True, message)
+        return MoveOutcome(False, message or f"MoveArm ended in state {self._state}",
+                           preempted=self._state in (GoalStatus.PREEMPTED, GoalStatus.RECALLED))
+
+    def cancel(self) -> None:
+        if not self.done():
+            self.client.cancel_goal()
+
+
+class RosPorts(HarvestPorts):
+    """The harvest states' ports implemented with ROS topics, services, actions and tf."""
+
+    def __init__(self, cfg: dict, camera_frame: str, tip_frame: str, base_frame: str):
+        self.cfg = cfg
+        self.camera_frame, self.tip_frame, self.base_frame = camera_frame, tip_frame, base_frame
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._paused = threading.Event()
+        self._starts: collections.deque[str] = collections.deque()
+        self._features: Features | None = None
+        self._camera: tuple[float, float, float] | None = None
+        self._depth: tuple[float, float] | None = None  # (stamp, z)
+        self._endpoints: collections.deque = collections.deque(maxlen=400)
+        self._status = "idle"
+        self._hand_eye: np.ndarray | None = None
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.master = rosgraph.Master(rospy.get_name())
+        self.move_client = actionlib.SimpleActionClient("robot_control_right_arm", MoveArmAction)
+        self.servo_service_name = "request_servo_velocity_vector"
+        self.servo_service = rospy.ServiceProxy(self.servo_service_name, RequestServoVelocityVector)
+        self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
+        rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
+        rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)
+        rospy.Subscriber("fruit_depth", PointStamped, self._on_depth, queue_size=1)
+        rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1)
+        rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
+
+    # --- inputs -----------------------------------------------------------------------------------
+    def _on_features(self, msg: FruitFeatures) -> None:
+        stamp = msg.header.stamp.to_sec() if msg.header.stamp else rospy.get_time()
+        values = (msg.cog_x, msg.cog_y)
+        found = bool(msg.found) and not msg.error and all(math.isfinite(v) for v in values)
+        features = Features(stamp, found, msg.cog_x, msg.cog_y, int(msg.size_px),
+                            (msg.bbox_x, msg.bbox_y, msg.bbox_width, msg.bbox_height),
+                            int(msg.image_width) or 640, int(msg.image_height) or 480)
+        with self._lock:
+            self._features = features
+
+    def _on_camera_info(self, msg: CameraInfo) -> None:
+        try:
+            camera = conversions.camera_info_to_model(msg)
+        except InputError as err:
+            rospy.logwarn_throttle(10.0, "%s: camera_info ignored: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            self._camera = (camera.fx, camera.cx, camera.cy)
+
+    def _on_depth(self, msg: PointStamped) -> None:
+        if msg.header.frame_id not in ("", self.camera_frame):
+            rospy.logwarn_throttle(10.0, "%s: fruit_depth in frame %r ignored (expected %r)", rospy.get_name(),
+                                   msg.header.frame_id, self.camera_frame)
+            return
+        with self._lock:
+            self._depth = (rospy.get_time(), msg.point.z)
+
+    def _on_endpoint(self, msg: EndpointState) -> None:
+        try:
+            p, q = conversions.pose_to_arrays(msg.pose)
+            pose = poses.matrix(poses.check_position(p), poses.check_quaternion(q))
+        except InputError:
+            return
+        stamp = msg.header.stamp.to_sec() if msg.header.stamp else rospy.get_time()
+        with self._lock:
+            self._endpoints.append((stamp, pose))
+
+    def _on_status(self, msg: String) -> None:
+        with self._lock:
+            self._status = msg.data
+
+    # --- control of the node ----------------------------------------------------------------------
+    def request_start(self, text: str) -> None:
+        with self._lock:
+            self._starts.append(text)
+
+    def set_paused(self, pause: bool) -> None:
+        (self._paused.set if pause else self._paused.clear)()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    # --- ports ------------------------------------------------------------------------------------
+    def now(self) -> float:
+        return rospy.get_time()
+
+    def sleep(self, seconds: float) -> None:
+        try:
+            rospy.sleep(seconds)
+        except rospy.ROSTimeMovedBackwardsException:
+            pass
+        except rospy.ROSInterruptException:
+            self._stop.set()
+
+    def shutdown_requested(self) -> bool:
+        return self._stop.is_set() or rospy.is_shutdown()
+
+    def paused(self) -> bool:
+        return self._paused.is_set()
+
+    def take_start_request(self) -> str | None:
+        with self._lock:
+            return self._starts.popleft() if self._starts else None
+
+    def missing_requirements(self) -> list[str]:
+        try:
+            publishers, _, services = self.master.getSystemState()
+        except Exception as err:  # master unreachable: socket errors of several kinds
+            return [f"ROS master ({err})"]
+        nodes = {n for _, names in publishers for n in names} | {n for _, names in services for n in names}
+        topics = {t for t, names in publishers if names}
+        service_names = {s for s, _ in services}
+        missing = [f"node {n}" for n in self.cfg["required_nodes"] if n not in nodes]
+        missing += [f"service {s}" for s in self.cfg["required_services"] if s not in service_names]
+        missing += [f"topic {t}" for t in self.cfg["required_topics"] if t not in topics]
+        if not self.move_client.wait_for_server(rospy.Duration(0.05)):
+            missing.append("action server robot_control_right_arm")
+        if self._camera is None:
+            missing.append("a calibrated camera_info")
+        try:
+            self.hand_eye()
+        except HarvestFault as err:
+            missing.append(str(err))
+        return missing
+
+    def hand_eye(self) -> np.ndarray:
+        if self._hand_eye is None:
+            try:
+                tf = self.tf_buffer.lookup_transform(self.tip_frame, self.camera_frame, rospy.Time(0),
+                                                     rospy.Duration(0.2))
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
+                    tf2_ros.TimeoutException) as err:
+                raise HarvestFault(f"hand-eye transform {self.tip_frame} -> {self.camera_frame} ({err})") from None
+            t, r = tf.transform.translation, tf.transform.rotation
+            self._hand_eye = poses.matrix([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
+        return self._hand_eye
+
+    def endpoint(self) -> np.ndarray | None:
+        with self._lock:
+            return self._endpoints[-1][1].copy() if self._endpoints else None
+
+    def endpoint_at(self, stamp_s: float) -> np.ndarray | None:
+        with self._lock:
+            history = list(self._endpoints)
+        if not history:
+            return None
+        best = min(history, key=lambda item: abs(item[0] - stamp_s))
+        return best[1].copy()
+
+    def move_to(self, base_T_tip: np.ndarray) -> MoveHandle:
+        if not self.move_client.wait_for_server(rospy.Duration(2.0)):
+            raise HarvestFault("MoveArm action server robot_control_right_arm is not available")
+        return RosMove(self.move_client, base_T_tip, self.base_frame)
+
+    def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
+        p, q = poses.from_matrix(base_T_tip)
+        self.goal_pub.publish(conversions.arrays_to_pose_stamped(p, q, self.base_frame, rospy.Time.now()))
+
+    def servo_status(self) -> str:
+        with self._lock:
+            return self._status
+
+    def latest_features(self) -> Features | None:
+        with self._lock:
+            return self._features
+
+    def _call_servo(self, request: str, features: Features | None = None, depth: float = 0.0):
+        try:
+            if features is None:
+                resp = self.servo_service(request_message=request)
+            else:
+                resp = self.servo_service(request_message=request, feature_x=features.cog_x,
+                                          feature_y=features.cog_y, depth=depth)
+        except (rospy.ServiceException, rospy.ROSException) as err:
+            raise HarvestFault(f"visual servo service {rospy.resolve_name(self.servo_service_name)} failed: "
+                               f"{err}") from None
+        if resp.error:
+            raise HarvestFault(f"visual servo {request}: {resp.error}")
+        return resp
+
+    def servo_initialize(self) -> None:
+        self._call_servo("initialize")
+
+    def servo_velocity(self, features: Features, depth_m: float) -> np.ndarray:
+        resp = self._call_servo("cycle", features, depth_m)
+        if not resp.found_vector or len(resp.servo_velocity_vector) != 6:
+            raise HarvestFault("visual servo cycle returned no velocity vector")
+        return np.asarray(resp.servo_velocity_vector, dtype=float)
+
+    def camera_intrinsics(self) -> tuple[float, float, float]:
+        with self._lock:
+            if self._camera is None:
+                raise HarvestFault("no calibrated camera_info received")
+            return self._camera
+
+    def fruit_depth(self) -> float | None:
+        with self._lock:
+            depth = self._depth
+        if depth is None or rospy.get_time() - depth[0] > 0.5:
+            return None
+        return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
+
+    def log(self, level: str, message: str) -> None:
+        {"debug": rospy.logdebug, "info": rospy.loginfo, "warn": rospy.logwarn,
+         "error": rospy.logerr}.get(level, rospy.loginfo)("%s: %s", rospy.get_name(), message)
+
+
+class ApplicationControlNode:
+    """The application control node; see the module docstring for its interface."""
+
+    def __init__(self):
+        cfg = read_private("application_control", settings.SPEC)
+        self.cfg = cfg
+        camera_frame = rospy.get_param("~camera_frame", "eih_camera_optical")
+        tip_frame = rospy.get_param("~tip_frame", "right_gripper")
+        base_frame = rospy.get_param("~base_frame", "base")
+        self.ports = RosPorts(cfg, camera_frame, tip_frame, base_frame)
+        try:
+            self.machine = build_machine(self.ports, cfg, log=lambda m: rospy.logerr("%s: %s", rospy.get_name(), m))
+        except (EyeInHandError, FSMError) as err:
+            raise EyeInHandError(f"{rospy.get_name()}: {err}") from None
+        self.state_pub = rospy.Publisher("~current_state", State, queue_size=10, latch=True)
+        self.machine.register_start_cb(self._on_state)
+        rospy.Subscriber("/state_machine_start", String, self._on_start_msg, queue_size=10)
+        rospy.Subscriber("~change_state", ChangeState, self._on_change_state, queue_size=10)
+        rospy.Service("~start", Trigger, self._on_start_srv)
+        rospy.Service("~pause_request", PauseRequest, self._on_pause)
+        self.thread = threading.Thread(target=self._run, name="state_machine", daemon=True)
+        self.thread.start()
+
+    def _on_state(self, label: str, userdata) -> None:
+        msg = State(name=label, description=self.machine.description_of(label))
+        msg.header.stamp = rospy.Time.now()
+        self.state_pub.publish(msg)
+        rospy.loginfo("%s: state %s", rospy.get_name(), label)
+
+    def _run(self) -> None:
+        try:
+            outcome = self.machine.execute()
+            rospy.loginfo("%s: state machine ended: %s", rospy.get_name(), outcome)
+        except FSMError as err:
+            rospy.logerr("%s: state machine stopped: %s", rospy.get_name(), err)
+
+    def _on_start_msg(self, msg: String) -> None:
+        text = msg.data.strip()
+        if text.lower() not in START_WORDS:
+            rospy.logwarn("%s: /state_machine_start %r ignored; send 'start'", rospy.get_name(), msg.data[:60])
+            return
+        self._start(text)
+
+    def _on_start_srv(self, req) -> TriggerResponse:
+        accepted, message = self._start("start (service)")
+        return TriggerResponse(success=accepted, message=message)
+
+    def _start(self, text: str) -> tuple[bool, str]:
+        label = self.machine.current_label()
+        if label not in ("Ready", "ColdBoot"):
+            message = f"start ignored: a cycle is running (state {label})"
+            rospy.logwarn("%s: %s", rospy.get_name(), message)
+            return False, message
+        self.ports.request_start(text)
+        return True, "cycle started" if label == "Ready" else "start queued until ColdBoot is done"
+
+    def _on_change_state(self, msg: ChangeState) -> None:
+        try:
+            self.machine.request_transition(msg.state_label)
+        except FSMError as err:
+            rospy.logwarn("%s: change_state ignored: %s", rospy.get_name(), err)
+            return
+        rospy.loginfo("%s: forced change to %s", rospy.get_name(), msg.state_label)
+
+    def _on_pause(self, req) -> PauseRequestResponse:
+        self.ports.set_paused(bool(req.pause))
+        text = "paused: the arm holds" if req.pause else "resumed"
+        rospy.loginfo("%s: %s", rospy.get_name(), text)
+        return PauseRequestResponse(paused=self.ports.paused(), message=text)
+
+    def shutdown(self) -> None:
+        self.ports.stop()
+        self.machine.request_preempt()
