@@ -24,7 +24,7 @@ from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.errors import ConfigError
 from eyeinhand.servo.backends import IbvsLaw, load_visp_module, make_backend, visp_available
 from eyeinhand.servo.closed_loop import simulate
-from eyeinhand.servo.ibvs import Gain, InteractionType, LawSettings
+from eyeinhand.servo.ibvs import Gain, InteractionType, LawSettings, check_points
 
 SPEC = [
     config.Param("camera", dict, "camera of --case: width, height, fx, fy, cx, cy (px)"),
@@ -122,6 +122,7 @@ def time_backend(backend: str, camera: PinholeCamera, lam: float, calls: int) ->
 
 def one_case(camera: PinholeCamera, lam: float, u: float, v: float, depth: float, backend: str) -> list[float]:
     """The 6-vector for one point at pixel (u, v), depth Z, desired at the principal point, current matrix."""
+    check_points([[u, v]], [depth], camera, "case")
     law = IbvsLaw(LawSettings(camera, Gain.constant(lam)), backend)
     law.set_desired([[camera.cx, camera.cy]], [depth])
     return [float(c) for c in law.compute([[u, v]], [depth]).velocity]
@@ -138,6 +139,11 @@ def run(args: argparse.Namespace) -> int:
     camera, lam = cfg["camera"], cfg["lambda"]
     have_visp = visp_available()
     backends = ["visp", "numpy"] if have_visp else ["numpy"]
+    case = None
+    if args.case is not None:  # first, so that a bad case fails at once
+        u, v, depth = args.case
+        case = {name: (one_case(camera, lam, u, v, depth, name) if name in backends else None)
+                for name in ("visp", "numpy")}
     report: dict = {"visp_available": have_visp,
                     "visp_version": load_visp_module().visp_version if have_visp else None}
     report["cases"] = cfg["cases"] if have_visp else 0
@@ -153,10 +159,8 @@ def run(args: argparse.Namespace) -> int:
     report["converged"] = sum(r.converged for r in runs)
     report["max_final_error_px"] = max(r.final_error_px for r in runs)
     report["decay_rate_max_rel_err"] = max(abs(r.decay_rate / lam - 1.0) for r in runs)
-    if args.case is not None:
-        u, v, depth = args.case
-        report["case"] = {name: (one_case(camera, lam, u, v, depth, name) if name in backends else None)
-                          for name in ("visp", "numpy")}
+    if case is not None:
+        report["case"] = case
     report["ok"] = bool(have_visp and report["max_abs_diff"] <= cfg["tolerance"]
                         and report["converged"] == report["convergence_runs"]
                         and report["decay_rate_max_rel_err"] <= cfg["decay_rate_tolerance"])
