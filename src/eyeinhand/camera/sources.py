@@ -21,6 +21,9 @@ import numpy as np
 
 from eyeinhand.errors import InputError
 
+# OpenCV's own decoder warnings would add a second stderr line to our one-line errors.
+cv2.setLogLevel(2)  # 2 = errors only
+
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm")
 
 

@@ -56,6 +56,8 @@ class ColourBlobDetector:
         """Build (or load) the colour table now rather than on the first image."""
         if self._lut is None:
             self._lut = _table(self.table_key, self.classify)
+            # warm-up: the first gather and OpenCV's first morphology call cost several ms
+            blob_features(self._lut.lookup(np.zeros((480, 640, 3), np.uint8)), self.opening_diameter_px)
 
     def segment(self, rgb: np.ndarray) -> np.ndarray:
         """Fast per-pixel segmentation: (H, W) uint8, 1 = fruit colour."""
