@@ -1,0 +1,109 @@
+"""Score one harvest cycle from the state trace and the simulator's ground truth.
+
+The same function scores a live run (``eyeinhand harvest``) and a recorded rosbag
+(:func:`eyeinhand.eval.bagscore.score_bag`), so both give identical numbers for the same messages.
+
+Definitions (camera = the eye-in-hand optical frame, fruit = the target fruit as a sphere):
+
+* ``lateral_error_mm``: distance from the fruit centre to the camera's optical axis at the end;
+* ``stop_distance_mm``: camera origin to the fruit surface (centre distance minus radius);
+* ``pixel_error_px``: the fruit centre's projection to the principal point, px;
+* ``cycle_time_s``: sim time from leaving Ready (start) to returning to Ready;
+* success: the cycle reached the fruit (VisualServo ended in "goal reached"), lateral error
+  <= 10 mm, stop distance in [0, 60] mm, and no contact with the stem during the cycle.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+MAX_LATERAL_MM = 10.0
+STOP_RANGE_MM = (0.0, 60.0)
+
+
+@dataclass(frozen=True)
+class StateEvent:
+    time_s: float
+    name: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class TruthSample:
+    time_s: float
+    fruit_centre: np.ndarray       # base, m
+    fruit_radius_m: float
+    camera_pose: np.ndarray        # 4x4 base_T_camera_optical
+    stem_contact: bool
+    visible_fraction: float = float("nan")
+
+
+def final_errors(camera_pose: np.ndarray, fruit_centre, fruit_radius_m: float, fx: float, fy: float) -> dict:
+    """Lateral error (m), stop distance (m), pixel error (px) of the camera relative to the fruit."""
+    rot, origin = camera_pose[:3, :3], camera_pose[:3, 3]
+    p = rot.T @ (np.asarray(fruit_centre, float) - origin)
+    lateral = float(math.hypot(p[0], p[1]))
+    stop = float(np.linalg.norm(p)) - fruit_radius_m
+    pixel = float(math.hypot(fx * p[0] / p[2], fy * p[1] / p[2])) if p[2] > 1e-6 else float("inf")
+    return {"lateral_error_m": lateral, "stop_distance_m": stop, "pixel_error_px": pixel, "depth_m": float(p[2])}
+
+
+def _round(value, digits):
+    return None if value is None or not math.isfinite(value) else round(float(value), digits)
+
+
+def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: float, fy: float,
+                wall_time_s: float | None = None) -> dict:
+    """The result of the first cycle in ``states`` (JSON-ready dict, keys as documented by the CLI)."""
+    states = sorted(states, key=lambda s: s.time_s)
+    truth = sorted(truth, key=lambda s: s.time_s)
+    out = {"success": False, "reached": False, "lateral_error_mm": None, "stop_distance_mm": None,
+           "pixel_error_px": None, "cycle_time_s": None, "wall_time_s": _round(wall_time_s, 2), "states": [],
+           "failure": None, "stem_contact": None}
+    start = next((i for i in range(1, len(states)) if states[i - 1].name == "Ready" and states[i].name != "Ready"),
+                 None)
+    if start is None:
+        last = states[-1].name if states else "none"
+        out["failure"] = f"no cycle started (last state {last})"
+        return out
+    end = next((i for i in range(start, len(states)) if states[i].name == "Ready"), None)
+    cycle = states[start:end + 1] if end is not None else states[start:]
+    out["states"] = [[a.name, round(b.time_s - a.time_s, 3)] for a, b in zip(cycle, cycle[1:])]
+    if end is None:
+        out["failure"] = f"cycle did not return to Ready (last state {cycle[-1].name})"
+        return out
+    t0, t1 = states[start].time_s, states[end].time_s
+    out["cycle_time_s"] = round(t1 - t0, 3)
+    errors = [s for s in cycle if s.name == "Error"]
+    out["reached"] = states[end - 1].name == "VisualServo"
+    window = [s for s in truth if t0 <= s.time_s <= t1 + 1e-9]
+    contact = any(s.stem_contact for s in window)
+    out["stem_contact"] = contact
+    before = [s for s in truth if s.time_s <= t1 + 1e-9]
+    final = before[-1] if before else None
+    if final is not None:
+        e = final_errors(final.camera_pose, final.fruit_centre, final.fruit_radius_m, fx, fy)
+        out["lateral_error_mm"] = _round(e["lateral_error_m"] * 1000.0, 2)
+        out["stop_distance_mm"] = _round(e["stop_distance_m"] * 1000.0, 2)
+        out["pixel_error_px"] = _round(e["pixel_error_px"], 2)
+    problems = []
+    if errors:
+        problems.append("Error: " + (errors[-1].description or "unknown cause"))
+    if not out["reached"]:
+        problems.append(f"the fruit was not reached (cycle ended from {states[end - 1].name})")
+    if final is None:
+        problems.append("no ground truth received")
+    else:
+        if out["lateral_error_mm"] is None or out["lateral_error_mm"] > MAX_LATERAL_MM:
+            problems.append(f"lateral error {out['lateral_error_mm']} mm > {MAX_LATERAL_MM:.0f} mm")
+        stop = out["stop_distance_mm"]
+        if stop is None or not (STOP_RANGE_MM[0] <= stop <= STOP_RANGE_MM[1]):
+            problems.append(f"stop distance {stop} mm outside [{STOP_RANGE_MM[0]:.0f}, {STOP_RANGE_MM[1]:.0f}] mm")
+    if contact:
+        problems.append("contact with the stem")
+    out["success"] = not problems
+    out["failure"] = "; ".join(problems) if problems else None
+    return out
