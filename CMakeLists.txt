@@ -18,6 +18,7 @@ add_message_files(FILES
   FruitFeatures.msg
   Keyframe.msg
   KeyframeGraph.msg
+  SimGroundTruth.msg
 )
 
 add_service_files(FILES
