@@ -1,8 +1,8 @@
 """Intrinsic camera calibration from images of a chessboard plate (paper 3.3.2), and board rendering.
 
 The paper calibrated with Halcon from 100 images of a calibration plate. Here OpenCV does the same
-job: chessboard corners (``findChessboardCornersSB``, falling back to ``findChessboardCorners`` +
-``cornerSubPix``), then ``calibrateCamera`` (plumb_bob: k1 k2 p1 p2 k3). ``--board COLSxROWS`` counts
+job: chessboard corners (``findChessboardCorners`` + ``cornerSubPix``, falling back to
+``findChessboardCornersSB``), then ``calibrateCamera`` (plumb_bob: k1 k2 p1 p2 k3). ``--board COLSxROWS`` counts
 *inner* corners, as OpenCV does (a 10x7-square board has 9x6 inner corners).
 :func:`render_board_view` draws what an ideal pinhole camera sees of such a board, for tests.
 """
@@ -40,15 +40,14 @@ def find_corners(image: np.ndarray, cols: int, rows: int) -> np.ndarray | None:
     gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
     if gray.dtype != np.uint8:
         raise InputError(f"calibration images must be 8-bit, got {gray.dtype}")
-    found, corners = cv2.findChessboardCornersSB(gray, (cols, rows), flags=cv2.CALIB_CB_EXHAUSTIVE)
-    if found:
-        return corners.astype(np.float32)
     found, corners = cv2.findChessboardCorners(gray, (cols, rows),
                                                flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
-    if not found:
-        return None
-    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
-    return cv2.cornerSubPix(gray, corners, (5, 5), (-1, -1), criteria)
+    if found:
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-3)
+        return cv2.cornerSubPix(gray, corners, (5, 5), (-1, -1), criteria)
+    # the sector-based detector copes better with blur and strong perspective, at ~100x the cost
+    found, corners = cv2.findChessboardCornersSB(gray, (cols, rows), flags=cv2.CALIB_CB_ACCURACY)
+    return corners.astype(np.float32) if found else None
 
 
 @dataclass

@@ -1,0 +1,117 @@
+"""eyeinhand.ros.conversions: images, camera_info and poses, with validation (no master needed)."""
+import cv2
+import numpy as np
+import pytest
+from geometry_msgs.msg import Pose
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+from std_msgs.msg import Header
+
+from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.errors import InputError
+from eyeinhand.ros import conversions as conv
+
+RNG = np.random.default_rng(0)
+
+
+@pytest.mark.parametrize("encoding, shape, dtype", [
+    ("rgb8", (5, 7, 3), np.uint8), ("bgr8", (5, 7, 3), np.uint8), ("rgba8", (5, 7, 4), np.uint8),
+    ("bgra8", (5, 7, 4), np.uint8), ("mono8", (5, 7), np.uint8), ("32FC1", (5, 7), np.float32),
+])
+def test_image_round_trip(encoding, shape, dtype):
+    array = (RNG.random(shape) * 255).astype(dtype)
+    header = Header(frame_id="eih_camera_optical")
+    msg = conv.array_to_image(array, encoding, header)
+    assert (msg.width, msg.height, msg.encoding, msg.header.frame_id) == (7, 5, encoding, "eih_camera_optical")
+    back = conv.image_to_array(msg)
+    assert back.dtype == dtype and np.array_equal(back, array)
+
+
+def test_row_padding_is_removed():
+    array = RNG.integers(0, 255, (3, 4, 3), dtype=np.uint8)
+    padded = np.zeros((3, 16), np.uint8)
+    padded[:, :12] = array.reshape(3, 12)
+    msg = Image(height=3, width=4, encoding="rgb8", step=16, data=padded.tobytes())
+    assert np.array_equal(conv.image_to_array(msg), array)
+
+
+def test_big_endian_float_image():
+    array = np.arange(6, dtype=np.float32).reshape(2, 3)
+    msg = Image(height=2, width=3, encoding="32FC1", is_bigendian=1, step=12, data=array.astype(">f4").tobytes())
+    assert np.array_equal(conv.image_to_array(msg), array)
+
+
+@pytest.mark.parametrize("msg, words", [
+    (Image(height=2, width=2, encoding="16UC1", step=4, data=bytes(8)), "16UC1"),
+    (Image(height=2, width=2, encoding="bayer_rggb8", step=2, data=bytes(4)), "bayer_rggb8"),
+    (Image(height=0, width=2, encoding="rgb8", step=6, data=b""), "empty"),
+    (Image(height=2, width=2, encoding="rgb8", step=6, data=bytes(7)), "truncated"),
+    (Image(height=2, width=2, encoding="rgb8", step=4, data=bytes(8)), "truncated"),
+    (Image(height=1, width=2, encoding="32FC1", step=8, data=np.array([1.0, np.nan], np.float32).tobytes()), "NaN"),
+    (Image(height=1, width=1, encoding="32FC1", step=4, data=np.array([np.inf], np.float32).tobytes()), "inf"),
+])
+def test_bad_images_name_the_problem(msg, words):
+    with pytest.raises(InputError, match=words):
+        conv.image_to_array(msg)
+
+
+def test_array_to_image_checks_the_shape():
+    with pytest.raises(InputError, match="does not fit"):
+        conv.array_to_image(np.zeros((2, 2)), "rgb8")
+    with pytest.raises(InputError, match="unsupported"):
+        conv.array_to_image(np.zeros((2, 2)), "16UC1")
+
+
+@pytest.mark.parametrize("encoding, convert", [
+    ("rgb8", lambda rgb: rgb), ("bgr8", lambda rgb: rgb[:, :, ::-1]),
+    ("rgba8", lambda rgb: np.dstack([rgb, np.full(rgb.shape[:2], 255, np.uint8)])),
+    ("bgra8", lambda rgb: np.dstack([rgb[:, :, ::-1], np.full(rgb.shape[:2], 255, np.uint8)])),
+])
+def test_image_to_rgb_from_colour_encodings(encoding, convert):
+    rgb = RNG.integers(0, 255, (4, 6, 3), dtype=np.uint8)
+    msg = conv.array_to_image(np.ascontiguousarray(convert(rgb)), encoding)
+    assert np.array_equal(conv.image_to_rgb(msg), rgb)
+
+
+def test_image_to_rgb_from_mono_and_refusals():
+    mono = RNG.integers(0, 255, (4, 6), dtype=np.uint8)
+    rgb = conv.image_to_rgb(conv.array_to_image(mono, "mono8"))
+    assert rgb.shape == (4, 6, 3) and np.array_equal(rgb[:, :, 1], mono)
+    with pytest.raises(InputError, match="32FC1"):
+        conv.image_to_rgb(conv.array_to_image(np.zeros((2, 2), np.float32), "32FC1"))
+
+
+def test_compressed_image():
+    rgb = np.zeros((8, 8, 3), np.uint8)
+    rgb[:, :, 0] = 200
+    ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    assert ok
+    assert np.array_equal(conv.image_to_rgb(CompressedImage(format="png", data=png.tobytes())), rgb)
+    with pytest.raises(InputError, match="cannot be decoded"):
+        conv.image_to_rgb(CompressedImage(format="jpeg", data=b"\xff\xd8junk"))
+
+
+def test_camera_info_round_trip():
+    camera = PinholeCamera(640, 480, 517.0, 518.0, 321.0, 239.0, (-0.2, 0.05, 0.001, 0.0, 0.0), "eih_camera")
+    msg = conv.model_to_camera_info(camera, Header(frame_id="eih_camera_optical"))
+    assert msg.P[0] == 517.0 and msg.P[3] == 0.0 and list(msg.R) == list(np.eye(3).ravel())
+    back = conv.camera_info_to_model(msg)
+    assert (back.fx, back.fy, back.cx, back.cy, back.distortion) == (517.0, 518.0, 321.0, 239.0, camera.distortion)
+    assert back.name == "eih_camera_optical"  # the model is named after the message's frame
+
+
+def test_uncalibrated_or_invalid_camera_info():
+    with pytest.raises(InputError, match="uncalibrated"):
+        conv.camera_info_to_model(CameraInfo(width=640, height=480))
+    bad = CameraInfo(width=0, height=480, K=[517, 0, 320, 0, 517, 240, 0, 0, 1])
+    with pytest.raises(InputError, match="invalid camera_info"):
+        conv.camera_info_to_model(bad)
+
+
+def test_pose_round_trip():
+    position, quaternion = np.array([0.7, -0.9, 0.45]), np.array([0.0, 0.71, 0.0, 0.71])
+    pose = conv.arrays_to_pose(position, quaternion)
+    assert isinstance(pose, Pose)
+    p, q = conv.pose_to_arrays(pose)
+    assert np.array_equal(p, position) and np.array_equal(q, quaternion)
+    stamped = conv.arrays_to_pose_stamped(position, quaternion, "base", None)
+    assert stamped.header.frame_id == "base" and stamped.pose.position.z == 0.45
