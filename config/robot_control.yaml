@@ -19,3 +19,10 @@ max_linear_speed_mps: 0.08    # camera_twist saturation, m/s
 max_angular_speed_radps: 0.4  # camera_twist saturation, rad/s
 max_goal_lead_m: 0.03         # an integrated twist goal leads the measured gripper by at most this, m
 state_timeout_s: 0.5          # joint states older than this abort a move, s
+# Hand-eye transform of the paper's camera on top of the TCP. In simulation the URDF carries it
+# (robot_state_publisher); for the real robot set publish_hand_eye: true (harvest_baxter.launch does)
+# and measure hand_eye_pose on your mount. The default equals urdf/baxter.urdf: 5 cm from the gripper
+# axis, rotated -90 deg about z (the 2015 code's static transform).
+publish_hand_eye: false
+camera_frame: eih_camera_optical
+hand_eye_pose: [-0.05, 0.0, 0.0, 0.0, 0.0, 0.7071068, -0.7071068]

@@ -317,7 +317,10 @@ class ApplicationControlNode:
         self.thread.start()
 
     def _on_state(self, label: str, userdata) -> None:
-        msg = State(name=label, description=self.machine.description_of(label))
+        description = self.machine.description_of(label)
+        if label == "Error":
+            description = str(userdata.get("error_cause") or "unknown cause")  # the cause, for logs and scoring
+        msg = State(name=label, description=description)
         msg.header.stamp = rospy.Time.now()
         self.state_pub.publish(msg)
         rospy.loginfo("%s: state %s", rospy.get_name(), label)

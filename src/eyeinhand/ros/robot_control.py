@@ -32,7 +32,7 @@ import rospy
 import tf2_ros
 from baxter_core_msgs.msg import EndpointState, JointCommand
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -66,6 +66,9 @@ SPEC = [
     Param("max_goal_lead_m", float, "an integrated twist goal leads the measured pose by at most this, m",
           0.001, 0.5),
     Param("state_timeout_s", float, "joint/endpoint states older than this make the arm hold, s", 0.05, 5.0),
+    Param("publish_hand_eye", bool, "publish tip_frame -> camera_frame on /tf_static (real robot)"),
+    Param("camera_frame", str, "the eye-in-hand camera's optical frame"),
+    Param("hand_eye_pose", list, "camera_frame in tip_frame: [x y z qx qy qz qw], m"),
 ]
 
 
@@ -115,6 +118,8 @@ class RobotControlNode:
         rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1)
         rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1)
         rospy.Service("request_right_endpoint_state", RequestEndpointState, self._on_request_endpoint)
+        if self.cfg["publish_hand_eye"]:
+            self._publish_hand_eye()
         self.server = actionlib.SimpleActionServer("robot_control_right_arm", MoveArmAction,
                                                    execute_cb=self._execute_move, auto_start=False)
         self._set_status("idle")
@@ -124,6 +129,24 @@ class RobotControlNode:
         self.server.start()
         rospy.loginfo("%s: ready (IK %s, speed ratio %.2f, servo ratio %.2f)", rospy.get_name(),
                       rospy.resolve_name(self.ik_name), self.cfg["speed_ratio"], self.cfg["servo_speed_ratio"])
+
+    def _publish_hand_eye(self) -> None:
+        values = [float(v) for v in self.cfg["hand_eye_pose"]]
+        if len(values) != 7:
+            raise ConfigError(f"{rospy.get_name()}: hand_eye_pose needs 7 numbers [x y z qx qy qz qw]")
+        try:
+            q = poses.check_quaternion(values[3:], "hand_eye_pose orientation")
+        except InputError as err:
+            raise ConfigError(f"{rospy.get_name()}: {err}") from None
+        tf = TransformStamped()
+        tf.header.stamp = rospy.Time.now()
+        tf.header.frame_id = self.cfg["tip_frame"]
+        tf.child_frame_id = self.cfg["camera_frame"]
+        tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = values[:3]
+        (tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z,
+         tf.transform.rotation.w) = (float(v) for v in q)
+        self._static_broadcaster = tf2_ros.StaticTransformBroadcaster()
+        self._static_broadcaster.sendTransform(tf)
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_joints(self, msg: JointState) -> None:

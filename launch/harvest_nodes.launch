@@ -1,0 +1,49 @@
+<launch>
+  <!-- The framework's nodes (paper Fig. 2), shared by harvest_sim.launch and harvest_baxter.launch.
+       Every parameter comes from config/*.yaml; the args below only pick the camera source and tell
+       the application where the plant stands (operator knowledge, never the fruit's position). -->
+  <arg name="camera_source" default="sim" doc="image_acquisition_node source: sim | opencv | bag | folder" />
+  <arg name="plant_position" default="" doc="[x, y] of the stem in base, m; empty = config/application_control.yaml" />
+  <arg name="home_pose" default="" doc="gripper home [x y z qx qy qz qw] in base; empty = config" />
+  <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
+  <arg name="publish_hand_eye" default="false" doc="robot_control publishes right_gripper -> eih_camera_optical" />
+  <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
+  <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
+  <arg name="output" default="log" doc="screen or log" />
+
+  <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
+    <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
+    <param name="source" value="$(arg camera_source)" />
+    <param name="device" value="$(arg camera_device)" />
+  </node>
+
+  <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">
+    <rosparam command="load" file="$(find eyeinhand)/config/fruit_detection.yaml" />
+    <remap from="image" to="camera/image_rect_color" />
+  </node>
+
+  <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" output="$(arg output)">
+    <rosparam command="load" file="$(find eyeinhand)/config/visual_servo_control.yaml" />
+    <param name="backend" value="$(arg servo_backend)" />
+    <remap from="features" to="fruit_detection_node/features" />
+    <remap from="camera_info" to="camera/camera_info" />
+  </node>
+
+  <!-- camera_twist stays unconnected here: the application streams pose goals on /servo_set_goal.
+       Remap it to visual_servo_control_node/camera_twist to let the servo node drive the arm directly. -->
+  <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" output="$(arg output)">
+    <rosparam command="load" file="$(find eyeinhand)/config/robot_control.yaml" />
+    <param name="publish_hand_eye" value="$(arg publish_hand_eye)" />
+  </node>
+
+  <node name="application_control_node" pkg="eyeinhand" type="application_control_node" output="$(arg output)"
+        required="false">
+    <rosparam command="load" file="$(find eyeinhand)/config/application_control.yaml" />
+    <param name="auto_start" value="$(arg auto_start)" />
+    <rosparam param="plant_position_m" subst_value="true" if="$(eval arg('plant_position') != '')">$(arg plant_position)</rosparam>
+    <rosparam param="home_pose" subst_value="true" if="$(eval arg('home_pose') != '')">$(arg home_pose)</rosparam>
+    <remap from="features" to="fruit_detection_node/features" />
+    <remap from="camera_info" to="camera/camera_info" />
+    <remap from="request_servo_velocity_vector" to="visual_servo_control_node/request_servo_velocity_vector" />
+  </node>
+</launch>

@@ -1,0 +1,222 @@
+"""``eyeinhand harvest``: one simulated harvest cycle on a scene, scored from ground truth.
+
+It starts its own ROS master on a free port (so several runs can go side by side), launches
+``harvest_sim.launch`` for the scene, waits for Ready, sends ``start`` on /state_machine_start,
+waits for the machine to come back to Ready, scores the cycle from ``/sim/ground_truth``
+(:mod:`eyeinhand.eval.scoring`) and shuts everything down. With ``--record`` the topics the
+scorer needs (and a few more) go to a bag that :func:`eyeinhand.eval.bagscore.score_bag` scores
+offline to the same numbers.
+
+The control nodes only learn where the plant stands (``plant.position``) and the scene's home pose
+(``robot_home``), what an operator places and tells the robot; the fruit's position stays in the
+simulator and the scorer.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from eyeinhand import config
+from eyeinhand.errors import EyeInHandError, InputError
+
+RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth", "/camera/camera_info",
+                 "/robot/limb/right/endpoint_state", "/fruit_detection_node/features", "/servo_set_goal",
+                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scene", default=str(config.CONFIG_DIR / "scenes" / "default.yaml"),
+                        help="scene YAML (default: config/scenes/default.yaml)")
+    parser.add_argument("--seed", type=int, default=None, help="override the scene's random seed")
+    parser.add_argument("--record", metavar="FILE.bag", default=None, help="record the run to a bag")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--timeout", type=float, default=420.0, help="wall-clock limit of the cycle, s")
+    parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
+    parser.add_argument("--keep-logs", action="store_true", help="keep the ROS log directory and print its path")
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def scene_launch_args(scene_path: Path, seed: int | None, workdir: Path) -> tuple[list[str], dict]:
+    """Validate the scene; returns roslaunch args and the scene summary."""
+    from eyeinhand.sim.scene import Scene
+
+    scene = Scene.load(scene_path)  # ConfigError names the bad field
+    data = config.load_yaml(scene_path)
+    if seed is not None:
+        if seed < 0:
+            raise InputError(f"--seed must be >= 0, got {seed}")
+        data["seed"] = seed
+        scene_path = workdir / f"{scene_path.stem}_seed{seed}.yaml"
+        scene_path.write_text(yaml.safe_dump(data))
+        scene = Scene.load(scene_path)
+    args = [f"scene:={scene_path.resolve()}",
+            f"plant_position:=[{scene.plant.position[0]:.6f}, {scene.plant.position[1]:.6f}]"]
+    if scene.robot_home is not None:
+        args.append("home_pose:=[" + ", ".join(f"{v:.7f}" for v in scene.robot_home) + "]")
+    return args, {"scene": scene.name, "seed": scene.seed}
+
+
+class Run:
+    """The processes of one run: roslaunch (with its master) and an optional recorder."""
+
+    def __init__(self, port: int, workdir: Path):
+        self.port = port
+        self.workdir = workdir
+        self.env = dict(os.environ)
+        self.env.update(ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1",
+                        ROS_LOG_DIR=str(workdir / "log"), ROS_HOME=str(workdir))
+        self.env.pop("ROS_IP", None)
+        self.procs: list[tuple[str, subprocess.Popen]] = []
+
+    def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        log = open(self.workdir / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+        self.procs.append((name, proc))
+        return proc
+
+    def tail(self, name: str, lines: int = 15) -> str:
+        path = self.workdir / f"{name}.log"
+        if not path.exists():
+            return ""
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+    def stop_all(self) -> None:
+        for name, proc in reversed(self.procs):
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    continue
+                try:
+                    proc.wait(timeout=20.0 if name == "roslaunch" else 10.0)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    proc.wait(timeout=5.0)
+
+
+def wait_master(run: Run, proc: subprocess.Popen, timeout_s: float) -> None:
+    import rosgraph
+
+    master = rosgraph.Master("/eyeinhand_harvest", master_uri=run.env["ROS_MASTER_URI"])
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise EyeInHandError(f"roslaunch exited with {proc.returncode}:\n{run.tail('roslaunch')}")
+        try:
+            if master.hasParam("/use_sim_time"):
+                return
+        except OSError:
+            pass
+        time.sleep(0.2)
+    raise EyeInHandError(f"no ROS master with /use_sim_time on port {run.port} after {timeout_s:.0f} s")
+
+
+def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout_s: float) -> bool:
+    import rosgraph
+
+    master = rosgraph.Master("/eyeinhand_harvest", master_uri=run.env["ROS_MASTER_URI"])
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        _, subscribers, _ = master.getSystemState()
+        subs = {topic: nodes for topic, nodes in subscribers}
+        if all(any(n.startswith(node_prefix) for n in subs.get(t, [])) for t in topics):
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
+              keep_logs: bool = False) -> dict:
+    """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
+    scene_path = Path(scene)
+    if not scene_path.is_file():
+        raise InputError(f"no scene file {scene_path}")
+    workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
+    launch_args, summary = scene_launch_args(scene_path, seed, workdir)
+    port = free_port()
+    run = Run(port, workdir)
+    t0 = time.monotonic()
+    result: dict = {}
+    try:
+        cmd = ["roslaunch", "-p", str(port), "eyeinhand", "harvest_sim.launch",
+               *launch_args, f"rviz:={'true' if rviz else 'false'}"]
+        launch = run.start("roslaunch", cmd)
+        wait_master(run, launch, 60.0)
+        os.environ.update({k: run.env[k] for k in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_HOME")})
+        import rospy
+
+        from eyeinhand.ros.harvest_monitor import CycleMonitor
+
+        rospy.init_node("eyeinhand_harvest", anonymous=True, disable_signals=True)
+        monitor = CycleMonitor()
+        if record:
+            record_path = Path(record).resolve()
+            record_path.parent.mkdir(parents=True, exist_ok=True)
+            run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder",
+                                 *RECORD_TOPICS])
+            if not wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0):
+                raise EyeInHandError("rosbag record did not subscribe within 30 s")
+        score, problem = monitor.run_cycle(ready_timeout_wall_s=180.0, cycle_timeout_wall_s=timeout_s)
+        if problem is not None:
+            score["success"] = False
+            score["failure"] = problem if not score.get("failure") else f"{problem}; {score['failure']}"
+            if launch.poll() is not None:
+                score["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
+        result = score
+        rospy.signal_shutdown("cycle done")
+    finally:
+        run.stop_all()
+    result.update(summary)
+    result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
+    if record:
+        result["bag"] = str(Path(record).resolve())
+    if keep_logs:
+        result["logs"] = str(workdir)
+    else:
+        import shutil
+
+        shutil.rmtree(workdir, ignore_errors=True)
+    return result
+
+
+def summary_lines(result: dict) -> list[str]:
+    def fmt(value, unit):
+        return "n/a" if value is None else f"{value} {unit}"
+
+    lines = [f"scene {result.get('scene')} (seed {result.get('seed')}): "
+             f"{'SUCCESS' if result['success'] else 'FAILURE'}",
+             f"  reached the fruit:   {result['reached']}",
+             f"  centring error:      {fmt(result['pixel_error_px'], 'px')}, "
+             f"{fmt(result['lateral_error_mm'], 'mm')} (fruit centre to the optical axis)",
+             f"  stop distance:       {fmt(result['stop_distance_mm'], 'mm')} (camera to fruit surface)",
+             f"  stem contact:        {result.get('stem_contact')}",
+             f"  cycle time:          {fmt(result['cycle_time_s'], 's')} sim, {fmt(result['wall_time_s'], 's')} wall",
+             "  time per state (sim s):"]
+    lines += [f"    {name:<12} {seconds:7.2f}" for name, seconds in result["states"]]
+    if result.get("failure"):
+        lines.append(f"  failure: {result['failure']}")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print("\n".join(summary_lines(result)))
+    return 0 if result["success"] else 1

@@ -1,0 +1,37 @@
+"""Message -> scoring records, duck-typed so that rospy messages and rosbags-deserialised ones both work."""
+from __future__ import annotations
+
+import numpy as np
+
+from eyeinhand.arm import poses
+from eyeinhand.eval.scoring import StateEvent, TruthSample
+
+STATE_TOPIC = "/application_control_node/current_state"
+TRUTH_TOPIC = "/sim/ground_truth"
+CAMERA_INFO_TOPIC = "/camera/camera_info"
+
+
+def stamp_s(header) -> float:
+    stamp = header.stamp
+    secs = getattr(stamp, "secs", getattr(stamp, "sec", 0))
+    nsecs = getattr(stamp, "nsecs", getattr(stamp, "nanosec", 0))
+    return float(secs) + 1e-9 * float(nsecs)
+
+
+def state_event(msg) -> StateEvent:
+    """eyeinhand/State -> StateEvent."""
+    return StateEvent(stamp_s(msg.header), str(msg.name), str(msg.description))
+
+
+def truth_sample(msg) -> TruthSample:
+    """eyeinhand/SimGroundTruth -> TruthSample."""
+    c, p, q = msg.fruit_centre, msg.camera_pose.position, msg.camera_pose.orientation
+    pose = poses.matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
+    return TruthSample(stamp_s(msg.header), np.array([c.x, c.y, c.z]), float(msg.fruit_radius), pose,
+                       bool(msg.stem_contact), float(msg.visible_fraction))
+
+
+def focal_lengths(msg) -> tuple[float, float]:
+    """sensor_msgs/CameraInfo -> (fx, fy)."""
+    k = list(msg.K if hasattr(msg, "K") else msg.k)
+    return float(k[0]), float(k[4])
