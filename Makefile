@@ -33,4 +33,4 @@ integration:
 	$(EIH) exec bash tools/rostests.sh
 
 clean:
-	rm -rf .ws
+	rm -rf build

@@ -4,7 +4,8 @@
 #   1. Debian packages from tools/apt-packages.txt (apt-get update first, only when one is missing)
 #   2. .venv from /usr/bin/python3 --system-site-packages, pip-installed from requirements.txt
 #      (only when requirements.txt changed since the last install)
-#   3. the catkin workspace .ws/ (eyeinhand + baxter_core_msgs), built with the venv's interpreter
+#   3. the catkin workspace build/ (eyeinhand + baxter_core_msgs), built with the venv's interpreter.
+#      It is called build/ because rosrun skips <package>/build/ when it looks for executables.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -38,12 +39,13 @@ if [[ "$(cat .venv/.requirements.sha256 2>/dev/null || true)" != "$req_sum" ]]; 
 fi
 
 # --- 3. catkin workspace -------------------------------------------------------------------------
-mkdir -p .ws/src
-ln -sfn "$root" .ws/src/eyeinhand
-ln -sfn "$root/interfaces/baxter_core_msgs" .ws/src/baxter_core_msgs
-say "building the catkin workspace in .ws/"
-log=.ws/build.log
-if ! PATH="$root/.venv/bin:$PATH" catkin_make -C .ws \
+ws=build
+mkdir -p $ws/src
+ln -sfn "$root" $ws/src/eyeinhand
+ln -sfn "$root/interfaces/baxter_core_msgs" $ws/src/baxter_core_msgs
+say "building the catkin workspace in $ws/"
+log=$ws/build.log
+if ! PATH="$root/.venv/bin:$PATH" catkin_make -C $ws \
       -DPYTHON_EXECUTABLE="$root/.venv/bin/python" -DCATKIN_ENABLE_TESTING=ON \
       -DCMAKE_BUILD_TYPE=Release > "$log" 2>&1; then
   tail -n 40 "$log" >&2

@@ -52,7 +52,7 @@ def test_exec_of_a_missing_program_is_one_line(tmp_path):
 
 
 def test_before_setup_it_says_to_run_make_setup(tmp_path):
-    # a checkout without .venv and .ws: copy just the script
+    # a checkout without .venv and build/: copy just the script
     (tmp_path / "scripts").mkdir()
     shutil.copy(ROOT / "scripts" / "eyeinhand", tmp_path / "scripts" / "eyeinhand")
     env = {k: v for k, v in os.environ.items() if k != "EYEINHAND_ENV"}
