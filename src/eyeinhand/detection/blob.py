@@ -36,7 +36,7 @@ class BlobFeatures:
     num_regions: int = 0
     image_width: int = 0
     image_height: int = 0
-    time_ms: float = 0.0
+    time_ms: float = field(default=0.0, compare=False)
     detector: str = ""
     mask: np.ndarray | None = field(default=None, repr=False, compare=False)
     segmentation: np.ndarray | None = field(default=None, repr=False, compare=False)
