@@ -65,8 +65,10 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/features_fixture
     test/integration/test_interfaces
     test/integration/test_servo
+    test/integration/test_robot_control
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
   add_rostest(test/integration/servo.test)
+  add_rostest(test/integration/robot_control.test)
 endif()
