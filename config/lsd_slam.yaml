@@ -1,0 +1,27 @@
+# lsd_slam node and `eyeinhand slam-eval`: semi-dense direct SLAM (our Python LSD-SLAM).
+# LSD-SLAM's own parameter names are kept; defaults are the values Barth et al. (2016) ran.
+
+# --- SLAM core (eyeinhand.slam.system.SLAM_SPEC) ---
+mode: monocular              # monocular (relative scale) | kinematic (poses from tf, metric depth)
+width: 160                   # working resolution, px: 640x480 input is box-averaged to 160x120 so that
+height: 120                  #   pose >= 10 Hz and keyframes >= 5 Hz on 2 shared cores (see bench/bench_slam.py)
+minUseGrad: 9.0              # grey levels; pixels with a 3x3-max gradient below this get no depth
+cameraPixelNoise: 5.0        # sigma_I, grey levels (variance = cameraPixelNoise^2)
+KFUsageWeight: 19.0          # keyframe selection weight of lost point usage
+KFDistWeight: 19.0           # keyframe selection weight of distance / mean depth
+useSubpixelStereo: true
+depthSmoothingFactor: 1.0    # regularisation distance-weight factor
+trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
+trackingMaxLevel: 4          # coarsest pyramid level tracked
+kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
+kinematic_refine_max_m: 0.005  # largest accepted refinement of the camera position, m
+kinematic_initial_depth_m: 0.4 # depth unit of the first kinematic keyframe, m (rescaled at each keyframe)
+lost_reinit_frames: 10       # consecutive lost frames before the map is re-initialised from the current frame
+seed: 0                      # random-initialisation seed
+
+# --- node only (eyeinhand.ros.lsd_slam) ---
+world_frame: base            # frame of /lsd_slam/pose in kinematic mode (monocular: the first keyframe's frame)
+camera_frame: eih_camera_optical
+tf_timeout_s: 0.05           # wait for the camera pose at the image stamp, s
+keyframe_rate_hz: 10.0       # at most this many /lsd_slam/keyframes messages per second (current keyframe updates)
+process_rate_hz: 20.0        # processing loop rate; the latest image is processed, older ones are dropped

@@ -1,0 +1,14 @@
+# slam_bridge node: LSD-SLAM keyframes -> one PointCloud2 in the robot's base frame, plus the fruit's depth.
+
+# LSD-SLAM viewer point filter (KeyFrameDisplay)
+scaledDepthVarTH: 0.001      # reject points with idepth_var * depth^4 above this (relative)
+absDepthVarTH: 0.1           # reject points with idepth_var * depth^4 * scale^2 above this (absolute)
+minNearSupport: 7            # of the 8 neighbours, at least this many with consistent inverse depth
+sparsifyFactor: 1            # keep one point in this many
+
+cloud_frame: base            # frame of /slam_pointcloud
+slam_frame: base             # frame the keyframe camToWorld poses are expressed in (kinematic: base)
+max_points: 300000           # cap of the merged cloud (oldest keyframes are dropped first)
+publish_rate_hz: 2.0         # cloud publishing rate
+fruit_depth_min_points: 5    # kinematic-mode depth points inside the fruit mask needed for fruit_depth
+metric: true                 # keyframes are metric (kinematic mode); fruit_depth needs it

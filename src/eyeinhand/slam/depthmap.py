@@ -1,0 +1,448 @@
+"""A keyframe's semi-dense inverse depth map with per-pixel variance (LSD-SLAM's DepthMap).
+
+Inverse depths are in the keyframe's own units: monocular and kinematic maps are both rescaled to
+mean inverse depth 1 when a keyframe is made, and the keyframe's Sim(3) scale carries the unit
+(metric in kinematic mode). Everything is vectorised over pixels.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from eyeinhand.slam.frame import Frame, interpolate_fast
+
+# LSD-SLAM's constants (settings.h), in units of a mean-1 inverse depth map.
+MAX_VAR = 0.25                  # 0.5^2
+VAR_RANDOM_INIT_INITIAL = 0.125
+VALIDITY_COUNTER_INC = 5
+VALIDITY_COUNTER_DEC = 5
+VALIDITY_COUNTER_INITIAL_OBSERVE = 5
+VALIDITY_COUNTER_MAX = 5.0
+VALIDITY_COUNTER_MAX_VARIABLE = 250.0
+VAL_SUM_MIN_FOR_CREATE = 30
+VAL_SUM_MIN_FOR_KEEP = 24
+VAL_SUM_MIN_FOR_UNBLACKLIST = 100
+MIN_BLACKLIST = -1
+SUCC_VAR_INC_FAC = 1.01
+FAIL_VAR_INC_FAC = 1.1
+MAX_ERROR_STEREO = 1300.0
+MIN_DISTANCE_ERROR_STEREO = 1.5
+MAX_EPL_LENGTH_CROP = 30
+MIN_EPL_LENGTH_CROP = 3
+MIN_EPL_LENGTH_SQUARED = 1.0
+MIN_EPL_GRAD_SQUARED = 4.0
+MIN_EPL_ANGLE_SQUARED = 0.3 * 0.3
+MAX_IDEPTH = 20.0               # 1 / MIN_DEPTH (0.05)
+REG_DIST_VAR = 0.075 * 0.075
+STEREO_EPL_VAR_FAC = 2.0
+MAX_DIFF_CONSTANT = 40.0
+MAX_DIFF_GRAD_MULT = 0.5
+
+
+@dataclass
+class StereoResult:
+    """Per-candidate line-stereo output: success mask, inverse depth, variance, error code (0 = ok)."""
+
+    ok: np.ndarray
+    idepth: np.ndarray
+    var: np.ndarray
+    code: np.ndarray  # 0 ok, -1 out of image/geometry, -2 ambiguous, -3 error too large
+
+
+class DepthMap:
+    """Inverse depth, variance, validity and blacklist per pixel of one keyframe."""
+
+    def __init__(self, keyframe: Frame, min_use_grad: float, pixel_noise: float, border_px: int = 4,
+                 subpixel: bool = True, smoothing: float = 1.0):
+        self.keyframe = keyframe
+        h, w = keyframe.images[0].shape
+        self.shape = (h, w)
+        self.min_use_grad = float(min_use_grad)
+        self.var_i = float(pixel_noise) ** 2
+        self.border = int(border_px)
+        self.subpixel = subpixel
+        self.reg_dist_var = REG_DIST_VAR * smoothing
+        self.valid = np.zeros((h, w), bool)
+        self.idepth = np.zeros((h, w), np.float64)
+        self.var = np.zeros((h, w), np.float64)
+        self.validity = np.zeros((h, w), np.float64)
+        self.blacklist = np.zeros((h, w), np.int32)
+        self.idepth_s = np.zeros((h, w), np.float64)
+        self.var_s = np.zeros((h, w), np.float64)
+        self.valid_s = np.zeros((h, w), bool)
+        mg = keyframe.max_grad
+        self.max_validity = VALIDITY_COUNTER_MAX + VALIDITY_COUNTER_MAX_VARIABLE * mg / 255.0
+        inner = np.zeros((h, w), bool)
+        b = self.border
+        inner[b:h - b, b:w - b] = True
+        self.usable = (mg >= self.min_use_grad) & inner
+        self.version = 0
+
+    # --- initialisation ------------------------------------------------------------------------
+    def initialize_random(self, rng: np.random.Generator) -> None:
+        """LSD's random start: usable pixels get inverse depth U(0.5, 1.5), variance 0.125, validity 20."""
+        m = self.usable
+        self.valid = m.copy()
+        self.idepth = np.where(m, rng.uniform(0.5, 1.5, self.shape), 0.0)
+        self.var = np.where(m, VAR_RANDOM_INIT_INITIAL, 0.0)
+        self.validity = np.where(m, 20.0, 0.0)
+        self.regularize(remove_occlusions=False, validity_th=VAL_SUM_MIN_FOR_KEEP)
+
+    def initialize_from(self, idepth: np.ndarray, var: np.ndarray, valid: np.ndarray) -> None:
+        """Start from a given inverse depth map (e.g. for tests)."""
+        self.valid = valid & self.usable
+        self.idepth = np.where(self.valid, idepth, 0.0)
+        self.var = np.where(self.valid, var, 0.0)
+        self.validity = np.where(self.valid, 20.0, 0.0)
+        self.regularize(remove_occlusions=False, validity_th=0)
+
+    # --- line stereo -----------------------------------------------------------------------------
+    def line_stereo(self, frame: Frame, pose_fk: np.ndarray, ys: np.ndarray, xs: np.ndarray,
+                    min_idepth: np.ndarray, prior_idepth: np.ndarray, max_idepth: np.ndarray,
+                    track_residual: float = 0.0) -> StereoResult:
+        """Search the epipolar line in ``frame`` for keyframe pixels (xs, ys).
+
+        ``pose_fk`` maps keyframe coordinates to frame coordinates (keyframe units). Returns inverse
+        depths in keyframe units with LSD-SLAM's observation variance.
+        """
+        n = len(xs)
+        cam = self.keyframe.camera
+        fx, fy, cx, cy = cam.fx, cam.fy, cam.cx, cam.cy
+        h, w = self.shape
+        kimg = self.keyframe.images[0]
+        fimg = frame.images[0]
+        gxk, gyk = self.keyframe.grads[0]
+        code = np.zeros(n, np.int8)
+        r, t = pose_fk[:3, :3], pose_fk[:3, 3]
+        tc = -r.T @ t  # frame camera centre in keyframe coordinates
+        xf, yf = xs.astype(np.float64), ys.astype(np.float64)
+        # epipolar direction in the keyframe and the gradient tests
+        epx = -fx * tc[0] + tc[2] * (xf - cx)
+        epy = -fy * tc[1] + tc[2] * (yf - cy)
+        ep2 = epx * epx + epy * epy
+        gx = 2.0 * gxk[ys, xs].astype(np.float64)  # full central differences
+        gy = 2.0 * gyk[ys, xs].astype(np.float64)
+        g2 = gx * gx + gy * gy
+        gdot = gx * epx + gy * epy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            epl_grad2 = gdot * gdot / ep2
+            angle2 = epl_grad2 / g2
+        geo_ok = (ep2 >= MIN_EPL_LENGTH_SQUARED) & (epl_grad2 >= MIN_EPL_GRAD_SQUARED) & (angle2 >= MIN_EPL_ANGLE_SQUARED)
+        code[~geo_ok] = -1
+        norm = np.sqrt(np.maximum(ep2, 1e-12))
+        epxn, epyn = epx / norm, epy / norm
+        q = np.stack([(xf - cx) / fx, (yf - cy) / fy, np.ones(n)], axis=1)
+        rq = q @ r.T
+        # rescale factor at the prior depth
+        p_prior_z = rq[:, 2] + t[2] * prior_idepth
+        rho = p_prior_z / prior_idepth
+        code[(code == 0) & ~((rho > 0.7) & (rho < 1.4))] = -1
+        # end points of the search segment
+        zf = rq[:, 2] + t[2] * min_idepth
+        zc = rq[:, 2] + t[2] * max_idepth
+        code[(code == 0) & ((zf <= 1e-6) | (zc <= 1e-6))] = -1
+        zf = np.where(zf > 1e-6, zf, 1.0)
+        zc = np.where(zc > 1e-6, zc, 1.0)
+        far_u = fx * (rq[:, 0] + t[0] * min_idepth) / zf + cx
+        far_v = fy * (rq[:, 1] + t[1] * min_idepth) / zf + cy
+        close_u = fx * (rq[:, 0] + t[0] * max_idepth) / zc + cx
+        close_v = fy * (rq[:, 1] + t[1] * max_idepth) / zc + cy
+        lx, ly = close_u - far_u, close_v - far_v
+        length = np.sqrt(lx * lx + ly * ly)
+        short = length < 1e-6
+        incx = np.where(short, epxn, lx / np.maximum(length, 1e-6))
+        incy = np.where(short, epyn, ly / np.maximum(length, 1e-6))
+        # crop: at most 30 px from the far end, at least 3 px (extended both ways)
+        length = np.minimum(length, MAX_EPL_LENGTH_CROP)
+        ext = np.maximum(MIN_EPL_LENGTH_CROP - length, 0.0) * 0.5
+        far_u -= incx * ext
+        far_v -= incy * ext
+        length = np.maximum(length, MIN_EPL_LENGTH_CROP)
+        # keyframe descriptor: 5 samples along the epipolar direction, spacing rho
+        rho_c = np.clip(rho, 0.7, 1.4)
+        k5 = np.arange(-2, 3, dtype=np.float64)
+        su = xf[:, None] + epxn[:, None] * rho_c[:, None] * k5
+        sv = yf[:, None] + epyn[:, None] * rho_c[:, None] * k5
+        desc = interpolate_fast(kimg, su, sv).astype(np.float64)
+        # search, bucketed by segment length so short (converged) segments cost few samples
+        best_pos = np.zeros(n)
+        best_err = np.full(n, np.inf)
+        second_err = np.full(n, np.inf)
+        did_sub = np.zeros(n, bool)
+        todo = code == 0
+        n_steps = np.floor(length + 1e-6).astype(int) + 1
+        lo_steps = 0
+        for steps in (4, 8, 16, MAX_EPL_LENGTH_CROP + 1):
+            sel = np.nonzero(todo & (n_steps > lo_steps) & (n_steps <= steps))[0]
+            lo_steps = steps
+            if len(sel):
+                out = self._search(fimg, far_u[sel], far_v[sel], incx[sel], incy[sel], length[sel], desc[sel], steps)
+                best_pos[sel], best_err[sel], second_err[sel], did_sub[sel] = out
+        code[(code == 0) & ~np.isfinite(best_err)] = -1
+        code[(code == 0) & (best_err > 4.0 * MAX_ERROR_STEREO)] = -3
+        code[(code == 0) & (MIN_DISTANCE_ERROR_STEREO * best_err > second_err)] = -2
+        grad_along = np.sum(np.diff(desc, axis=1) ** 2, 1) / (rho_c * rho_c)
+        code[(code == 0) & (best_err > MAX_ERROR_STEREO + np.sqrt(grad_along) * 20.0)] = -3
+        # inverse depth from the match
+        mu = far_u + incx * best_pos
+        mv = far_v + incy * best_pos
+        x_dom = np.abs(incx) >= np.abs(incy)
+        xr = (mu - cx) / fx
+        yr = (mv - cy) / fy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            den_x = xr * t[2] - t[0]
+            den_y = yr * t[2] - t[1]
+            d_x = (rq[:, 0] - xr * rq[:, 2]) / den_x
+            d_y = (rq[:, 1] - yr * rq[:, 2]) / den_y
+            a_x = incx / fx * (rq[:, 0] * t[2] - rq[:, 2] * t[0]) / (den_x * den_x)
+            a_y = incy / fy * (rq[:, 1] * t[2] - rq[:, 2] * t[1]) / (den_y * den_y)
+        idepth = np.where(x_dom, d_x, d_y)
+        alpha = np.where(x_dom, a_x, a_y)
+        track_fac = 0.25 * (1.0 + track_residual)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            geo = track_fac * track_fac / angle2  # |g|^2 / (g . e)^2 with e the unit epipolar direction
+            photo = 4.0 * self.var_i / (grad_along + 1e-6)
+        var = alpha * alpha * (np.where(did_sub, 0.05, 0.5) * rho_c * rho_c + geo + photo)
+        bad = ~np.isfinite(idepth) | ~np.isfinite(var) | (idepth < -1e-3 * MAX_IDEPTH)
+        code[(code == 0) & bad] = -1
+        ok = code == 0
+        return StereoResult(ok, np.where(ok, idepth, 0.0), np.where(ok, var, 0.0), code)
+
+    def _search(self, fimg, far_u, far_v, incx, incy, length, desc, steps):
+        """SSD of the 5-sample descriptor at 1 px steps along each segment; best, second best, sub-pixel."""
+        h, w = self.shape
+        n = len(far_u)
+        desc = desc.astype(np.float32)
+        kk = np.arange(-2, steps + 2, dtype=np.float32)
+        pu = far_u[:, None].astype(np.float32) + incx[:, None].astype(np.float32) * kk
+        pv = far_v[:, None].astype(np.float32) + incy[:, None].astype(np.float32) * kk
+        b = 2.0
+        inside = (pu >= b) & (pv >= b) & (pu <= w - 1 - b) & (pv <= h - 1 - b)
+        samples = interpolate_fast(fimg, pu, pv)
+        ssd = np.zeros((n, steps), np.float32)
+        win_inside = np.ones((n, steps), bool)
+        for j in range(5):
+            diff = samples[:, j:j + steps] - desc[:, j:j + 1]
+            ssd += diff * diff
+            win_inside &= inside[:, j:j + steps]
+        centres = np.arange(steps)
+        allowed = win_inside & (centres[None, :] <= length[:, None] + 1e-6)
+        ssd_m = np.where(allowed, ssd, np.inf)
+        best = np.argmin(ssd_m, axis=1)
+        rows = np.arange(n)
+        best_err = ssd_m[rows, best].astype(np.float64)
+        near = np.abs(centres[None, :] - best[:, None]) <= 1
+        second_err = np.where(near, np.inf, ssd_m).min(axis=1).astype(np.float64)
+        best_pos = best.astype(np.float64)
+        did_sub = np.zeros(n, bool)
+        if self.subpixel and n:
+            # the SSD is exactly quadratic between two neighbouring samples (linear interpolation)
+            def window(offset):
+                idx = np.clip(best + offset, 0, steps - 1)
+                return samples[rows[:, None], idx[:, None] + np.arange(5)[None, :]].astype(np.float64)
+            w_prev, w_this, w_next = window(-1), window(0), window(1)
+            d64 = desc.astype(np.float64)
+            r_this, r_prev = w_this - d64, w_prev - d64
+            b_pre, b_post = w_this - w_prev, w_next - w_this
+            g_pre_pre = np.sum(r_prev * b_pre, 1)    # dE/ds at best-1, towards best (x 1/2)
+            g_pre_this = np.sum(r_this * b_pre, 1)   # dE/ds at best, from the left
+            g_post_this = np.sum(r_this * b_post, 1)
+            g_post_post = np.sum((w_next - d64) * b_post, 1)
+            has_prev = best >= 1
+            nxt = np.clip(best + 1, 0, steps - 1)
+            has_next = (best + 1 < steps) & allowed[rows, nxt]
+            left = has_prev & (g_pre_pre < 0) & (g_pre_this > 0)
+            right = has_next & (g_post_this < 0) & (g_post_post > 0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s_left = g_pre_pre / (g_pre_pre - g_pre_this)
+                s_right = g_post_this / (g_post_this - g_post_post)
+            e_left = np.where(left, np.sum((r_prev + s_left[:, None] * b_pre) ** 2, 1), np.inf)
+            e_right = np.where(right, np.sum((r_this + s_right[:, None] * b_post) ** 2, 1), np.inf)
+            use_left = left & (e_left <= e_right) & (e_left < best_err)
+            use_right = right & ~use_left & (e_right < best_err)
+            best_pos = np.where(use_left, best - 1 + s_left, np.where(use_right, best + s_right, best_pos))
+            best_err = np.where(use_left, e_left, np.where(use_right, e_right, best_err))
+            did_sub = use_left | use_right
+        return best_pos, best_err, second_err, did_sub
+
+    # --- one mapping update from a tracked frame ---------------------------------------------------
+    def update(self, frame: Frame, pose_fk: np.ndarray, track_residual: float = 0.0) -> dict:
+        """Observe depth along epipolar lines in ``frame``, fuse, fill holes and regularise."""
+        cand = self.usable & ((self.valid) | (self.blacklist >= MIN_BLACKLIST))
+        ys, xs = np.nonzero(cand)
+        is_valid = self.valid[ys, xs]
+        d_s = self.idepth_s[ys, xs]
+        sv = np.sqrt(np.maximum(self.var_s[ys, xs], 0.0))
+        use_s = is_valid & self.valid_s[ys, xs]
+        prior = np.where(use_s, d_s, np.where(is_valid, self.idepth[ys, xs], 1.0))
+        sv = np.where(use_s, sv, np.sqrt(np.maximum(self.var[ys, xs], 0.0)))
+        lo = np.where(is_valid, np.maximum(prior - STEREO_EPL_VAR_FAC * sv, 0.0), 0.0)
+        hi = np.where(is_valid, np.minimum(prior + STEREO_EPL_VAR_FAC * sv, MAX_IDEPTH), MAX_IDEPTH)
+        prior = np.clip(prior, 1e-3, MAX_IDEPTH)
+        res = self.line_stereo(frame, pose_fk, ys, xs, lo, prior, hi, track_residual)
+        stats = {"candidates": len(xs), "stereo_ok": int(res.ok.sum())}
+        # new hypotheses for invalid pixels
+        new = ~is_valid & res.ok & (res.var <= MAX_VAR) & (res.idepth > 0)
+        ny, nx = ys[new], xs[new]
+        self.valid[ny, nx] = True
+        self.idepth[ny, nx] = res.idepth[new]
+        self.var[ny, nx] = res.var[new]
+        self.validity[ny, nx] = VALIDITY_COUNTER_INITIAL_OBSERVE
+        fail_create = ~is_valid & ((res.code == -2) | (res.code == -3))
+        self.blacklist[ys[fail_create], xs[fail_create]] -= 1
+        # ambiguous matches of existing hypotheses lose validity and gain variance
+        amb = is_valid & (res.code == -2)
+        ay, ax = ys[amb], xs[amb]
+        self.validity[ay, ax] = np.maximum(self.validity[ay, ax] - VALIDITY_COUNTER_DEC, 0.0)
+        self.var[ay, ax] *= FAIL_VAR_INC_FAC
+        gone = self.var[ay, ax] > MAX_VAR
+        self.valid[ay[gone], ax[gone]] = False
+        self.blacklist[ay[gone], ax[gone]] -= 1
+        # EKF fusion, or a variance increase if inconsistent
+        obs = is_valid & res.ok
+        oy, ox = ys[obs], xs[obs]
+        d_obs, v_obs = res.idepth[obs], res.var[obs]
+        sm = self.valid_s[oy, ox]
+        diff = d_obs - np.where(sm, self.idepth_s[oy, ox], self.idepth[oy, ox])
+        incons = diff * diff > v_obs + np.where(sm, self.var_s[oy, ox], self.var[oy, ox])
+        iy, ix = oy[incons], ox[incons]
+        self.var[iy, ix] *= FAIL_VAR_INC_FAC
+        self.valid[iy[self.var[iy, ix] > MAX_VAR], ix[self.var[iy, ix] > MAX_VAR]] = False
+        cons = ~incons
+        cy_, cx_ = oy[cons], ox[cons]
+        vp = self.var[cy_, cx_] * SUCC_VAR_INC_FAC
+        wgt = v_obs[cons] / (v_obs[cons] + vp)
+        self.idepth[cy_, cx_] = np.maximum((1.0 - wgt) * d_obs[cons] + wgt * self.idepth[cy_, cx_], 1e-6)
+        self.var[cy_, cx_] = np.minimum(self.var[cy_, cx_], wgt * vp)
+        self.validity[cy_, cx_] = np.minimum(self.validity[cy_, cx_] + VALIDITY_COUNTER_INC,
+                                             self.max_validity[cy_, cx_])
+        stats.update(created=int(new.sum()), fused=int(cons.sum()), inconsistent=int(incons.sum()))
+        self.fill_holes()
+        self.regularize(remove_occlusions=False, validity_th=VAL_SUM_MIN_FOR_KEEP)
+        self.version += 1
+        return stats
+
+    # --- regularisation and hole filling -------------------------------------------------------------
+    def fill_holes(self) -> None:
+        """Invalid usable pixels with enough valid neighbours get their inverse-variance mean."""
+        v = self.valid
+        val = np.where(v, self.validity, 0.0).astype(np.float32)
+        val_sum = cv2.boxFilter(val, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        iv = np.where(v, 1.0 / np.maximum(self.var, 1e-12), 0.0).astype(np.float32)
+        div = cv2.boxFilter((iv * np.where(v, self.idepth, 0.0)).astype(np.float32), -1, (5, 5), normalize=False,
+                            borderType=cv2.BORDER_CONSTANT)
+        ivs = cv2.boxFilter(iv, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        th = np.where(self.blacklist < MIN_BLACKLIST, VAL_SUM_MIN_FOR_UNBLACKLIST, VAL_SUM_MIN_FOR_CREATE)
+        fill = ~v & self.usable & (val_sum > th) & (ivs > 0)
+        self.idepth[fill] = div[fill] / ivs[fill]
+        self.var[fill] = VAR_RANDOM_INIT_INITIAL
+        self.validity[fill] = 0.0
+        self.valid[fill] = True
+
+    def regularize(self, remove_occlusions: bool, validity_th: float) -> None:
+        """Radius-2 smoothing over consistent neighbours; drop pixels without enough consistent support.
+
+        Writes the smoothed map used for tracking (``idepth_s``, ``var_s``, ``valid_s``). With
+        ``remove_occlusions`` (on keyframe creation) unsupported pixels are also invalidated in the map.
+        """
+        rad = 2
+        h, w = self.shape
+        v = self.valid
+        ys, xs = np.nonzero(v)
+        wp = w + 2 * rad
+        flat = (ys + rad) * wp + (xs + rad)
+        pd = np.zeros((h + 2 * rad) * wp, np.float32)
+        pv = np.full((h + 2 * rad) * wp, np.inf, np.float32)
+        pval = np.zeros((h + 2 * rad) * wp, np.float32)
+        pd[flat] = self.idepth[ys, xs]
+        pv[flat] = self.var[ys, xs]
+        pval[flat] = self.validity[ys, xs]
+        d0, v0 = pd[flat], pv[flat]
+        wsum = np.zeros(len(flat), np.float32)
+        dsum = np.zeros(len(flat), np.float32)
+        val_sum = np.zeros(len(flat), np.float32)
+        for dy in range(-rad, rad + 1):
+            for dx in range(-rad, rad + 1):
+                k = flat + dy * wp + dx
+                dn, vn = pd[k], pv[k]
+                diff = dn - d0
+                cons = diff * diff <= vn + v0  # false for invalid neighbours (vn = inf)
+                wt = np.where(cons, 1.0 / (vn + (dy * dy + dx * dx) * self.reg_dist_var), 0.0)
+                wsum += wt
+                dsum += wt * dn
+                val_sum += np.where(cons, pval[k], 0.0)
+        ok = (val_sum >= validity_th) & (wsum > 0)
+        keep = np.zeros(self.shape, bool)
+        keep[ys[ok], xs[ok]] = True
+        self.idepth_s = np.zeros(self.shape)
+        self.var_s = np.zeros(self.shape)
+        self.idepth_s[ys[ok], xs[ok]] = dsum[ok] / wsum[ok]
+        self.var_s[ys[ok], xs[ok]] = 1.0 / wsum[ok]
+        self.valid_s = keep
+        if remove_occlusions:
+            dropped = v & ~keep
+            self.valid[dropped] = False
+            self.blacklist[dropped] -= 1
+
+    # --- keyframe change ---------------------------------------------------------------------------------
+    def propagate_to(self, new_keyframe: Frame, pose_new_old: np.ndarray) -> tuple[DepthMap, float]:
+        """Forward-warp this map into ``new_keyframe`` and rescale it to mean inverse depth 1.
+
+        Returns the new map and the factor mu (mean inverse depth before rescaling, in this map's units):
+        the new keyframe's Sim(3) scale is this keyframe's scale divided by mu.
+        """
+        new = DepthMap(new_keyframe, self.min_use_grad, self.var_i**0.5, self.border, self.subpixel,
+                       self.reg_dist_var / REG_DIST_VAR)
+        cam = self.keyframe.camera
+        h, w = self.shape
+        ys, xs = np.nonzero(self.valid)
+        d = self.idepth[ys, xs]
+        ok = d > 1e-6
+        ys, xs, d = ys[ok], xs[ok], d[ok]
+        p = np.stack([(xs - cam.cx) / cam.fx / d, (ys - cam.cy) / cam.fy / d, 1.0 / d], 1)
+        p = p @ pose_new_old[:3, :3].T + pose_new_old[:3, 3]
+        z = p[:, 2]
+        front = z > 1e-6
+        zs = np.where(front, z, 1.0)
+        u = cam.fx * p[:, 0] / zs + cam.cx
+        v = cam.fy * p[:, 1] / zs + cam.cy
+        ui, vi = np.rint(u).astype(int), np.rint(v).astype(int)
+        b = self.border
+        inside = front & (ui >= b) & (vi >= b) & (ui < w - b) & (vi < h - b)
+        d_new = 1.0 / zs
+        # photometric consistency of the warp (drops occluded / moved points)
+        new_img = new_keyframe.images[0]
+        gx, gy = new_keyframe.grads[0]
+        uc, vc = np.clip(ui, 0, w - 1), np.clip(vi, 0, h - 1)
+        old_col = self.keyframe.images[0][ys, xs]
+        new_col = new_img[vc, uc]
+        grad = np.sqrt(gx[vc, uc] ** 2 + gy[vc, uc] ** 2) * 2.0
+        photo_ok = np.abs(new_col - old_col) < np.maximum(MAX_DIFF_CONSTANT, MAX_DIFF_GRAD_MULT * grad)
+        keep = inside & photo_ok
+        ui, vi, d_new = ui[keep], vi[keep], d_new[keep]
+        var_new = self.var[ys[keep], xs[keep]] * (d_new / d[keep]) ** 4
+        validity = self.validity[ys[keep], xs[keep]]
+        # collisions: nearest wins (assign in order of increasing inverse depth)
+        order = np.argsort(d_new)
+        ui, vi, d_new, var_new, validity = ui[order], vi[order], d_new[order], var_new[order], validity[order]
+        new.idepth[vi, ui] = d_new
+        new.var[vi, ui] = var_new
+        new.validity[vi, ui] = validity
+        new.valid[vi, ui] = True
+        new.valid &= new.usable | new.valid  # propagated depth is kept even off the gradient mask
+        new.regularize(remove_occlusions=True, validity_th=VAL_SUM_MIN_FOR_KEEP)
+        new.fill_holes()
+        new.regularize(remove_occlusions=False, validity_th=VAL_SUM_MIN_FOR_KEEP)
+        mu = float(np.mean(new.idepth_s[new.valid_s])) if new.valid_s.any() else 1.0
+        if not np.isfinite(mu) or mu <= 1e-6:
+            mu = 1.0
+        new.idepth /= mu
+        new.var /= mu * mu
+        new.idepth_s /= mu
+        new.var_s /= mu * mu
+        return new, mu
+
+    def density(self) -> float:
+        return float(self.valid_s.mean())

@@ -1,0 +1,130 @@
+"""``eyeinhand slam-eval``: run the SLAM on a TUM-style folder and measure trajectory and depth accuracy.
+
+Monocular: ATE after Sim(3) alignment, keyframe depth after per-keyframe median scaling.
+Kinematic: ground-truth poses are the "kinematics" fed to the SLAM; depth is compared unscaled and
+the ATE is that of the (optionally refined) poses after SE(3) alignment.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from eyeinhand import config
+from eyeinhand.errors import InputError
+from eyeinhand.slam.metrics import ate, depth_errors
+from eyeinhand.slam.sequence import Sequence
+from eyeinhand.slam.system import SLAM_SPEC, SlamSystem
+
+
+def slam_defaults(mode: str | None = None, overrides: dict | None = None) -> dict:
+    """The SLAM core's parameters from config/lsd_slam.yaml, with ``mode`` and ``overrides`` applied."""
+    values = config.defaults("lsd_slam")
+    params = {p.name: values.get(p.name) for p in SLAM_SPEC}
+    if mode is not None:
+        params["mode"] = mode
+    params.update(overrides or {})
+    return params
+
+
+def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_frame=None) -> dict:
+    """Process every frame of ``seq``; returns the metrics (see the module docstring)."""
+    slam = SlamSystem(params, seq.camera)
+    kinematic = slam.kinematic
+    n = len(seq.stamps) if max_frames is None else min(max_frames, len(seq.stamps))
+    est, truth, lost, warnings = [], [], 0, []
+    busy_s = 0.0
+    for i in range(n):
+        gt = seq.poses_wc[i]
+        if kinematic and gt is None:
+            continue
+        image = seq.rgb(i)
+        t0 = time.perf_counter()
+        result = slam.process(image, float(seq.stamps[i]), gt if kinematic else None)
+        busy_s += time.perf_counter() - t0
+        if on_frame is not None:
+            on_frame(result)
+        if result.message:
+            warnings.append(result.message)
+        if result.pose_wc is None:
+            lost += 1
+        elif gt is not None:
+            est.append(result.pose_wc[:3, 3])
+            truth.append(gt[:3, 3])
+    traj = ate(np.array(est), np.array(truth), with_scale=not kinematic)
+    # keyframe depth against ground truth at the keyframe's time
+    stamp_index = {round(float(s), 6): i for i, s in enumerate(seq.stamps)}
+    cam = slam.camera
+    per_kf, densities, pooled_est, pooled_gt = [], [], [], []
+    for kf in slam.keyframes:
+        idepth, _, _ = kf.arrays()
+        densities.append(float(np.mean(idepth > 0)))
+        i = stamp_index.get(round(float(kf.stamp), 6))
+        gt_depth = seq.depth_m(i) if i is not None else None
+        if gt_depth is None:
+            continue
+        gt_small = cv2.resize(gt_depth, (cam.width, cam.height), interpolation=cv2.INTER_NEAREST)
+        with np.errstate(divide="ignore"):
+            depth = np.where(idepth > 0, kf.cam_to_world.scale / idepth, 0.0)
+        errs = depth_errors(depth, gt_small, median_scaling=not kinematic)
+        if errs is not None and errs["n"] >= 20:
+            per_kf.append(errs)
+            scale = errs["scale"]
+            ok = (depth > 0) & (gt_small > 0)
+            pooled_est.append(depth[ok] * scale)
+            pooled_gt.append(gt_small[ok])
+    if pooled_est:
+        pooled = depth_errors(np.concatenate(pooled_est), np.concatenate(pooled_gt), median_scaling=False)
+    else:
+        pooled = None
+    processed = n - (0 if not kinematic else sum(p is None for p in seq.poses_wc[:n]))
+    out = {
+        "mode": params["mode"],
+        "frames": processed,
+        "working_resolution": f"{cam.width}x{cam.height}",
+        "ate_rmse_m": traj["ate_rmse_m"],
+        "ate_pct_path": traj["ate_pct_path"],
+        "path_length_m": traj.get("path_length_m", float("nan")),
+        "sim3_scale": traj["alignment"].scale if traj["alignment"] is not None else float("nan"),
+        "depth_abs_rel": pooled["abs_rel"] if pooled else float("nan"),
+        "depth_rmse_m": pooled["rmse_m"] if pooled else float("nan"),
+        "depth_delta_1_25": pooled["delta_1_25"] if pooled else float("nan"),
+        "depth_within_10pct": pooled["within_10pct"] if pooled else float("nan"),
+        "depth_keyframes_evaluated": len(per_kf),
+        "density": float(np.mean(densities)) if densities else 0.0,
+        "fps": processed / busy_s if busy_s > 0 else float("nan"),
+        "keyframes": len(slam.keyframes),
+        "lost_frames": lost,
+        "warnings": len(warnings),
+    }
+    return out
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sequence", required=True, metavar="DIR",
+                        help="TUM-style folder: rgb.txt, groundtruth.txt, camera.yaml, optional depth.txt")
+    parser.add_argument("--mode", choices=("monocular", "kinematic"), default=None,
+                        help="SLAM mode (default: config/lsd_slam.yaml)")
+    parser.add_argument("--params", metavar="FILE.yaml", help="YAML overriding config/lsd_slam.yaml keys")
+    parser.add_argument("--max-frames", type=int, default=None, help="process at most N frames")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = {}
+    if args.params:
+        overrides = {k: v for k, v in config.load_yaml(args.params).items() if k in {p.name for p in SLAM_SPEC}}
+    if args.max_frames is not None and args.max_frames < 1:
+        raise InputError("--max-frames must be >= 1")
+    seq = Sequence.load(Path(args.sequence))
+    metrics = run_sequence(seq, slam_defaults(args.mode, overrides), args.max_frames)
+    if args.json:
+        print(json.dumps(metrics))
+    else:
+        for key, value in metrics.items():
+            print(f"{key:28s} {value:.4f}" if isinstance(value, float) else f"{key:28s} {value}")
+    return 0

@@ -1,0 +1,315 @@
+"""The semi-dense direct SLAM pipeline: tracking, mapping, keyframe selection and propagation.
+
+Two modes:
+
+* ``monocular``: LSD-SLAM. The first keyframe starts from random inverse depth; each frame is
+  tracked against the current keyframe (SE(3), :mod:`eyeinhand.slam.tracker`), then refines the
+  keyframe's depth by line stereo (:mod:`eyeinhand.slam.depthmap`). Scale is relative: the first
+  keyframe's mean inverse depth is 1 and every new keyframe's Sim(3) scale carries the drift.
+* ``kinematic``: camera poses come from the arm (tf base -> eih_camera_optical), so no tracking is
+  needed and depth is metric. Optionally a photometric alignment, seeded by the kinematic pose,
+  refines it (``kinematic_refine``). The first keyframe starts empty: its depth comes from the
+  full-range epipolar search instead of a random guess.
+
+The core is ROS-free: ``process`` takes an image (and a pose in kinematic mode) and returns what to
+publish. World units are metres in kinematic mode and the first keyframe's unit in monocular mode.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.config import Param, check
+from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.slam.depthmap import DepthMap
+from eyeinhand.slam.frame import Frame, to_grey
+from eyeinhand.slam.geometry import Sim3, inv, se3_log
+from eyeinhand.slam.tracker import Tracker, TrackingReference
+
+INITIALIZATION_PHASE_COUNT = 5
+
+# The SLAM core's parameters (defaults in config/lsd_slam.yaml, section "slam").
+SLAM_SPEC = (
+    Param("mode", str, "monocular (relative scale) or kinematic (poses from tf, metric depth)",
+          choices=("monocular", "kinematic")),
+    Param("width", int, "working resolution width, px (input images are resized to it)", 32, 1280),
+    Param("height", int, "working resolution height, px", 24, 960),
+    Param("minUseGrad", float, "minimum 3x3-max gradient for a pixel to get depth, grey levels", 0.0, 255.0),
+    Param("cameraPixelNoise", float, "image noise sigma_I, grey levels", 0.1, 50.0),
+    Param("KFUsageWeight", float, "keyframe selection weight of lost point usage", 0.0, 100.0),
+    Param("KFDistWeight", float, "keyframe selection weight of distance / mean depth", 0.0, 100.0),
+    Param("useSubpixelStereo", bool, "refine stereo matches to sub-pixel"),
+    Param("depthSmoothingFactor", float, "regularisation distance weight factor", 0.0, 100.0),
+    Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
+    Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
+    Param("kinematic_refine", bool, "kinematic mode: refine the tf pose by photometric alignment"),
+    Param("kinematic_refine_max_m", float, "kinematic mode: largest accepted refinement, m", 0.0, 1.0),
+    Param("kinematic_initial_depth_m", float, "kinematic mode: depth unit of the first keyframe, m", 0.01, 10.0),
+    Param("lost_reinit_frames", int, "consecutive lost frames before re-initialising the map", 1, 1000),
+    Param("seed", int, "random initialisation seed", 0, 2**31 - 1),
+)
+
+
+def slam_params(values: dict, where: str = "slam") -> dict:
+    """Check a SLAM parameter mapping (ConfigError naming the bad parameter)."""
+    out = check(SLAM_SPEC, values, where=where)
+    if out["trackingMinLevel"] > out["trackingMaxLevel"]:
+        raise ConfigError(f"{where}: trackingMinLevel must be <= trackingMaxLevel")
+    return out
+
+
+@dataclass
+class Keyframe:
+    """A keyframe: its frame, its depth map and its camera-to-world Sim(3)."""
+
+    id: int
+    frame: Frame
+    depth: DepthMap
+    cam_to_world: Sim3
+    _reference: TrackingReference | None = None
+    _ref_version: int = -1
+
+    final: dict | None = None
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(idepth, variance, grey) float32/uint8 at working resolution; invalid idepth = -1."""
+        if self.final is not None:
+            return self.final["idepth"], self.final["var"], self.final["grey"]
+        d = self.depth
+        idepth = np.where(d.valid_s, d.idepth_s, -1.0).astype(np.float32)
+        var = np.where(d.valid_s, d.var_s, -1.0).astype(np.float32)
+        grey = np.clip(self.frame.images[0], 0, 255).astype(np.uint8)
+        return idepth, var, grey
+
+    def freeze(self) -> None:
+        """Keep only the final depth arrays (the keyframe is no longer mapped or tracked against)."""
+        if self.final is None:
+            idepth, var, grey = self.arrays()
+            self.final = {"idepth": idepth, "var": var, "grey": grey, "stamp": self.frame.stamp,
+                          "camera": self.frame.camera}
+            self._reference = None
+            self.depth = None  # the heavy per-pixel state goes; the final arrays stay
+            self.frame = None
+
+    @property
+    def stamp(self) -> float:
+        return self.final["stamp"] if self.final is not None else self.frame.stamp
+
+    @property
+    def camera(self) -> PinholeCamera:
+        return self.final["camera"] if self.final is not None else self.frame.camera
+
+    def reference(self, levels: int) -> TrackingReference:
+        if self._reference is None or self._ref_version != self.depth.version:
+            d = self.depth
+            self._reference = TrackingReference(self.frame, d.idepth_s, d.var_s, d.valid_s, levels)
+            self._ref_version = d.version
+        return self._reference
+
+
+@dataclass
+class FrameResult:
+    """What one processed frame produced."""
+
+    frame_id: int
+    stamp: float
+    pose_wc: np.ndarray | None       # camera-to-world (rigid), None if unknown
+    tracking_ok: bool
+    new_keyframe: bool
+    keyframe: Keyframe | None         # the current keyframe (its depth was just updated)
+    message: str = ""                 # a warning for the caller's log, empty if all is well
+    stats: dict = field(default_factory=dict)
+
+
+class SlamSystem:
+    """LSD-SLAM style semi-dense SLAM on one camera; see the module docstring for the two modes."""
+
+    def __init__(self, params: dict, camera: PinholeCamera):
+        self.p = slam_params(params)
+        self.input_camera = camera
+        self.camera = camera.scaled(self.p["width"], self.p["height"])
+        self.kinematic = self.p["mode"] == "kinematic"
+        self.levels = 5
+        self.tracker = Tracker(self.p["cameraPixelNoise"], self.p["trackingMinLevel"], self.p["trackingMaxLevel"])
+        self.rng = np.random.default_rng(self.p["seed"])
+        self.keyframes: list[Keyframe] = []
+        self.constraints: list[tuple[int, int, float]] = []
+        self.current: Keyframe | None = None
+        self.pose_fk = np.eye(4)          # last frame relative to the current keyframe (keyframe units)
+        self.last_pose_wc: np.ndarray | None = None
+        self.frame_count = 0
+        self.lost_count = 0
+        self.next_kf_id = 0
+
+    # --- helpers -------------------------------------------------------------------------------------
+    def _frame(self, image: np.ndarray, stamp: float) -> Frame:
+        grey = to_grey(image)
+        h, w = grey.shape
+        if (w, h) != (self.input_camera.width, self.input_camera.height):
+            raise InputError(f"image is {w}x{h} but the camera is calibrated for "
+                             f"{self.input_camera.width}x{self.input_camera.height}")
+        if (w, h) != (self.camera.width, self.camera.height):
+            grey = cv2.resize(grey, (self.camera.width, self.camera.height), interpolation=cv2.INTER_AREA)
+        frame = Frame(self.frame_count, stamp, grey, self.camera, self.levels)
+        self.frame_count += 1
+        return frame
+
+    def _new_depth(self, frame: Frame) -> DepthMap:
+        return DepthMap(frame, self.p["minUseGrad"], self.p["cameraPixelNoise"], border_px=4,
+                        subpixel=self.p["useSubpixelStereo"], smoothing=self.p["depthSmoothingFactor"])
+
+    def _start_map(self, frame: Frame, cam_to_world: Sim3) -> Keyframe:
+        depth = self._new_depth(frame)
+        if not self.kinematic:
+            depth.initialize_random(self.rng)
+        kf = Keyframe(self.next_kf_id, frame, depth, cam_to_world)
+        self.next_kf_id += 1
+        if self.current is not None:
+            self.current.freeze()
+        self.keyframes.append(kf)
+        self.current = kf
+        self.pose_fk = np.eye(4)
+        return kf
+
+    def frame_pose_wc(self, kf: Keyframe, pose_fk: np.ndarray) -> np.ndarray:
+        """Camera-to-world rigid pose (world units) of a frame at ``pose_fk`` from keyframe ``kf``."""
+        s = kf.cam_to_world
+        t_kf = inv(pose_fk)  # frame -> keyframe, keyframe units
+        out = np.eye(4)
+        out[:3, :3] = s.rotation @ t_kf[:3, :3]
+        out[:3, 3] = s.scale * s.rotation @ t_kf[:3, 3] + s.translation
+        return out
+
+    def _kf_score(self, pose_fk: np.ndarray, usage: float) -> tuple[bool, float]:
+        kf = self.current
+        centre = inv(pose_fk)[:3, 3]
+        dist = centre * kf.reference(self.levels).mean_idepth
+        score = float(dist @ dist) * self.p["KFDistWeight"] ** 2 + (1.0 - usage) ** 2 * self.p["KFUsageWeight"] ** 2
+        n = len(self.keyframes)
+        min_val = min(0.2 + 0.8 * n / INITIALIZATION_PHASE_COUNT, 1.0)
+        if n < INITIALIZATION_PHASE_COUNT:
+            min_val *= 0.7
+        return score > min_val, score
+
+    def _usage(self, pose_fk: np.ndarray) -> float:
+        """Point usage by projection (kinematic mode has no tracker to report it)."""
+        ref = self.current.reference(self.levels)
+        lv = next((lp for lp in ref.levels[2:] if lp is not None), None)
+        if lv is None:
+            return 1.0  # no depth yet: nothing to lose
+        p = lv.points @ pose_fk[:3, :3].T + pose_fk[:3, 3]
+        cam = self.camera
+        z = p[:, 2]
+        ok = z > 1e-6
+        zs = np.where(ok, z, 1.0)
+        u = cam.fx * p[:, 0] / zs + cam.cx
+        v = cam.fy * p[:, 1] / zs + cam.cy
+        ok &= (u >= 0) & (v >= 0) & (u <= cam.width - 1) & (v <= cam.height - 1)
+        return float(np.sum(np.minimum(1.0, lv.points[ok, 2] / zs[ok])) / len(p))
+
+    def _make_keyframe(self, frame: Frame, pose_fk: np.ndarray, residual: float) -> Keyframe:
+        old = self.current
+        new_depth, mu = old.depth.propagate_to(frame, pose_fk)
+        sim = old.cam_to_world @ Sim3.from_se3(inv(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
+        kf = Keyframe(self.next_kf_id, frame, new_depth, sim)
+        self.next_kf_id += 1
+        self.constraints.append((old.id, kf.id, float(residual)))
+        old.freeze()
+        self.keyframes.append(kf)
+        self.current = kf
+        self.pose_fk = np.eye(4)
+        return kf
+
+    # --- the per-frame entry point ----------------------------------------------------------------------
+    def process(self, image: np.ndarray, stamp: float, pose_wc: np.ndarray | None = None) -> FrameResult:
+        """Track and map one image. ``pose_wc`` (camera-to-world, m) is required in kinematic mode.
+
+        Raises InputError for unusable input (wrong size, NaN pose, missing pose in kinematic mode);
+        tracking loss is not an error: the result says so and carries a warning message.
+        """
+        if self.kinematic:
+            if pose_wc is None:
+                raise InputError("kinematic mode needs the camera pose of every frame")
+            pose_wc = np.asarray(pose_wc, float)
+            if pose_wc.shape != (4, 4) or not np.isfinite(pose_wc).all():
+                raise InputError("camera pose must be a finite 4x4 matrix")
+        frame = self._frame(image, stamp)
+        if self.current is None:
+            if self.kinematic:
+                s0 = self.p["kinematic_initial_depth_m"]
+                kf = self._start_map(frame, Sim3.from_se3(pose_wc, s0))
+            else:
+                kf = self._start_map(frame, Sim3(np.eye(3), np.zeros(3), 1.0))
+            pose = self.frame_pose_wc(kf, np.eye(4))
+            self.last_pose_wc = pose
+            return FrameResult(frame.id, stamp, pose, True, True, kf, "", {"density": kf.depth.density()})
+        if self.kinematic:
+            return self._process_kinematic(frame, pose_wc)
+        return self._process_monocular(frame)
+
+    def _process_monocular(self, frame: Frame) -> FrameResult:
+        kf = self.current
+        ref = kf.reference(self.levels)
+        res = self.tracker.track(ref, frame, self.pose_fk)
+        if not res.ok:
+            self.lost_count += 1
+            msg = res.reason or "tracking lost"
+            if self.lost_count >= self.p["lost_reinit_frames"]:
+                # re-initialise: a new random map at the last known pose (scale of the old keyframe)
+                last = self.last_pose_wc if self.last_pose_wc is not None else np.eye(4)
+                scale = kf.cam_to_world.scale
+                new = self._start_map(frame, Sim3.from_se3(last, scale))
+                self.lost_count = 0
+                return FrameResult(frame.id, frame.stamp, None, False, True, new,
+                                   f"{msg}; re-initialised the map from this frame")
+            return FrameResult(frame.id, frame.stamp, None, False, False, kf, msg)
+        self.lost_count = 0
+        self.pose_fk = res.pose_fk
+        pose = self.frame_pose_wc(kf, res.pose_fk)
+        self.last_pose_wc = pose
+        make, score = self._kf_score(res.pose_fk, res.usage)
+        stats = {"usage": res.usage, "residual": res.residual, "score": score}
+        if make:
+            kf = self._make_keyframe(frame, res.pose_fk, res.residual)
+        else:
+            stats.update(kf.depth.update(frame, res.pose_fk, res.residual))
+        stats["density"] = kf.depth.density()
+        return FrameResult(frame.id, frame.stamp, pose, True, make, kf, "", stats)
+
+    def _process_kinematic(self, frame: Frame, pose_wc: np.ndarray) -> FrameResult:
+        kf = self.current
+        s = kf.cam_to_world
+        pose_fk = inv(pose_wc) @ s.se3()
+        pose_fk[:3, 3] /= s.scale
+        message = ""
+        residual = 0.0
+        if self.p["kinematic_refine"] and kf.depth.valid_s.mean() > 0.01:
+            res = self.tracker.track(kf.reference(self.levels), frame, pose_fk)
+            delta = se3_log(res.pose_fk @ inv(pose_fk))
+            if res.ok and np.linalg.norm(delta[:3]) * s.scale <= self.p["kinematic_refine_max_m"]:
+                pose_fk = res.pose_fk
+                residual = res.residual
+            else:
+                message = "photometric refinement rejected; using the kinematic pose"
+        usage = self._usage(pose_fk)
+        pose = self.frame_pose_wc(kf, pose_fk)
+        self.last_pose_wc = pose
+        make, score = self._kf_score(pose_fk, usage)
+        stats = {"usage": usage, "score": score}
+        if make:
+            kf = self._make_keyframe(frame, pose_fk, residual)
+        else:
+            stats.update(kf.depth.update(frame, pose_fk, residual))
+        stats["density"] = kf.depth.density()
+        return FrameResult(frame.id, frame.stamp, pose, True, make, kf, message, stats)
+
+    def reset(self) -> None:
+        """Forget the map (e.g. after a change of camera resolution)."""
+        self.keyframes.clear()
+        self.constraints.clear()
+        self.current = None
+        self.pose_fk = np.eye(4)
+        self.lost_count = 0
