@@ -23,6 +23,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "calibrate-camera": ("eyeinhand.camera.cli_calibrate", "camera_info YAML from chessboard images"),
     "bench": ("eyeinhand.bench.cli", "the quantitative study: micro-benchmarks, harvest trials, report"),
     "servo-check": ("eyeinhand.servo.check", "check the ViSP IBVS binding against numpy; closed-loop convergence"),
+    "slam-eval": ("eyeinhand.slam.evaluate", "run the semi-dense SLAM on a TUM-style folder: ATE, depth errors, fps"),
+    "export-sequence": ("eyeinhand.slam.export", "render a simulated plant scan into a TUM-style folder"),
 }
 
 USAGE = "usage: eyeinhand [-h] SUBCOMMAND [ARGS...]"
