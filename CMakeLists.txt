@@ -39,6 +39,8 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs sensor_msgs geometry_msgs
 
 catkin_install_python(PROGRAMS
   scripts/eyeinhand
+  scripts/fruit_detection_node
+  scripts/image_acquisition_node
   scripts/visual_servo_control_node
   scripts/robot_control_right_arm
   scripts/application_control_node
@@ -63,12 +65,16 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_install_python(PROGRAMS
     test/integration/features_fixture
+    test/integration/test_perception_acquisition
+    test/integration/test_perception_detection
     test/integration/test_interfaces
     test/integration/test_servo
     test/integration/test_robot_control
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
+  add_rostest(test/integration/perception_acquisition.test)
+  add_rostest(test/integration/perception_detection.test)
   add_rostest(test/integration/servo.test)
   add_rostest(test/integration/robot_control.test)
 endif()
