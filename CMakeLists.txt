@@ -44,6 +44,7 @@ catkin_install_python(PROGRAMS
   scripts/visual_servo_control_node
   scripts/robot_control_right_arm
   scripts/application_control_node
+  scripts/baxter_sim
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 

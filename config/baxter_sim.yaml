@@ -41,3 +41,6 @@ camera_noise_std: 0.01          # additive Gaussian noise, fraction of full scal
 camera_exposure_ms: 50.0        # exposure (a scene may override); brightness scales with exposure/reference
 camera_reference_exposure_ms: 50.0
 camera_noise_seed: 1
+
+# --- node only ---
+state_topic: /application_control_node/current_state   # eyeinhand/State; entering a state starts scene events

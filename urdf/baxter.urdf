@@ -4,11 +4,6 @@
      variant), primitive shapes of our own, and the paper's eye-in-hand camera. -->
 <robot name="baxter">
   <link name="base">
-    <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="0.001"/>
-      <inertia ixx="1e-08" ixy="0" ixz="0" iyy="1e-08" iyz="0" izz="1e-08"/>
-    </inertial>
   </link>
   <link name="torso">
     <inertial>

@@ -107,14 +107,15 @@ class _Writer:
         self.lines: list[str] = []
 
     def link(self, name, mass=1e-4, com=(0, 0, 0), inertia=(1e-8, 1e-8, 1e-8), shapes=(), collide=True):
-        """shapes: list of (geometry xml, xyz, rpy, rgba)."""
-        out = [f'  <link name="{name}">',
-               "    <inertial>",
-               f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>',
-               f'      <mass value="{_f(mass)}"/>',
-               f'      <inertia ixx="{_f(inertia[0])}" ixy="0" ixz="0" iyy="{_f(inertia[1])}" iyz="0" '
-               f'izz="{_f(inertia[2])}"/>',
-               "    </inertial>"]
+        """shapes: list of (geometry xml, xyz, rpy, rgba). ``mass=None``: no inertial (a root link, for KDL)."""
+        out = [f'  <link name="{name}">']
+        if mass is not None:
+            out += ["    <inertial>",
+                    f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>',
+                    f'      <mass value="{_f(mass)}"/>',
+                    f'      <inertia ixx="{_f(inertia[0])}" ixy="0" ixz="0" iyy="{_f(inertia[1])}" iyz="0" '
+                    f'izz="{_f(inertia[2])}"/>',
+                    "    </inertial>"]
         for geometry, xyz, rpy, rgba in shapes:
             out += ["    <visual>",
                     f'      <origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>',
@@ -198,7 +199,7 @@ def generate() -> str:
                 "     Meshless Baxter: Rethink's published kinematics (baxter_common 1.2.0, baxter.urdf",
                 "     variant), primitive shapes of our own, and the paper's eye-in-hand camera. -->",
                 '<robot name="baxter">']
-    w.link("base", 1e-3)  # REP 103 root: x forward, y left, z up; ~0.92 m above the floor on the pedestal
+    w.link("base", None)  # REP 103 root: x forward, y left, z up; ~0.92 m above the floor on the pedestal
     w.link("torso", 35.3365, (0, 0, 0), _box_inertia(35.3365, (0.42, 0.67, 0.94)),
            [(_box((0.42, 0.67, 0.94)), (-0.01, 0, 0.41), (0, 0, 0), DARK)])
     w.joint("torso_t0", "fixed", "base", "torso")

@@ -86,7 +86,9 @@ PEDUNCLE_GREEN = (0.20, 0.38, 0.10)
 
 def load_params(overrides: dict | None = None) -> dict:
     """config/baxter_sim.yaml merged with ``overrides`` and checked against SPEC."""
-    values = {**config.defaults("baxter_sim"), **(overrides or {})}
+    names = {p.name for p in SPEC}
+    defaults = {k: v for k, v in config.defaults("baxter_sim").items() if k in names}  # node-only keys live there too
+    values = {**defaults, **(overrides or {})}
     out = config.check(SPEC, values, where="baxter_sim")
     for key in ("sea_stiffness", "sea_damping", "initial_right_positions", "left_positions"):
         v = out[key]
