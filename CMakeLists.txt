@@ -68,6 +68,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/features_fixture
     test/integration/test_perception_acquisition
     test/integration/test_perception_detection
+    test/integration/test_perception_sim_source
     test/integration/test_interfaces
     test/integration/test_servo
     test/integration/test_robot_control
@@ -76,6 +77,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/interfaces.test)
   add_rostest(test/integration/perception_acquisition.test)
   add_rostest(test/integration/perception_detection.test)
+  add_rostest(test/integration/perception_sim_source.test)
   add_rostest(test/integration/servo.test)
   add_rostest(test/integration/robot_control.test)
 endif()
