@@ -28,6 +28,7 @@ import threading
 from pathlib import Path
 
 import cv2
+import genpy
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -209,7 +210,7 @@ class ImageAcquisitionNode:
             rect = self.rectifier.rectify(rect)
         header = rospy.Header(frame_id=self.frame_id)
         stamp = frame.stamp
-        if isinstance(stamp, rospy.Time):
+        if isinstance(stamp, genpy.Time):  # a ROS stamp (sim source): copied; deserialised ones are genpy.Time
             header.stamp = stamp
         elif stamp is not None and self.params["bag_original_stamps"]:
             header.stamp = rospy.Time.from_sec(float(stamp))
