@@ -36,4 +36,5 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>rosbag</test_depend>  <!-- perception_acquisition.test writes its bag with rosbag -->
 </package>
