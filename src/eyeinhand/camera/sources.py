@@ -88,7 +88,8 @@ class Backoff:
 
     def __init__(self, initial_s: float = 0.5, max_s: float = 8.0, factor: float = 2.0):
         if not (0 < initial_s <= max_s) or factor < 1:
-            raise InputError(f"back-off needs 0 < initial_s <= max_s and factor >= 1, got {initial_s}, {max_s}, {factor}")
+            raise InputError(f"back-off needs 0 < initial_s <= max_s and factor >= 1, "
+                             f"got {initial_s}, {max_s}, {factor}")
         self.initial_s, self.max_s, self.factor = initial_s, max_s, factor
         self._next = initial_s
 
