@@ -70,11 +70,13 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_perception_detection
     test/integration/test_perception_sim_source
     test/integration/test_interfaces
+    test/integration/test_sim
     test/integration/test_servo
     test/integration/test_robot_control
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
+  add_rostest(test/integration/sim.test)
   add_rostest(test/integration/perception_acquisition.test)
   add_rostest(test/integration/perception_detection.test)
   add_rostest(test/integration/perception_sim_source.test)
