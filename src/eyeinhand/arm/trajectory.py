@@ -73,6 +73,8 @@ def limit_step(current: Sequence[float], target: Sequence[float], max_velocity: 
     The step is scaled uniformly (not clipped per joint), so the direction in joint space is kept.
     """
     q = np.asarray(current, dtype=float)
+    if dt_s <= 0.0:
+        return q.copy()
     delta = np.asarray(target, dtype=float) - q
     bound = np.asarray(max_velocity, dtype=float) * dt_s
     ratio = float(np.max(np.abs(delta) / bound)) if delta.size else 0.0

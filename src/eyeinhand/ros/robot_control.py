@@ -280,11 +280,15 @@ class RobotControlNode:
             age = (rospy.Time.now() - self._joints_stamp).to_sec()
         return joints, endpoint, age
 
-    def _hold(self) -> None:
-        """Command the measured joints: the arm stops where it is."""
+    def _hold(self, measured: bool = False) -> None:
+        """Stop: freeze the joint command where it is (``measured``: command the measured joints instead).
+
+        Freezing the command stops Baxter's motors at once; the series-elastic links settle on it.
+        Commanding the lagging measured angles instead would pull the motors back and make the links swing.
+        """
         with self._lock:
-            if self._joints is not None:
-                self._command = self._joints.copy()
+            if self._command is None or (measured and self._joints is not None):
+                self._command = None if self._joints is None else self._joints.copy()
             self._servo_target = None
             self._servo_goal = None
             self._twist_goal = None
