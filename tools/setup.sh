@@ -5,7 +5,9 @@
 #   2. .venv from /usr/bin/python3 --system-site-packages, pip-installed from requirements.txt
 #      (only when requirements.txt changed since the last install)
 #   3. the catkin workspace build/ (eyeinhand + baxter_core_msgs), built with the venv's interpreter.
-#      It is called build/ because rosrun skips <package>/build/ when it looks for executables.
+#      build/src/eyeinhand is a folder of links to the repository's top-level entries (all but build/
+#      and dot-folders), not one link to the repository: a link back to the tree that holds build/
+#      would make rostest/roslaunch (which follow links) walk in circles, and rosrun skips build/.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -40,8 +42,16 @@ fi
 
 # --- 3. catkin workspace -------------------------------------------------------------------------
 ws=build
-mkdir -p $ws/src
-ln -sfn "$root" $ws/src/eyeinhand
+pkg_src=$ws/src/eyeinhand
+[[ -L $pkg_src ]] && rm -f "$pkg_src"   # layout of earlier versions: one link to the repository
+mkdir -p "$pkg_src"
+for entry in "$root"/*; do
+  name=$(basename "$entry")
+  [[ $name == "$ws" ]] || ln -sfn "$entry" "$pkg_src/$name"
+done
+for link in "$pkg_src"/*; do   # entries removed from the repository
+  [[ -e $link ]] || rm -f "$link"
+done
 ln -sfn "$root/interfaces/baxter_core_msgs" $ws/src/baxter_core_msgs
 say "building the catkin workspace in $ws/"
 log=$ws/build.log

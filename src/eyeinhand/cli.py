@@ -70,18 +70,18 @@ def main(argv: list[str]) -> int:
               file=sys.stderr)
         return 2
     module_name, text = SUBCOMMANDS[name]
-    module = importlib.import_module(module_name)
-    parser = argparse.ArgumentParser(prog=f"eyeinhand {name}", description=text)
-    module.add_arguments(parser)
-    if name == "exec":
-        # everything after CMD belongs to CMD, including options such as -c
-        if not rest or rest[0] in ("-h", "--help"):
-            parser.print_help(sys.stdout if rest else sys.stderr)
-            return 0 if rest else 2
-        args = argparse.Namespace(command=rest[0], args=rest[1:])
-    else:
-        args = parser.parse_args(rest)
     try:
+        module = importlib.import_module(module_name)
+        parser = argparse.ArgumentParser(prog=f"eyeinhand {name}", description=text)
+        module.add_arguments(parser)
+        if name == "exec":
+            # everything after CMD belongs to CMD, including options such as -c
+            if not rest or rest[0] in ("-h", "--help"):
+                parser.print_help(sys.stdout if rest else sys.stderr)
+                return 0 if rest else 2
+            args = argparse.Namespace(command=rest[0], args=rest[1:])
+        else:
+            args = parser.parse_args(rest)
         return int(module.run(args) or 0)
     except EyeInHandError as err:
         print(f"eyeinhand {name}: {err}", file=sys.stderr)
