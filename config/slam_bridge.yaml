@@ -12,3 +12,6 @@ max_points: 300000           # cap of the merged cloud (oldest keyframes are dro
 publish_rate_hz: 2.0         # cloud publishing rate
 fruit_depth_min_points: 5    # kinematic-mode depth points inside the fruit mask needed for fruit_depth
 metric: true                 # keyframes are metric (kinematic mode); fruit_depth needs it
+camera_frame: eih_camera_optical  # optical frame of the images the fruit mask comes from
+fruit_depth_rate_hz: 5.0     # fruit detection + depth lookup rate, Hz
+tf_timeout_s: 0.05           # tf lookup timeout, s

@@ -129,7 +129,8 @@ class DepthMap:
         with np.errstate(divide="ignore", invalid="ignore"):
             epl_grad2 = gdot * gdot / ep2
             angle2 = epl_grad2 / g2
-        geo_ok = (ep2 >= MIN_EPL_LENGTH_SQUARED) & (epl_grad2 >= MIN_EPL_GRAD_SQUARED) & (angle2 >= MIN_EPL_ANGLE_SQUARED)
+        geo_ok = ((ep2 >= MIN_EPL_LENGTH_SQUARED) & (epl_grad2 >= MIN_EPL_GRAD_SQUARED)
+                  & (angle2 >= MIN_EPL_ANGLE_SQUARED))
         code[~geo_ok] = -1
         norm = np.sqrt(np.maximum(ep2, 1e-12))
         epxn, epyn = epx / norm, epy / norm

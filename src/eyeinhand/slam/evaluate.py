@@ -3,6 +3,12 @@
 Monocular: ATE after Sim(3) alignment, keyframe depth after per-keyframe median scaling.
 Kinematic: ground-truth poses are the "kinematics" fed to the SLAM; depth is compared unscaled and
 the ATE is that of the (optionally refined) poses after SE(3) alignment.
+
+Depth is compared per keyframe at the working resolution, with the ground truth sampled at the pixel
+centres, on pixels valid in both. ``depth_abs_rel`` pools every such pixel; ``depth_abs_rel_off_edges``
+leaves out pixels within 2 px (the descriptor half-width) of a ground-truth depth discontinuity
+(5x5 depth ratio > 1.25), where a window-based
+line stereo gives silhouette pixels the occluder's depth (edge fattening); both are printed.
 """
 from __future__ import annotations
 
@@ -29,6 +35,28 @@ def slam_defaults(mode: str | None = None, overrides: dict | None = None) -> dic
         params["mode"] = mode
     params.update(overrides or {})
     return params
+
+
+def sample_depth(depth_m: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Ground-truth depth at the centres of the working-resolution pixels (no averaging across edges)."""
+    h, w = depth_m.shape
+    xs = np.clip(np.rint((np.arange(width) + 0.5) * w / width - 0.5).astype(int), 0, w - 1)
+    ys = np.clip(np.rint((np.arange(height) + 0.5) * h / height - 0.5).astype(int), 0, h - 1)
+    return depth_m[np.ix_(ys, xs)]
+
+
+def discontinuities(depth_m: np.ndarray, ratio: float = 1.25, radius_px: int = 2) -> np.ndarray:
+    """Pixels whose (2r+1)^2 ground-truth neighbourhood spans a depth ratio above ``ratio`` (or lacks depth).
+
+    The default radius 2 is the half-width of the 5-sample stereo descriptor: pixels whose descriptor
+    straddles a depth edge.
+    """
+    d = np.where(depth_m > 0, depth_m, np.inf).astype(np.float32)
+    k = np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
+    lo = cv2.erode(d, k)
+    hi = cv2.dilate(np.where(np.isfinite(d), d, 1e6).astype(np.float32), k)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return ~np.isfinite(lo) | (hi > ratio * lo)
 
 
 def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_frame=None) -> dict:
@@ -59,7 +87,7 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
     # keyframe depth against ground truth at the keyframe's time
     stamp_index = {round(float(s), 6): i for i, s in enumerate(seq.stamps)}
     cam = slam.camera
-    per_kf, densities, pooled_est, pooled_gt = [], [], [], []
+    per_kf, densities, pooled_est, pooled_gt, pooled_edge = [], [], [], [], []
     for kf in slam.keyframes:
         idepth, _, _ = kf.arrays()
         densities.append(float(np.mean(idepth > 0)))
@@ -67,7 +95,7 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         gt_depth = seq.depth_m(i) if i is not None else None
         if gt_depth is None:
             continue
-        gt_small = cv2.resize(gt_depth, (cam.width, cam.height), interpolation=cv2.INTER_NEAREST)
+        gt_small = sample_depth(gt_depth, cam.width, cam.height)
         with np.errstate(divide="ignore"):
             depth = np.where(idepth > 0, kf.cam_to_world.scale / idepth, 0.0)
         errs = depth_errors(depth, gt_small, median_scaling=not kinematic)
@@ -77,10 +105,12 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
             ok = (depth > 0) & (gt_small > 0)
             pooled_est.append(depth[ok] * scale)
             pooled_gt.append(gt_small[ok])
+            pooled_edge.append(discontinuities(gt_small)[ok])
+    pooled = smooth = None
     if pooled_est:
-        pooled = depth_errors(np.concatenate(pooled_est), np.concatenate(pooled_gt), median_scaling=False)
-    else:
-        pooled = None
+        e, g, edge = np.concatenate(pooled_est), np.concatenate(pooled_gt), np.concatenate(pooled_edge)
+        pooled = depth_errors(e, g, median_scaling=False)
+        smooth = depth_errors(e[~edge], g[~edge], median_scaling=False)
     processed = n - (0 if not kinematic else sum(p is None for p in seq.poses_wc[:n]))
     out = {
         "mode": params["mode"],
@@ -93,6 +123,8 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         "depth_abs_rel": pooled["abs_rel"] if pooled else float("nan"),
         "depth_rmse_m": pooled["rmse_m"] if pooled else float("nan"),
         "depth_delta_1_25": pooled["delta_1_25"] if pooled else float("nan"),
+        "depth_abs_rel_off_edges": smooth["abs_rel"] if smooth else float("nan"),
+        "depth_edge_fraction": float(np.mean(np.concatenate(pooled_edge))) if pooled_edge else float("nan"),
         "depth_within_10pct": pooled["within_10pct"] if pooled else float("nan"),
         "depth_keyframes_evaluated": len(per_kf),
         "density": float(np.mean(densities)) if densities else 0.0,

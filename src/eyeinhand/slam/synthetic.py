@@ -54,15 +54,18 @@ class PlaneScene:
                           np.array([0.0, 1.0, 0.0]), make_texture(seed=seed), texel_m)])
 
     @classmethod
-    def two_planes(cls, seed: int = 0) -> PlaneScene:
-        """A back plane at 0.5 m and a tilted plane in front of its left half (depth 0.3..0.45 m)."""
+    def two_planes(cls, seed: int = 0, texel_scale: float = 1.0) -> PlaneScene:
+        """A back plane at 0.5 m and a tilted plane in front of its left half (depth 0.3..0.45 m).
+
+        ``texel_scale`` > 1 coarsens the texture (less aliasing at low working resolutions).
+        """
         n2 = np.array([0.5, 0.0, 1.0]) / np.linalg.norm([0.5, 0.0, 1.0])
         ax2 = np.array([1.0, 0.0, -0.5]) / np.linalg.norm([1.0, 0.0, -0.5])
         return cls([
             Plane(np.array([0.0, 0.0, 1.0]), 0.5, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]),
-                  make_texture(seed=seed), 0.0008),
+                  make_texture(seed=seed), 0.0008 * texel_scale),
             Plane(n2, float(n2 @ np.array([-0.05, 0.0, 0.36])), ax2, np.array([0.0, 1.0, 0.0]),
-                  make_texture(seed=seed + 1), 0.0006),
+                  make_texture(seed=seed + 1), 0.0006 * texel_scale),
         ])
 
     def render(self, camera: PinholeCamera, pose_wc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -27,9 +27,10 @@ from eyeinhand.errors import ConfigError, InputError
 from eyeinhand.slam.depthmap import DepthMap
 from eyeinhand.slam.frame import Frame, to_grey
 from eyeinhand.slam.geometry import Sim3, inv, se3_log
-from eyeinhand.slam.tracker import Tracker, TrackingReference
+from eyeinhand.slam.tracker import Tracker, TrackingReference, TrackResult
 
 INITIALIZATION_PHASE_COUNT = 5
+MIN_TEXTURED_FRACTION = 0.01  # frames with fewer usable-gradient pixels are not tracked
 
 # The SLAM core's parameters (defaults in config/lsd_slam.yaml, section "slam").
 SLAM_SPEC = (
@@ -253,11 +254,17 @@ class SlamSystem:
     def _process_monocular(self, frame: Frame) -> FrameResult:
         kf = self.current
         ref = kf.reference(self.levels)
-        res = self.tracker.track(ref, frame, self.pose_fk)
+        textured = float(np.mean(frame.max_grad >= self.p["minUseGrad"]))
+        if textured < MIN_TEXTURED_FRACTION:
+            # LSD's good/bad test passes a flat image whose grey is near the keyframe's mean: refuse it here
+            res = TrackResult(self.pose_fk, False, 0.0, np.inf, 0.0, 0.0,
+                              f"textureless view ({100 * textured:.1f}% of pixels with gradient >= minUseGrad)")
+        else:
+            res = self.tracker.track(ref, frame, self.pose_fk)
         if not res.ok:
             self.lost_count += 1
             msg = res.reason or "tracking lost"
-            if self.lost_count >= self.p["lost_reinit_frames"]:
+            if self.lost_count >= self.p["lost_reinit_frames"] and textured >= MIN_TEXTURED_FRACTION:
                 # re-initialise: a new random map at the last known pose (scale of the old keyframe)
                 last = self.last_pose_wc if self.last_pose_wc is not None else np.eye(4)
                 scale = kf.cam_to_world.scale

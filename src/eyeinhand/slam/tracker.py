@@ -14,6 +14,10 @@ from eyeinhand.slam.geometry import se3_exp
 
 MAX_ITERATIONS = (5, 20, 50, 100, 100)  # per level 0..4
 HUBER_K = 1.5
+MAX_RESIDUAL = 6.0  # normalised weighted error above which a result is a failure (unrelated images give ~8)
+# Unweighted median |I_frame - I_ref| above which a result is a failure, grey levels. The weighted error
+# alone cannot tell: right after the random initialisation every point has a large depth variance.
+MAX_MEDIAN_ABS_RESIDUAL = 20.0
 MAX_REJECTS = 3  # consecutive rejected LM steps before a level is considered converged
 
 
@@ -175,6 +179,9 @@ class Tracker:
         good_ratio = n_good / max(1, n_good + n_bad)
         z_ref = lp.points[last["idx"], 2]
         usage = float(np.sum(np.minimum(1.0, z_ref / last["z"])) / len(lp.points))
-        ok = good_density > 0.04 and good_ratio > 0.5 and np.isfinite(pose).all()
-        reason = "" if ok else f"tracking lost (good density {good_density:.3f}, good ratio {good_ratio:.2f})"
+        median_abs = float(np.median(np.abs(last["res"])))
+        ok = (good_density > 0.04 and good_ratio > 0.5 and last["err"] < MAX_RESIDUAL
+              and median_abs < MAX_MEDIAN_ABS_RESIDUAL and np.isfinite(pose).all())
+        reason = "" if ok else (f"tracking lost (good density {good_density:.3f}, good ratio {good_ratio:.2f}, "
+                                f"residual {last['err']:.1f}, median |r| {median_abs:.1f})")
         return TrackResult(pose, bool(ok), usage, last["err"], good_ratio, good_density, reason)

@@ -1,0 +1,204 @@
+"""lsd_slam: semi-dense direct SLAM on the hand camera (paper 2.1.6, 4.3), our Python LSD-SLAM.
+
+Parameters (defaults and ranges in config/lsd_slam.yaml)
+    ~mode (str): monocular (relative scale, LSD-SLAM) or kinematic (poses from tf, metric depth).
+    ~width, ~height (int, px): working resolution (the 640x480 input is box-averaged to it).
+    ~minUseGrad, ~cameraPixelNoise, ~KFUsageWeight, ~KFDistWeight, ~useSubpixelStereo,
+    ~depthSmoothingFactor, ~trackingMinLevel, ~trackingMaxLevel: LSD-SLAM's parameters.
+    ~kinematic_refine (bool), ~kinematic_refine_max_m (m), ~kinematic_initial_depth_m (m).
+    ~lost_reinit_frames (int), ~seed (int).
+    ~world_frame (str): pose frame in kinematic mode (base); ~camera_frame (str): eih_camera_optical.
+    ~tf_timeout_s (s), ~keyframe_rate_hz (Hz), ~process_rate_hz (Hz).
+
+Subscribes
+    image (sensor_msgs/Image, rgb8/bgr8/mono8), camera_info (sensor_msgs/CameraInfo): remap to the
+    rectified hand camera. tf world_frame -> camera_frame at the image stamp (kinematic mode).
+
+Publishes
+    ~pose (geometry_msgs/PoseStamped): camera-to-world of every tracked frame (kinematic: in
+    world_frame; monocular: in the first keyframe's frame, named ``lsd_slam_world``).
+    ~keyframes (eyeinhand/Keyframe, LSD layout): the current keyframe after depth updates (at most
+    keyframe_rate_hz) and each keyframe once more when it is finished.
+    ~graph (eyeinhand/KeyframeGraph, LSD layout): all keyframe poses and constraints, on each new keyframe.
+
+Bad input (no camera_info yet, a resolution change, tf gaps, lost tracking, textureless views) is
+logged as one throttled line; the frame is skipped or the map re-initialised, and no NaN is published.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import CameraInfo, Image
+
+from eyeinhand.config import Param
+from eyeinhand.errors import InputError
+from eyeinhand.msg import Keyframe as KeyframeMsg
+from eyeinhand.msg import KeyframeGraph
+from eyeinhand.ros.conversions import arrays_to_pose_stamped, camera_info_to_model, image_to_rgb
+from eyeinhand.ros.params import read_private
+from eyeinhand.slam import messages
+from eyeinhand.slam.geometry import pose_matrix, rot_to_quat
+from eyeinhand.slam.system import SLAM_SPEC, SlamSystem, slam_params
+
+NODE_SPEC = (
+    Param("world_frame", str, "frame of ~pose in kinematic mode"),
+    Param("camera_frame", str, "camera optical frame (tf target)"),
+    Param("tf_timeout_s", float, "tf lookup timeout, s", 0.0, 5.0),
+    Param("keyframe_rate_hz", float, "maximum ~keyframes rate, Hz", 0.1, 100.0),
+    Param("process_rate_hz", float, "processing loop rate, Hz", 0.5, 200.0),
+)
+MONOCULAR_FRAME = "lsd_slam_world"
+
+
+# --- message conversions (the bridge uses them too) -------------------------------------------------------
+def keyframe_to_msg(data: messages.KeyframeData) -> KeyframeMsg:
+    return KeyframeMsg(id=data.id, time=data.time, isKeyframe=data.is_keyframe,
+                       camToWorld=[float(v) for v in data.cam_to_world], fx=data.fx, fy=data.fy, cx=data.cx,
+                       cy=data.cy, height=data.height, width=data.width, pointcloud=data.pointcloud)
+
+
+def msg_to_keyframe(msg: KeyframeMsg) -> messages.KeyframeData:
+    if len(msg.camToWorld) != 7:
+        raise InputError(f"keyframe {msg.id}: camToWorld needs 7 values, got {len(msg.camToWorld)}")
+    return messages.KeyframeData(msg.id, msg.time, msg.isKeyframe, np.asarray(msg.camToWorld, np.float64), msg.fx,
+                                 msg.fy, msg.cx, msg.cy, msg.height, msg.width, bytes(msg.pointcloud))
+
+
+def graph_to_msg(data: messages.GraphData) -> KeyframeGraph:
+    return KeyframeGraph(numFrames=data.num_frames, frameData=data.frame_data, numConstraints=data.num_constraints,
+                         constraintsData=data.constraints_data)
+
+
+def msg_to_graph(msg: KeyframeGraph) -> messages.GraphData:
+    return messages.GraphData(msg.numFrames, bytes(msg.frameData), msg.numConstraints, bytes(msg.constraintsData))
+
+
+def keyframe_data(kf, is_keyframe: bool = True) -> messages.KeyframeData:
+    """A SLAM keyframe (eyeinhand.slam.system.Keyframe) -> message fields."""
+    idepth, var, grey = kf.arrays()
+    cam = kf.camera
+    return messages.make_keyframe(kf.id, kf.stamp, kf.cam_to_world, (cam.fx, cam.fy, cam.cx, cam.cy), idepth, var,
+                                  grey, is_keyframe)
+
+
+class LsdSlamNode:
+    """The ROS face of :class:`eyeinhand.slam.system.SlamSystem` (interface in the module docstring)."""
+
+    def __init__(self):
+        spec = tuple(SLAM_SPEC) + NODE_SPEC
+        values = read_private("lsd_slam", spec)
+        self.slam_params = slam_params({p.name: values[p.name] for p in SLAM_SPEC}, where=rospy.get_name())
+        self.p = values
+        self.kinematic = self.slam_params["mode"] == "kinematic"
+        self.name = rospy.get_name()
+        self.tf_buffer = tf2_ros.Buffer(cache_time=rospy.Duration(30.0))
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.slam: SlamSystem | None = None
+        self._lock = threading.Lock()
+        self._image: Image | None = None
+        self._info: CameraInfo | None = None
+        self._camera = None
+        self._last_kf_pub = 0.0
+        self._published_final: set[int] = set()
+        self.frames_processed = 0
+        self.pose_pub = rospy.Publisher("~pose", PoseStamped, queue_size=10)
+        self.keyframe_pub = rospy.Publisher("~keyframes", KeyframeMsg, queue_size=20)
+        self.graph_pub = rospy.Publisher("~graph", KeyframeGraph, queue_size=5, latch=True)
+        self.info_sub = rospy.Subscriber("camera_info", CameraInfo, self._on_info, queue_size=1)
+        self.image_sub = rospy.Subscriber("image", Image, self._on_image, queue_size=1, buff_size=1 << 24)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.p["process_rate_hz"]), self._step)
+        rospy.loginfo("%s: %s mode at %dx%d", self.name, self.slam_params["mode"], self.slam_params["width"],
+                      self.slam_params["height"])
+
+    # callbacks only store the latest message
+    def _on_image(self, msg: Image) -> None:
+        with self._lock:
+            self._image = msg
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self._info = msg
+
+    def _camera_pose(self, stamp) -> np.ndarray | None:
+        try:
+            tf = self.tf_buffer.lookup_transform(self.p["world_frame"], self.p["camera_frame"], stamp,
+                                                 rospy.Duration(self.p["tf_timeout_s"]))
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+            rospy.logwarn_throttle(5.0, f"{self.name}: no camera pose {self.p['world_frame']} -> "
+                                        f"{self.p['camera_frame']} at the image stamp ({err}); frame skipped")
+            return None
+        t, q = tf.transform.translation, tf.transform.rotation
+        pose = pose_matrix([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
+        if not np.isfinite(pose).all():
+            rospy.logwarn_throttle(5.0, f"{self.name}: non-finite camera pose from tf; frame skipped")
+            return None
+        return pose
+
+    def _update_camera(self, info: CameraInfo | None) -> bool:
+        if info is None:
+            rospy.logwarn_throttle(5.0, f"{self.name}: no camera_info received yet; images are skipped")
+            return False
+        try:
+            camera = camera_info_to_model(info)
+        except InputError as err:
+            rospy.logwarn_throttle(5.0, f"{self.name}: camera_info rejected: {err}")
+            return False
+        if camera != self._camera:
+            if self._camera is not None:
+                rospy.logwarn(f"{self.name}: camera changed to {camera.width}x{camera.height}; map re-initialised")
+            self._camera = camera
+            self.slam = SlamSystem(self.slam_params, camera)
+            self._published_final.clear()
+        return True
+
+    def _step(self, _event=None) -> None:
+        with self._lock:
+            msg, self._image = self._image, None
+            info = self._info
+        if msg is None or rospy.is_shutdown():
+            return
+        if not self._update_camera(info):
+            return
+        try:
+            rgb = image_to_rgb(msg)
+            pose_wc = None
+            if self.kinematic:
+                pose_wc = self._camera_pose(msg.header.stamp)
+                if pose_wc is None:
+                    return
+            result = self.slam.process(rgb, msg.header.stamp.to_sec(), pose_wc)
+        except InputError as err:
+            rospy.logwarn_throttle(5.0, f"{self.name}: image rejected: {err}")
+            return
+        self.frames_processed += 1
+        if result.message:
+            rospy.logwarn_throttle(2.0, f"{self.name}: {result.message}")
+        if result.pose_wc is not None and np.isfinite(result.pose_wc).all():
+            frame = self.p["world_frame"] if self.kinematic else MONOCULAR_FRAME
+            self.pose_pub.publish(arrays_to_pose_stamped(result.pose_wc[:3, 3], rot_to_quat(result.pose_wc[:3, :3]),
+                                                         frame, msg.header.stamp))
+        self._publish_map(result)
+
+    def _publish_map(self, result) -> None:
+        slam = self.slam
+        if result.new_keyframe:
+            # the finished keyframes' final depth maps, once each, then the graph
+            for kf in slam.keyframes:
+                if kf.final is not None and kf.id not in self._published_final:
+                    self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(kf)))
+                    self._published_final.add(kf.id)
+            frames = [(kf.id, kf.cam_to_world) for kf in slam.keyframes]
+            self.graph_pub.publish(graph_to_msg(messages.make_graph(frames, slam.constraints)))
+        now = time.monotonic()
+        if result.keyframe is not None and (result.new_keyframe or now - self._last_kf_pub >= 1.0 / self.p[
+                "keyframe_rate_hz"]):
+            self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(result.keyframe)))
+            self._last_kf_pub = now
+
+    def shutdown(self) -> None:
+        self.timer.shutdown()
