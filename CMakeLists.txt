@@ -45,6 +45,8 @@ catkin_install_python(PROGRAMS
   scripts/robot_control_right_arm
   scripts/application_control_node
   scripts/baxter_sim
+  scripts/lsd_slam
+  scripts/slam_bridge
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -73,6 +75,8 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_sim
     test/integration/test_servo
     test/integration/test_robot_control
+    test/integration/slam_scan_player
+    test/integration/test_slam
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
@@ -82,4 +86,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/perception_sim_source.test)
   add_rostest(test/integration/servo.test)
   add_rostest(test/integration/robot_control.test)
+  add_rostest(test/integration/slam.test)
 endif()
