@@ -25,8 +25,8 @@ feature_timeout_s: 0.6               # no features this long = detection dead or
 min_fruit_area_px: 150
 servo_rate_hz: 20.0                  # paper: 20 Hz servo loop
 forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis
-forward_gate_px: 120.0               # forward speed fades out as the centring error grows to this
-centre_tolerance_px: 30.0            # "centred"
+forward_gate_px: 60.0                # forward speed fades out as the centring error grows to this, px
+centre_tolerance_px: 15.0            # "centred" (the clipped blob of a close fruit underestimates the error)
 stop_coverage: 0.85                  # fruit covers this much of the image = at the stand-off (~40 mm for a 9 cm fruit)
 standoff_m: 0.035                    # with a metric depth (fruit_depth): stop this far from the surface
 nominal_fruit_radius_m: 0.045        # for size-based depth

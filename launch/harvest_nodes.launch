@@ -14,7 +14,7 @@
   <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
     <param name="source" value="$(arg camera_source)" />
-    <param name="device" value="$(arg camera_device)" />
+    <param name="device" type="str" value="$(arg camera_device)" />
   </node>
 
   <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">

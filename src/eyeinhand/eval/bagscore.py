@@ -12,11 +12,11 @@ from eyeinhand.errors import InputError
 from eyeinhand.eval import messages
 from eyeinhand.eval.scoring import score_cycle
 
-TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC)
+TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC)
 
 
 def read_records(path: str | Path):
-    """(state events, truth samples, (fx, fy) or None) from the bag at ``path``."""
+    """(state events, truth samples, (fx, fy) or None, last servo result or None) from the bag at ``path``."""
     from rosbags.rosbag1 import Reader, ReaderError
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -24,7 +24,7 @@ def read_records(path: str | Path):
     if not path.is_file():
         raise InputError(f"no bag file {path}")
     store = get_typestore(Stores.ROS1_NOETIC)
-    states, truth, focal = [], [], None
+    states, truth, focal, servo = [], [], None, None
     try:
         with Reader(path) as reader:
             connections = [c for c in reader.connections if c.topic in TOPICS]
@@ -37,18 +37,22 @@ def read_records(path: str | Path):
                     states.append(messages.state_event(msg))
                 elif conn.topic == messages.TRUTH_TOPIC:
                     truth.append(messages.truth_sample(msg))
+                elif conn.topic == messages.SERVO_RESULT_TOPIC:
+                    servo = messages.servo_result(msg)
                 elif focal is None:
                     focal = messages.focal_lengths(msg)
     except ReaderError as err:
         raise InputError(f"cannot read bag {path}: {err}") from None
-    return states, truth, focal
+    return states, truth, focal, servo
 
 
 def score_bag(path: str | Path, fx: float | None = None, fy: float | None = None) -> dict:
     """The score of the first cycle recorded in the bag."""
-    states, truth, focal = read_records(path)
+    states, truth, focal, servo = read_records(path)
     if fx is None or fy is None:
         if focal is None:
             raise InputError(f"{path}: no {messages.CAMERA_INFO_TOPIC} recorded; pass fx and fy")
         fx, fy = focal
-    return score_cycle(states, truth, fx, fy)
+    out = score_cycle(states, truth, fx, fy)
+    out["servo_result"] = servo
+    return out

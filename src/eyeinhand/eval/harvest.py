@@ -29,6 +29,7 @@ from eyeinhand import config
 from eyeinhand.errors import EyeInHandError, InputError
 
 RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth", "/camera/camera_info",
+                 "/application_control_node/servo_result",
                  "/robot/limb/right/endpoint_state", "/fruit_detection_node/features", "/servo_set_goal",
                  "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg")
 

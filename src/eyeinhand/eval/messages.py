@@ -9,6 +9,7 @@ from eyeinhand.eval.scoring import StateEvent, TruthSample
 STATE_TOPIC = "/application_control_node/current_state"
 TRUTH_TOPIC = "/sim/ground_truth"
 CAMERA_INFO_TOPIC = "/camera/camera_info"
+SERVO_RESULT_TOPIC = "/application_control_node/servo_result"
 
 
 def stamp_s(header) -> float:
@@ -35,3 +36,14 @@ def focal_lengths(msg) -> tuple[float, float]:
     """sensor_msgs/CameraInfo -> (fx, fy)."""
     k = list(msg.K if hasattr(msg, "K") else msg.k)
     return float(k[0]), float(k[4])
+
+
+def servo_result(msg) -> dict | None:
+    """std_msgs/String JSON of the application's ~servo_result -> dict (None if unreadable)."""
+    import json
+
+    try:
+        value = json.loads(msg.data)
+    except (TypeError, ValueError):
+        return None
+    return value if isinstance(value, dict) else None

@@ -257,7 +257,8 @@ class VisualServo(HarvestState):
         last_arrival = t_start
         lost_since = None
         velocity = np.zeros(6)
-        progress: list[tuple[float, float]] = []
+        progress: list[tuple[float, float, float]] = []  # (time, travelled, commanded travel) along the axis
+        commanded = 0.0
         ik_failed_since = None
         fx, cx, cy = ports.camera_intrinsics()
         centre = (cx, cy)
@@ -308,7 +309,7 @@ class VisualServo(HarvestState):
             if measured is not None:
                 cam = measured @ tip_T_cam
                 travelled = float(np.dot(cam[:3, 3] - start_cam[:3, 3], start_cam[:3, 2]))
-                progress.append((now, travelled))
+                progress.append((now, travelled, commanded))
                 while progress and now - progress[0][0] > cfg["extension_window_s"]:
                     progress.pop(0)
                 status = ports.servo_status()
@@ -316,10 +317,11 @@ class VisualServo(HarvestState):
                     ik_failed_since = ik_failed_since if ik_failed_since is not None else now
                 else:
                     ik_failed_since = None
-                pushing = velocity[2] > 0.5 * cfg["forward_speed_mps"]
-                stalled = (pushing and progress and now - t_start > cfg["extension_window_s"]
-                           and now - progress[0][0] >= 0.9 * cfg["extension_window_s"]
-                           and travelled - progress[0][1] < cfg["extension_min_progress_m"])
+                # fully extended: the arm makes well under half the forward progress it is asked for
+                asked = commanded - progress[0][2]
+                stalled = (now - progress[0][0] >= 0.9 * cfg["extension_window_s"]
+                           and asked > 2.0 * cfg["extension_min_progress_m"]
+                           and travelled - progress[0][1] < max(cfg["extension_min_progress_m"], 0.4 * asked))
                 if (ik_failed_since is not None and now - ik_failed_since > 0.5) or stalled:
                     feats = features if features is not None else Features(now, False)
                     err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
@@ -329,6 +331,7 @@ class VisualServo(HarvestState):
                     err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
                     return self._finish(ud, f"maximum approach of {cfg['max_approach_m']:.2f} m travelled", feats,
                                         err_px, float("nan"), "none", t_start)
+                commanded += float(velocity[2]) * period
                 goal = servo.camera_twist_to_ee_pose(goal, tip_T_cam, velocity, period)
                 goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
                 ports.send_servo_goal(goal)

@@ -4,7 +4,8 @@ The states live in :mod:`eyeinhand.harvest.states` (ROS-free); this module imple
 with ROS and runs the machine in a worker thread.
 
 Published
-    ``~current_state`` (eyeinhand/State, latched): on every transition.
+    ``~current_state`` (eyeinhand/State, latched): on every transition (Error carries the cause as
+    its description). ``~servo_result`` (std_msgs/String, latched JSON): how the last servo ended.
 Subscribed
     ``/state_machine_start`` (std_msgs/String, as in the 2015 code; data "start"), ``~change_state``
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
@@ -23,6 +24,7 @@ Parameters
 from __future__ import annotations
 
 import collections
+import json
 import math
 import threading
 
@@ -308,7 +310,9 @@ class ApplicationControlNode:
         except (EyeInHandError, FSMError) as err:
             raise EyeInHandError(f"{rospy.get_name()}: {err}") from None
         self.state_pub = rospy.Publisher("~current_state", State, queue_size=10, latch=True)
+        self.result_pub = rospy.Publisher("~servo_result", String, queue_size=1, latch=True)
         self.machine.register_start_cb(self._on_state)
+        self.machine.register_transition_cb(self._on_transition)
         rospy.Subscriber("/state_machine_start", String, self._on_start_msg, queue_size=10)
         rospy.Subscriber("~change_state", ChangeState, self._on_change_state, queue_size=10)
         rospy.Service("~start", Trigger, self._on_start_srv)
@@ -324,6 +328,12 @@ class ApplicationControlNode:
         msg.header.stamp = rospy.Time.now()
         self.state_pub.publish(msg)
         rospy.loginfo("%s: state %s", rospy.get_name(), label)
+
+    def _on_transition(self, from_label: str, outcome: str, to: str) -> None:
+        if from_label == "VisualServo" and outcome == "goal reached":
+            result = self.machine.userdata.get("servo_result") or {}
+            self.result_pub.publish(String(data=json.dumps(result)))
+            rospy.loginfo("%s: visual servo ended: %s", rospy.get_name(), result)
 
     def _run(self) -> None:
         try:

@@ -27,10 +27,12 @@ class CycleMonitor:
         self.states = []
         self.truth = []
         self.focal = None
+        self.servo_result = None
         self.start_pub = rospy.Publisher("/state_machine_start", String, queue_size=1)
         self._subs = [rospy.Subscriber(state_topic, State, self._on_state, queue_size=50),
                       rospy.Subscriber(truth_topic, SimGroundTruth, self._on_truth, queue_size=200),
-                      rospy.Subscriber(camera_info_topic, CameraInfo, self._on_info, queue_size=1)]
+                      rospy.Subscriber(camera_info_topic, CameraInfo, self._on_info, queue_size=1),
+                      rospy.Subscriber(messages.SERVO_RESULT_TOPIC, String, self._on_servo_result, queue_size=5)]
 
     def _on_state(self, msg) -> None:
         with self._lock:
@@ -40,6 +42,10 @@ class CycleMonitor:
     def _on_truth(self, msg) -> None:
         with self._lock:
             self.truth.append(messages.truth_sample(msg))
+
+    def _on_servo_result(self, msg) -> None:
+        with self._lock:
+            self.servo_result = messages.servo_result(msg)
 
     def _on_info(self, msg) -> None:
         with self._lock:
@@ -92,4 +98,6 @@ class CycleMonitor:
         with self._lock:
             states, truth, focal = list(self.states), list(self.truth), self.focal
         fx, fy = focal if focal is not None else (float("nan"), float("nan"))
-        return score_cycle(states, truth, fx, fy, wall_time_s)
+        out = score_cycle(states, truth, fx, fy, wall_time_s)
+        out["servo_result"] = self.servo_result
+        return out
