@@ -75,6 +75,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_sim
     test/integration/test_servo
     test/integration/test_robot_control
+    test/integration/test_harvest
     test/integration/slam_scan_player
     test/integration/test_slam
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
@@ -86,5 +87,9 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/perception_sim_source.test)
   add_rostest(test/integration/servo.test)
   add_rostest(test/integration/robot_control.test)
+  add_rostest(test/integration/harvest_cycle.test)
+  add_rostest(test/integration/harvest_cycle_loc05.test)
+  add_rostest(test/integration/harvest_fault.test)
+  add_rostest(test/integration/harvest_push.test)
   add_rostest(test/integration/slam.test)
 endif()
