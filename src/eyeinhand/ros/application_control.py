@@ -207,6 +207,12 @@ class RosPorts(HarvestPorts):
             missing.append("action server robot_control_right_arm")
         if self._camera is None:
             missing.append("a calibrated camera_info")
+        with self._lock:
+            have_endpoint, have_features = bool(self._endpoints), self._features is not None
+        if not have_endpoint:
+            missing.append("data on robot/limb/right/endpoint_state")
+        if not have_features:
+            missing.append("data on features (fruit detection)")
         try:
             self.hand_eye()
         except HarvestFault as err:
