@@ -20,7 +20,7 @@ leaves:
   count: 14
   height_range_m: [0.75, 1.65]       # above the stem foot
   occluders:
-    - {fruit: 0, bearing_deg: 150, elevation_deg: 5, distance_m: 0.08}
+    - {fruit: 0, bearing_deg: 222, elevation_deg: 0, distance_m: 0.08}
 lighting:
   direction: [-0.6, -0.3, 1.0]
   ambient: 0.55

@@ -235,9 +235,10 @@ class BaxterSimNode:
                 if mode is None:
                     raise InputError(f"unsupported joint command mode {cmd.mode} (POSITION_MODE=1, VELOCITY_MODE=2)")
                 for text in self.sim.command(mode, cmd.names, cmd.command):
-                    self._warn("command_" + text.split()[0], "joint_command: " + text)
+                    self._warn("command " + text.split()[0], "joint_command: " + text)
             except InputError as err:
-                self._warn("command_reject", f"joint_command rejected: {err}")
+                kind = "".join(c for c in str(err) if not c.isdigit())[:40]  # throttle per kind of problem
+                self._warn("command_reject " + kind, f"joint_command rejected: {err}")
 
     def _run(self) -> None:
         """Thread body: build the simulator, wait for the ROS interface, then loop."""
@@ -282,13 +283,14 @@ class BaxterSimNode:
                     due["state"] = t + periods["state"]
                     self._publish_state()
                 rendered = False
+                truth_due = t + 1e-9 >= due["truth"] and self.pub_truth.get_num_connections() > 0
                 if t + 1e-9 >= due["camera"]:
                     due["camera"] += periods["camera"]
                     if due["camera"] < t:   # never fall behind by more than one frame
                         due["camera"] = t + periods["camera"]
-                    self._publish_image(stamp)
+                    self._publish_image(stamp, segmentation=truth_due)
                     rendered = True
-                if t + 1e-9 >= due["truth"] and (rendered or t - due["truth"] > periods["camera"]):
+                if truth_due and (rendered or t - due["truth"] > periods["camera"]):
                     due["truth"] = t + periods["truth"]
                     self._publish_truth(stamp)
             except InputError as err:
@@ -317,16 +319,14 @@ class BaxterSimNode:
                                              estop_source=AssemblyState.ESTOP_SOURCE_UNKNOWN if self._stopped_estop
                                              else AssemblyState.ESTOP_SOURCE_NONE))
 
-    def _publish_image(self, stamp) -> None:
-        rgb, _ = self.sim.render()
+    def _publish_image(self, stamp, segmentation: bool = False) -> None:
+        rgb, _ = self.sim.render(segmentation=segmentation)  # the mask is kept for the ground truth
         header = Header(stamp=stamp, frame_id="eih_camera_optical")
         self.pub_image.publish(array_to_image(rgb, "rgb8", header))
         self.camera_info.header = header
         self.pub_info.publish(self.camera_info)
 
     def _publish_truth(self, stamp) -> None:
-        if self.pub_truth.get_num_connections() == 0:
-            return
         gt = self.sim.ground_truth()
         pose = arrays_to_pose(gt.camera_pose[:3, 3], matrix_to_quat(gt.camera_pose[:3, :3]))
         self.pub_truth.publish(SimGroundTruth(

@@ -192,24 +192,39 @@ class Kinematics:
             chains[link] = chain[::-1]
         return chains[link]
 
-    def _walk(self, q, link):
-        """Yield (transform after each joint, joint) along the chain from root to ``link``."""
-        values = dict(zip(self.joints, np.asarray(q, float)))
+    def _compiled(self, link: str) -> list:
+        """The chain to ``link`` as (origin 4x4, index into q or -1, axis) tuples, cached."""
+        cache = self.__dict__.setdefault("_compiled_chains", {})
+        if link not in cache:
+            cache[link] = [(j.origin, self.joints.index(j.name) if j.name in self.joints else -1, j.axis,
+                            j.kind in ("revolute", "continuous"), j.name) for j in self._chain(link)]
+        return cache[link]
+
+    def _forward(self, q, link: str, want_axes: bool):
+        """End pose of ``link`` and, if wanted, (q index, joint origin, joint axis) of every arm joint."""
+        q = np.asarray(q, float)
         t = np.eye(4)
-        for j in self._chain(link):
-            t = t @ j.origin
-            if j.kind in ("revolute", "continuous"):
-                r = np.eye(4)
-                r[:3, :3] = axis_angle_matrix(j.axis, values.get(j.name, 0.0))
-                t = t @ r
-            yield t, j
+        axes = []
+        for origin, index, axis, revolute, _name in self._compiled(link):
+            t = t @ origin
+            if revolute:
+                angle = q[index] if index >= 0 else 0.0
+                if axis[0] == 0.0 and axis[1] == 0.0:  # rotation about local z (every Baxter joint)
+                    c, s_ = math.cos(angle * axis[2]), math.sin(angle * axis[2])
+                    x, y = t[:3, 0].copy(), t[:3, 1].copy()
+                    t[:3, 0] = c * x + s_ * y
+                    t[:3, 1] = c * y - s_ * x
+                else:
+                    r = np.eye(4)
+                    r[:3, :3] = axis_angle_matrix(axis, angle)
+                    t = t @ r
+                if want_axes and index >= 0:
+                    axes.append((index, t[:3, 3].copy(), t[:3, :3] @ axis))
+        return t, axes
 
     def transform(self, q, link: str = "right_gripper") -> np.ndarray:
         """4x4 pose of ``link`` in ``base`` for the arm joint values ``q``."""
-        last = np.eye(4)
-        for last, _ in self._walk(q, link):  # noqa: B007 - only the final transform is wanted
-            pass
-        return last.copy()
+        return self._forward(q, link, False)[0]
 
     def fk(self, q, link: str = "right_gripper") -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), quaternion xyzw (4,)) of ``link`` in ``base``."""
@@ -218,18 +233,22 @@ class Kinematics:
 
     def jacobian(self, q, link: str = "right_gripper") -> np.ndarray:
         """6x7 geometric Jacobian of ``link``'s origin: rows vx vy vz wx wy wz in ``base``."""
-        frames = []
-        t_end = np.eye(4)
-        for t, j in self._walk(q, link):
-            if j.name in self.joints:
-                frames.append((self.joints.index(j.name), t[:3, 3].copy(), t[:3, :3] @ j.axis))
-            t_end = t
+        return self.transform_and_jacobian(q, link)[1]
+
+    def transform_and_jacobian(self, q, link: str = "right_gripper") -> tuple[np.ndarray, np.ndarray]:
+        """(4x4 pose, 6x7 Jacobian) of ``link`` in one pass along the chain."""
+        t_end, axes = self._forward(q, link, True)
         jac = np.zeros((6, len(self.joints)))
-        p_end = t_end[:3, 3]
-        for i, p, z in frames:
-            jac[:3, i] = np.cross(z, p_end - p)
-            jac[3:, i] = z
-        return jac
+        if axes:
+            idx = [a[0] for a in axes]
+            z = np.array([a[2] for a in axes])
+            r = t_end[:3, 3] - np.array([a[1] for a in axes])
+            # z x r, written out (np.cross is slow for many tiny calls)
+            jac[0, idx] = z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1]
+            jac[1, idx] = z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2]
+            jac[2, idx] = z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0]
+            jac[3:, idx] = z.T
+        return t_end, jac
 
     # --- inverse kinematics ------------------------------------------------------------------------
     def within_limits(self, q, margin: float = 1e-9) -> bool:
@@ -244,15 +263,19 @@ class Kinematics:
         """Damped least squares from ``seed``, projected onto the joint limits at every step."""
         q = np.clip(np.asarray(seed, float), self.lower, self.upper)
         damping = 0.05
-        for _ in range(iterations):
-            t = self.transform(q, link)
+        history = []
+        for it in range(iterations):
+            t, jac = self.transform_and_jacobian(q, link)
             err = np.concatenate([position - t[:3, 3], rotation_error(rotation, t[:3, :3])])
             if np.linalg.norm(err[:3]) < 1e-6 and np.linalg.norm(err[3:]) < 1e-6:
                 break
             step = np.linalg.norm(err)
+            history.append(step)
+            # stuck (a joint limit or the edge of the workspace): give up on this seed early
+            if it >= 30 and history[-11] - step < 1e-5 * max(history[-11], 1e-9) and step > 1e-4:
+                break
             if step > 0.2:  # keep each Cartesian correction small so the linearisation holds
                 err *= 0.2 / step
-            jac = self.jacobian(q, link)
             lam = damping * damping * (1.0 + 10.0 * min(step, 1.0))
             dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * np.eye(6), err)
             q = np.clip(q + dq, self.lower, self.upper)

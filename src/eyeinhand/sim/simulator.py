@@ -318,9 +318,10 @@ class Simulator:
         return self.joints.q_dot.copy()
 
     def joint_state(self) -> tuple[list[str], list[float], list[float], list[float]]:
-        """(names, positions, velocities, efforts) of every joint, alphabetical like the real robot's
-        /robot/joint_states. Efforts are not modelled (zeros)."""
-        values = {"head_nod": 0.0, "head_pan": 0.0, "torso_t0": 0.0}
+        """(names, positions, velocities, efforts) of every movable joint, alphabetical like the real robot's
+        /robot/joint_states (which also lists the fixed head_nod and torso_t0; left out here because
+        robot_state_publisher warns about them). Efforts are not modelled (zeros)."""
+        values = {"head_pan": 0.0}
         values.update(zip(LEFT_ARM_JOINTS, self.params["left_positions"]))
         values.update(zip(RIGHT_ARM_JOINTS, self.joints.q))
         velocities = dict(zip(RIGHT_ARM_JOINTS, self.joints.q_dot))
@@ -496,25 +497,44 @@ class Simulator:
                          [0, 0, -1, 0]])
         return view.T.ravel().tolist(), proj.T.ravel().tolist()
 
-    def _raw_render(self, pose: np.ndarray, camera: PinholeCamera, client=None, renderer=None):
+    def _raw_render(self, pose: np.ndarray, camera: PinholeCamera, client=None, renderer=None,
+                    segmentation: bool = True):
         client = client or self._p
         view, proj = self._matrices(pose, camera)
+        flags = 0 if segmentation else self._pb.ER_NO_SEGMENTATION_MASK
         out = client.getCameraImage(camera.width, camera.height, view, proj, renderer=renderer or self._renderer_flag,
-                                    **self._light)
+                                    flags=flags, **self._light)
         rgba = np.asarray(out[2], dtype=np.uint8).reshape(camera.height, camera.width, 4)
         zbuf = np.asarray(out[3], dtype=np.float32).reshape(camera.height, camera.width)
-        seg = np.asarray(out[4], dtype=np.int32).reshape(camera.height, camera.width)
+        seg = np.asarray(out[4], dtype=np.int32).reshape(camera.height, camera.width) if segmentation else None
         n, f = self.params["camera_near_m"], self.params["camera_far_m"]
-        depth = (f * n / (f - (f - n) * zbuf.astype(np.float64))).astype(np.float32)
+        with np.errstate(divide="ignore"):
+            depth = np.float32(f * n) / (np.float32(f) - np.float32(f - n) * zbuf)
         depth[zbuf >= 1.0] = np.inf
         return rgba[..., :3].copy(), depth, seg
 
+    def _noise_frame(self, shape) -> np.ndarray:
+        """Gaussian noise (int16, in grey levels) for one frame: a random slice of a bank of frames."""
+        size = int(np.prod(shape))
+        bank = getattr(self, "_noise_bank", None)
+        if bank is None or self._noise_bank_std != self.noise_std or bank.size < 2 * size:
+            bank = np.rint(self._rng.normal(0.0, self.noise_std * 255.0, 6 * size)).astype(np.int16)
+            self._noise_bank, self._noise_bank_std = bank, self.noise_std
+        start = int(self._rng.integers(0, bank.size - size))
+        return bank[start:start + size].reshape(shape)
+
     def _effects(self, rgb: np.ndarray) -> np.ndarray:
+        """Exposure gain (saturating) and additive sensor noise, in 8-bit grey levels."""
         gain = self.exposure_ms / self.params["camera_reference_exposure_ms"]
-        img = rgb.astype(np.float32) * (gain / 255.0)
+        if gain == 1.0 and self.noise_std <= 0:
+            return rgb
+        img = rgb.astype(np.int16)
+        if gain != 1.0:
+            img = np.minimum(np.rint(img * np.float32(gain)), 255).astype(np.int16)
         if self.noise_std > 0:
-            img += self._rng.normal(0.0, self.noise_std, img.shape).astype(np.float32)
-        return (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+            img += self._noise_frame(img.shape)
+        np.clip(img, 0, 255, out=img)
+        return img.astype(np.uint8)
 
     def _as_pose(self, pose) -> np.ndarray:
         if isinstance(pose, tuple) and len(pose) == 2:
@@ -524,19 +544,22 @@ class Simulator:
             raise InputError("camera pose must be a finite 4x4 matrix or (position, quaternion xyzw)")
         return pose
 
-    def render_from(self, pose, effects: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def render_from(self, pose, effects: bool = True, segmentation: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Render the hand camera's view from an arbitrary optical-frame pose in base.
 
         ``pose``: 4x4 base -> optical (z forward, x right, y down) or (position, quaternion xyzw).
         Returns (rgb uint8 HxWx3, depth float32 HxW in metres along the optical z axis, inf = nothing).
-        ``effects`` applies exposure gain and sensor noise (as the live camera does)."""
-        rgb, depth, seg = self._raw_render(self._as_pose(pose), self.camera)
-        self._last_seg = (self.time_s, seg, self._as_pose(pose))
+        ``effects`` applies exposure gain and sensor noise (as the live camera does). ``segmentation``
+        keeps the object mask for :meth:`ground_truth` at this pose (costs an extra pass with EGL)."""
+        pose = self._as_pose(pose)
+        rgb, depth, seg = self._raw_render(pose, self.camera, segmentation=segmentation)
+        if seg is not None:
+            self._last_seg = (self.time_s, seg, pose)
         return (self._effects(rgb) if effects else rgb), depth
 
-    def render(self, effects: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, effects: bool = True, segmentation: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The hand camera's current image: (rgb uint8 HxWx3, depth float32 HxW metres)."""
-        return self.render_from(self.camera_pose(), effects)
+        return self.render_from(self.camera_pose(), effects, segmentation)
 
     # --- ground truth -----------------------------------------------------------------------------
     def _fruit_alone_pixels(self, pose: np.ndarray, index: int, camera: PinholeCamera) -> int:
@@ -552,7 +575,7 @@ class Simulator:
                                                          client=self._fruit_client))
         body = self._fruit_alone[index]
         self._fruit_client.resetBasePositionAndOrientation(body, self.fruit_position(index).tolist(), [0, 0, 0, 1])
-        _, _, seg = self._raw_render(pose, camera, self._fruit_client, pb.ER_TINY_RENDERER)
+        _, _, seg = self._raw_render(pose, camera, self._fruit_client, pb.ER_TINY_RENDERER)  # one mesh: cheap
         self._fruit_client.resetBasePositionAndOrientation(body, [0, 0, -100], [0, 0, 0, 1])
         return int(np.count_nonzero(seg == body))
 

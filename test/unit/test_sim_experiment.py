@@ -1,0 +1,36 @@
+"""The paper's experiment scenes: generated files up to date, on a 0.5 m arc, home reachable, fruit not."""
+import numpy as np
+import pytest
+
+from eyeinhand.config import load_yaml
+from eyeinhand.sim import experiment as ex
+from eyeinhand.sim.kinematics import Kinematics
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return Kinematics.from_urdf()
+
+
+@pytest.mark.parametrize("level", ex.LEVELS)
+def test_files_are_the_generated_ones(kin, level):
+    for k in range(ex.LOCATIONS):
+        data = load_yaml(ex.OUT_DIR / f"loc{k + 1:02d}_{level}.yaml")
+        assert data == ex.scene_dict(kin, k, level), "run: python -m eyeinhand.sim.experiment"
+
+
+def test_locations_span_a_half_metre_arc_at_the_fruit_radius(kin):
+    s1 = ex.shoulder(kin)
+    fruits = np.array([ex.location(kin, k)["fruit"] for k in range(ex.LOCATIONS)])
+    radii = np.linalg.norm(fruits[:, :2] - s1[:2], axis=1)
+    np.testing.assert_allclose(radii, 1.05, atol=1e-9)
+    arc = sum(np.linalg.norm(np.diff(fruits[:, :2], axis=0), axis=1))
+    assert 0.45 < arc <= 0.5
+    assert np.all(fruits[:, 0] > 0.9)  # in front of the robot
+
+
+@pytest.mark.parametrize("k", [0, 9])
+def test_home_is_reachable_and_the_fruit_just_out_of_reach(kin, k):
+    facts = ex.check(kin, k)
+    assert facts["home_reachable"] and not facts["fruit_reachable"]
+    assert 0.0 < facts["short_of_fruit_m"] < 0.10
