@@ -8,7 +8,9 @@ Depth is compared per keyframe at the working resolution, with the ground truth 
 centres, on pixels valid in both. ``depth_abs_rel`` pools every such pixel; ``depth_abs_rel_off_edges``
 leaves out pixels within 2 px (the descriptor half-width) of a ground-truth depth discontinuity
 (5x5 depth ratio > 1.25), where a window-based
-line stereo gives silhouette pixels the occluder's depth (edge fattening); both are printed.
+line stereo gives silhouette pixels the occluder's depth (edge fattening); ``depth_abs_rel_viewer`` keeps
+only the points LSD-SLAM's viewer (and slam_bridge) shows: variance and near-support filter of
+config/slam_bridge.yaml's defaults. All are printed.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import numpy as np
 
 from eyeinhand import config
 from eyeinhand.errors import InputError
+from eyeinhand.slam.messages import ViewerFilter, keyframe_mask
 from eyeinhand.slam.metrics import ate, depth_errors
 from eyeinhand.slam.sequence import Sequence
 from eyeinhand.slam.system import SLAM_SPEC, SlamSystem
@@ -59,8 +62,12 @@ def discontinuities(depth_m: np.ndarray, ratio: float = 1.25, radius_px: int = 2
         return ~np.isfinite(lo) | (hi > ratio * lo)
 
 
-def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_frame=None) -> dict:
-    """Process every frame of ``seq``; returns the metrics (see the module docstring)."""
+def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_frame=None,
+                 viewer_filter: dict | None = None) -> dict:
+    """Process every frame of ``seq``; returns the metrics (see the module docstring).
+
+    ``viewer_filter``: slam_bridge-style filter parameters (default: config/slam_bridge.yaml).
+    """
     slam = SlamSystem(params, seq.camera)
     kinematic = slam.kinematic
     n = len(seq.stamps) if max_frames is None else min(max_frames, len(seq.stamps))
@@ -87,10 +94,12 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
     # keyframe depth against ground truth at the keyframe's time
     stamp_index = {round(float(s), 6): i for i, s in enumerate(seq.stamps)}
     cam = slam.camera
-    per_kf, densities, pooled_est, pooled_gt, pooled_edge = [], [], [], [], []
+    per_kf, densities, pooled_est, pooled_gt, pooled_edge, pooled_view = [], [], [], [], [], []
+    viewer = ViewerFilter.from_config(viewer_filter or config.defaults("slam_bridge"))
     for kf in slam.keyframes:
-        idepth, _, _ = kf.arrays()
+        idepth, var, _ = kf.arrays()
         densities.append(float(np.mean(idepth > 0)))
+        shown = keyframe_mask(idepth, var, kf.cam_to_world.scale, viewer)
         i = stamp_index.get(round(float(kf.stamp), 6))
         gt_depth = seq.depth_m(i) if i is not None else None
         if gt_depth is None:
@@ -106,11 +115,14 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
             pooled_est.append(depth[ok] * scale)
             pooled_gt.append(gt_small[ok])
             pooled_edge.append(discontinuities(gt_small)[ok])
-    pooled = smooth = None
+            pooled_view.append(shown[ok])
+    pooled = smooth = view = None
     if pooled_est:
         e, g, edge = np.concatenate(pooled_est), np.concatenate(pooled_gt), np.concatenate(pooled_edge)
         pooled = depth_errors(e, g, median_scaling=False)
         smooth = depth_errors(e[~edge], g[~edge], median_scaling=False)
+        shown = np.concatenate(pooled_view)
+        view = depth_errors(e[shown], g[shown], median_scaling=False)
     processed = n - (0 if not kinematic else sum(p is None for p in seq.poses_wc[:n]))
     out = {
         "mode": params["mode"],
@@ -124,6 +136,10 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         "depth_rmse_m": pooled["rmse_m"] if pooled else float("nan"),
         "depth_delta_1_25": pooled["delta_1_25"] if pooled else float("nan"),
         "depth_abs_rel_off_edges": smooth["abs_rel"] if smooth else float("nan"),
+        "depth_abs_rel_viewer": view["abs_rel"] if view else float("nan"),
+        "depth_delta_1_25_viewer": view["delta_1_25"] if view else float("nan"),
+        "density_viewer": float(np.mean(np.concatenate(pooled_view))) * float(np.mean(densities))
+        if pooled_view else 0.0,
         "depth_edge_fraction": float(np.mean(np.concatenate(pooled_edge))) if pooled_edge else float("nan"),
         "depth_within_10pct": pooled["within_10pct"] if pooled else float("nan"),
         "depth_keyframes_evaluated": len(per_kf),

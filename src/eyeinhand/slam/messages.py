@@ -76,34 +76,30 @@ def decode_points(data: KeyframeData) -> np.ndarray:
 
 @dataclass
 class ViewerFilter:
-    """LSD-SLAM viewer's point filter (KeyFrameDisplay::refreshPC)."""
+    """LSD-SLAM viewer's point filter (KeyFrameDisplay::refreshPC); values from config/slam_bridge.yaml."""
 
-    scaled_depth_var_th: float = 1e-3
-    abs_depth_var_th: float = 1e-1
-    min_near_support: int = 7
-    sparsify_factor: int = 1
+    scaled_depth_var_th: float
+    abs_depth_var_th: float
+    min_near_support: int
+    sparsify_factor: int
+
+    @classmethod
+    def from_config(cls, values: dict) -> ViewerFilter:
+        return cls(float(values["scaledDepthVarTH"]), float(values["absDepthVarTH"]), int(values["minNearSupport"]),
+                   int(values["sparsifyFactor"]))
 
 
-def keyframe_points(data: KeyframeData, flt: ViewerFilter) -> tuple[np.ndarray, np.ndarray]:
-    """Filtered points of a keyframe in its camera frame (N, 3) (keyframe units) and grey (N,) uint8.
-
-    Applies idepth > 0, the relative and absolute variance thresholds, the 3x3 near-support test and
-    the sparsify factor. Multiply by the Sim(3) of ``cam_to_world`` to get world coordinates.
-    """
-    if data.fx <= 0 or data.fy <= 0 or not np.isfinite([data.fx, data.fy, data.cx, data.cy]).all():
-        raise InputError(f"keyframe {data.id}: invalid intrinsics")
-    rec = decode_points(data)
-    h, w = int(data.height), int(data.width)
-    d = rec["idepth"].reshape(h, w).astype(np.float64)
-    v = rec["idepth_var"].reshape(h, w).astype(np.float64)
-    grey = rec["color"][:, 0].reshape(h, w)
+def keyframe_mask(idepth: np.ndarray, var: np.ndarray, scale: float, flt: ViewerFilter) -> np.ndarray:
+    """(H, W) bool: the pixels LSD-SLAM's viewer would draw (see :func:`keyframe_points`)."""
+    d = np.asarray(idepth, np.float64)
+    v = np.asarray(var, np.float64)
+    h, w = d.shape
     finite = np.isfinite(d) & np.isfinite(v)
     d = np.where(finite, d, -1.0)
     v = np.where(finite, v, -1.0)
     ok = (d > 0) & (v > 0)
-    scale = float(np.linalg.norm(np.asarray(data.cam_to_world, float)[:4]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        depth4 = np.where(ok, (1.0 / d) ** 4, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        depth4 = np.where(ok, (1.0 / np.where(ok, d, 1.0)) ** 4, np.inf)
         ok &= v * depth4 <= flt.scaled_depth_var_th
         ok &= v * depth4 * scale * scale <= flt.abs_depth_var_th
     if flt.min_near_support > 0:
@@ -120,6 +116,25 @@ def keyframe_points(data: KeyframeData, flt: ViewerFilter) -> tuple[np.ndarray, 
         keep = np.zeros(h * w, bool)
         keep[::flt.sparsify_factor] = True
         ok &= keep.reshape(h, w)
+    return ok
+
+
+def keyframe_points(data: KeyframeData, flt: ViewerFilter) -> tuple[np.ndarray, np.ndarray]:
+    """Filtered points of a keyframe in its camera frame (N, 3) (keyframe units) and grey (N,) uint8.
+
+    Applies idepth > 0, the relative and absolute variance thresholds, the 3x3 near-support test and
+    the sparsify factor. Multiply by the Sim(3) of ``cam_to_world`` to get world coordinates.
+    """
+    if data.fx <= 0 or data.fy <= 0 or not np.isfinite([data.fx, data.fy, data.cx, data.cy]).all():
+        raise InputError(f"keyframe {data.id}: invalid intrinsics")
+    rec = decode_points(data)
+    h, w = int(data.height), int(data.width)
+    d = rec["idepth"].reshape(h, w).astype(np.float64)
+    v = rec["idepth_var"].reshape(h, w).astype(np.float64)
+    grey = rec["color"][:, 0].reshape(h, w)
+    scale = float(np.linalg.norm(np.asarray(data.cam_to_world, float)[:4]))
+    ok = keyframe_mask(d, v, scale, flt)
+    d = np.where(ok, d, 1.0)
     ys, xs = np.nonzero(ok)
     z = 1.0 / d[ys, xs]
     pts = np.stack([(xs - data.cx) / data.fx * z, (ys - data.cy) / data.fy * z, z], axis=1)
