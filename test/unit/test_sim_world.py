@@ -158,6 +158,7 @@ def test_ik_through_the_simulator(sim):
     assert not res.valid
     p, q = sim.fk()
     res = sim.ik(p + [0.02, 0.0, 0.0], q)
+    assert sim.ik(sim.link_pose("right_gripper")).valid  # a 4x4 pose works too
     assert res.valid and np.linalg.norm(sim.fk(res.q)[0] - p - [0.02, 0.0, 0.0]) <= 1e-3
     assert set(sim.joint_state()[0]) >= set(RIGHT_ARM_JOINTS)
 

@@ -481,8 +481,15 @@ class Simulator:
         """4x4 pose of eih_camera_optical in base."""
         return self.link_pose("eih_camera_optical", q)
 
-    def ik(self, position, quaternion, seed=None, seed_mode: int = 0, link: str = "right_gripper") -> IKResult:
-        """Baxter-style IK for ``link`` (see Kinematics.ik); the current joint angles are the SEED_CURRENT seed."""
+    def ik(self, position, quaternion=None, seed=None, seed_mode: int = 0, link: str = "right_gripper") -> IKResult:
+        """Baxter-style IK for ``link`` (see Kinematics.ik); the current joint angles are the SEED_CURRENT seed.
+
+        ``position`` (3,) with ``quaternion`` xyzw (4,), or a 4x4 pose in base as ``position`` alone."""
+        if quaternion is None:
+            pose = np.asarray(position, float)
+            if pose.shape != (4, 4) or not np.isfinite(pose).all():
+                raise InputError("ik: give position and quaternion, or one finite 4x4 pose")
+            position, quaternion = pose[:3, 3], matrix_to_quat(pose[:3, :3])
         return self.kin.ik(position, quaternion, user_seed=seed, current=self.joints.q.copy(), seed_mode=seed_mode,
                            link=link, fallback_count=self.params["ik_fallback_seeds"])
 
