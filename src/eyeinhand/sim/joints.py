@@ -21,7 +21,7 @@ class JointDynamics:
     """Integrates motor and link angles of n joints. All arrays have shape (n,); SI units (rad, s)."""
 
     def __init__(self, q0, lower, upper, velocity_limits, position_gain: float = 10.0, series_elastic: bool = False,
-                 stiffness=None, damping=None, substep_s: float = 0.001):
+                 stiffness=None, damping=None, substep_s: float = 0.0025):
         self.lower = np.asarray(lower, float)
         self.upper = np.asarray(upper, float)
         self.velocity_limits = np.asarray(velocity_limits, float)
@@ -62,7 +62,14 @@ class JointDynamics:
         self.target = self.theta.copy()
         self.mode = "position"
 
+    def at_rest(self) -> bool:
+        """True when nothing would change: the motor is on its position target and the link on the motor."""
+        return (self.mode == "position" and not self.q_dot.any() and not self.theta_dot.any()
+                and np.array_equal(self.theta, self.target) and np.array_equal(self.q, self.theta))
+
     def step(self, dt: float) -> None:
+        if self.at_rest():
+            return
         steps = max(1, int(round(dt / self.substep_s)))
         h = dt / steps
         for _ in range(steps):
@@ -71,13 +78,22 @@ class JointDynamics:
             else:
                 speed = self.velocity_limits * self.speed_ratio
                 vel = np.clip(self.position_gain * (self.target - self.theta), -speed, speed)
-            theta = np.clip(self.theta + vel * h, self.lower, self.upper)
+            if self.mode == "position":  # land exactly on the target instead of creeping towards it forever
+                close = np.abs(self.target - self.theta) < 1e-9
+                vel[close] = 0.0
+                theta = np.where(close, self.target, self.theta + vel * h)
+            else:
+                theta = self.theta + vel * h
+            theta = np.clip(theta, self.lower, self.upper)
             self.theta_dot = (theta - self.theta) / h
             self.theta = theta
             if self.series_elastic:
                 acc = self.stiffness * (self.theta - self.q) + self.damping * (self.theta_dot - self.q_dot)
                 self.q_dot = self.q_dot + acc * h          # semi-implicit Euler: stable for k h^2 << 1
                 self.q = self.q + self.q_dot * h
+                if np.all(np.abs(self.theta - self.q) < 1e-9) and np.all(np.abs(self.q_dot) < 1e-9) \
+                        and not self.theta_dot.any():
+                    self.q, self.q_dot = self.theta.copy(), np.zeros_like(self.q_dot)  # settled exactly
             else:
                 self.q = self.theta.copy()
                 self.q_dot = self.theta_dot.copy()

@@ -307,6 +307,9 @@ class Simulator:
 
     # --- joints -----------------------------------------------------------------------------------
     def _sync_robot(self) -> None:
+        if getattr(self, "_synced_q", None) is not None and np.array_equal(self._synced_q, self.joints.q):
+            return
+        self._synced_q = self.joints.q.copy()
         for name, q, v in zip(RIGHT_ARM_JOINTS, self.joints.q, self.joints.q_dot):
             self._p.resetJointState(self.robot, self._joint_index[name], float(q), float(v))
 
@@ -463,19 +466,32 @@ class Simulator:
         return np.asarray(self.scene.fruits[index].position) + self._fruit_offsets[index]
 
     # --- kinematics -------------------------------------------------------------------------------
+    def _current(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """(4x4 pose, Jacobian) of ``link`` at the current joint angles, cached until the arm moves."""
+        cache = self.__dict__.setdefault("_fk_cache", {})
+        hit = cache.get(link)
+        if hit is not None and np.array_equal(hit[0], self.joints.q):
+            return hit[1], hit[2]
+        t, jac = self.kin.transform_and_jacobian(self.joints.q, link)
+        cache[link] = (self.joints.q.copy(), t, jac)
+        return t, jac
+
     def fk(self, q=None, link: str = "right_gripper") -> tuple[np.ndarray, np.ndarray]:
         """(position, quaternion xyzw) of ``link`` in base for right-arm angles ``q`` (default: current)."""
-        return self.kin.fk(self.joints.q if q is None else q, link)
+        if q is None:
+            t = self._current(link)[0]
+            return t[:3, 3].copy(), matrix_to_quat(t[:3, :3])
+        return self.kin.fk(q, link)
 
     def link_pose(self, link: str, q=None) -> np.ndarray:
-        return self.kin.transform(self.joints.q if q is None else q, link)
+        return self._current(link)[0].copy() if q is None else self.kin.transform(q, link)
 
     def endpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
         return self.fk(None, "right_gripper")
 
     def endpoint_twist(self) -> np.ndarray:
         """(vx, vy, vz, wx, wy, wz) of right_gripper in base."""
-        return self.kin.jacobian(self.joints.q, "right_gripper") @ self.joints.q_dot
+        return self._current("right_gripper")[1] @ self.joints.q_dot
 
     def camera_pose(self, q=None) -> np.ndarray:
         """4x4 pose of eih_camera_optical in base."""
