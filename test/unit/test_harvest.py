@@ -97,6 +97,7 @@ class FakeWorld(HarvestPorts):
         self.logs = []
         self.history = []
         self.ik_failed = False
+        self.reach_checks = 0
 
     # --- clock ----------------------------------------------------------------------------------
     def now(self):
@@ -177,6 +178,10 @@ class FakeWorld(HarvestPorts):
         self.servo_goal = None
         self.move = FakeMove(self, target)
         return self.move
+
+    def reachable(self, target):
+        self.reach_checks += 1
+        return target[0, 3] <= self.reach_x
 
     def send_servo_goal(self, target):
         self.move = None
@@ -447,3 +452,30 @@ def test_bad_geometry_is_an_error_with_the_reason(bad):
     world = FakeWorld()
     _, states, _ = run_cycle(world, config(**bad))
     assert "Error" in states
+
+
+def test_scan_prefers_the_largest_view_whose_approach_is_reachable():
+    world = FakeWorld(fruit=(1.10, -0.50, 0.20), reach_x=1.10)
+    # the side views (camera y > -0.30) see more fruit than the frontal one, but their approach is out of reach
+    reach = world.reach_x
+
+    def reachable(target):  # only a roughly frontal approach (optical axis near base +x) reaches the fruit
+        world.reach_checks += 1
+        return target[0, 3] <= reach and abs((target @ world.tip_T_cam)[1, 2]) < 0.2
+
+    world.reachable = reachable
+    original = world._render
+
+    def render():
+        f = original()
+        cam_y = (world.pose @ world.tip_T_cam)[1, 3]
+        if f.found and cam_y > -0.30:
+            return Features(f.stamp_s, True, f.cog_x, f.cog_y, f.size_px * 3, f.bbox, f.image_width, f.image_height)
+        return f
+
+    world._render = render
+    machine, states, _ = run_cycle(world)
+    assert world.reach_checks >= 2
+    best = machine.userdata["best_pose"] @ world.tip_T_cam
+    assert best[1, 3] < -0.30 and abs(best[1, 2]) < 0.2  # not the larger but unreachable side view
+    assert states[-1] == "Ready" and machine.userdata["servo_result"]["reason"].startswith("fruit reached")

@@ -93,6 +93,10 @@ class HarvestPorts(ABC):
         """Start a pre-emptable move of the end effector."""
 
     @abstractmethod
+    def reachable(self, base_T_tip: np.ndarray) -> bool:
+        """Whether the robot's IK finds joint angles for this end-effector pose."""
+
+    @abstractmethod
     def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
         """Stream one servo goal (the arm follows in small joint steps)."""
 

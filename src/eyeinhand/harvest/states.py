@@ -168,7 +168,7 @@ class ScanPlant(HarvestState):
                          output_keys=["best_pose", "best_area_px", "error_cause"])
 
     def execute(self, ud) -> str:
-        best = {"area": 0, "pose": None}
+        views: list[tuple[int, float, float, np.ndarray]] = []  # (area, cog_x, cog_y, base_T_tip)
         last = {"stamp": None, "arrival": self.ports.now()}
         timeout = self.cfg["feature_timeout_s"]
 
@@ -181,11 +181,10 @@ class ScanPlant(HarvestState):
                                        "(is fruit_detection_node alive?)")
                 return
             last["stamp"], last["arrival"] = features.stamp_s, now
-            if features.found and features.size_px >= self.cfg["min_fruit_area_px"] \
-                    and features.size_px > best["area"]:
+            if features.found and features.size_px >= self.cfg["min_fruit_area_px"]:
                 pose = self.ports.endpoint_at(features.stamp_s)
                 if pose is not None:
-                    best["area"], best["pose"] = features.size_px, pose
+                    views.append((features.size_px, features.cog_x, features.cog_y, pose))
 
         reached_any = False
         reasons = []
@@ -204,13 +203,45 @@ class ScanPlant(HarvestState):
         if not reached_any:
             ud.error_cause = "ScanPlant: no waypoint reached: " + "; ".join(reasons)
             return "goal not reached"
-        if best["pose"] is None:
+        if not views:
             self.ports.log("info", "ScanPlant: no fruit seen from any waypoint")
             return "no fruit"
-        self.ports.log("info", f"ScanPlant: largest fruit area {best['area']} px")
-        ud.best_pose = best["pose"]
-        ud.best_area_px = best["area"]
+        area, pose = self.choose_view(views, tip_T_cam)
+        self.ports.log("info", f"ScanPlant: servo start pose with fruit area {area} px "
+                               f"(largest seen {max(v[0] for v in views)} px, {len(views)} views)")
+        ud.best_pose = pose
+        ud.best_area_px = area
         return "fruit found"
+
+    def choose_view(self, views, tip_T_cam) -> tuple[int, np.ndarray]:
+        """The view with the largest fruit area whose straight approach to the fruit is reachable.
+
+        Beyond the paper (which kept the largest area): the fruit is near the arm's reach, so a side
+        view may leave it unreachable. The fruit's position is estimated from each view (the ray through
+        the centre of gravity, depth from the apparent size of a nominal fruit); the end pose at the
+        stand-off on that ray is checked with the robot's IK. With no reachable view, the largest wins.
+        """
+        fx, cx, cy = self.ports.camera_intrinsics()
+        radius = self.cfg["nominal_fruit_radius_m"]
+        ordered = sorted(views, key=lambda v: -v[0])
+        rejected: list[np.ndarray] = []
+        for area, u, v, pose in ordered[:200]:
+            camera = pose @ tip_T_cam
+            if any(np.linalg.norm(camera[:3, 3] - r) < 0.03 for r in rejected):
+                continue
+            if len(rejected) >= 8:
+                break
+            radius_px = math.sqrt(area / math.pi)
+            depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
+            ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
+            fruit = camera[:3, 3] + depth * ray / np.linalg.norm(ray)
+            direction = (fruit - camera[:3, 3]) / np.linalg.norm(fruit - camera[:3, 3])
+            end_camera = geometry.camera_looking_at(fruit - (radius + self.cfg["standoff_m"]) * direction, fruit)
+            if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
+                return area, pose
+            rejected.append(camera[:3, 3])
+            self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
+        return ordered[0][0], ordered[0][3]
 
 
 class VisualServo(HarvestState):

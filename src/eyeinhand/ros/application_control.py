@@ -15,6 +15,8 @@ Subscribed
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
+    ``ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK): only
+    to check that a candidate servo approach is reachable.
 Actions used
     ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped).
 Parameters
@@ -35,6 +37,7 @@ import rospy
 import tf2_ros
 from actionlib_msgs.msg import GoalStatus
 from baxter_core_msgs.msg import EndpointState
+from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import String
@@ -110,6 +113,8 @@ class RosPorts(HarvestPorts):
         self.move_client = actionlib.SimpleActionClient("robot_control_right_arm", MoveArmAction)
         self.servo_service_name = "request_servo_velocity_vector"
         self.servo_service = rospy.ServiceProxy(self.servo_service_name, RequestServoVelocityVector)
+        self.ik_service_name = "ExternalTools/right/PositionKinematicsNode/IKService"
+        self.ik_service = rospy.ServiceProxy(self.ik_service_name, SolvePositionIK)
         self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
         rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
         rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)
@@ -247,6 +252,19 @@ class RosPorts(HarvestPorts):
         if not self.move_client.wait_for_server(rospy.Duration(2.0)):
             raise HarvestFault("MoveArm action server robot_control_right_arm is not available")
         return RosMove(self.move_client, base_T_tip, self.base_frame)
+
+    def reachable(self, base_T_tip: np.ndarray) -> bool:
+        p, q = poses.from_matrix(base_T_tip)
+        req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)
+        req.pose_stamp.append(conversions.arrays_to_pose_stamped(p, q, self.base_frame, rospy.Time.now()))
+        try:
+            resp = self.ik_service(req)
+        except (rospy.ServiceException, rospy.ROSException) as err:
+            raise HarvestFault(f"IK service {rospy.resolve_name(self.ik_service_name)} failed: {err}") from None
+        result = resp.result_type[0] if len(resp.result_type) else 0
+        if isinstance(result, (bytes, str)):
+            result = ord(result)
+        return bool(resp.joints) and result != 0 and bool(resp.joints[0].position)
 
     def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
         p, q = poses.from_matrix(base_T_tip)
