@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test bench lint unit integration clean
+.PHONY: setup demo test bench lint unit integration clean rviz-snapshot
 
 setup:
 	@bash tools/setup.sh
@@ -31,6 +31,11 @@ unit:
 
 integration:
 	$(EIH) exec bash tools/rostests.sh
+
+# One simulated harvest cycle with SLAM and rviz under Xvfb -> $(RVIZ_PNG), checked for robot and cloud pixels.
+RVIZ_PNG ?= out/rviz_snapshot.png
+rviz-snapshot: setup
+	$(EIH) exec bash tools/rviz_snapshot.sh $(RVIZ_PNG)
 
 clean:
 	rm -rf build

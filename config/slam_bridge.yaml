@@ -15,3 +15,6 @@ metric: true                 # keyframes are metric (kinematic mode); fruit_dept
 camera_frame: eih_camera_optical  # optical frame of the images the fruit mask comes from
 fruit_depth_rate_hz: 5.0     # fruit detection + depth lookup rate, Hz
 tf_timeout_s: 0.05           # tf lookup timeout, s
+ee_frame: right_gripper      # end-effector frame drawn as a path in ~markers
+path_max_points: 2000        # points kept in the end-effector path
+path_min_step_m: 0.002       # add a path point after this much motion, m

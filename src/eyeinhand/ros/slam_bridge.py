@@ -7,6 +7,7 @@ Parameters (defaults and ranges in config/slam_bridge.yaml)
     (kinematic mode: base); ~camera_frame (str): optical frame of the images.
     ~max_points (int), ~publish_rate_hz (Hz), ~fruit_depth_rate_hz (Hz), ~fruit_depth_min_points (int),
     ~metric (bool): keyframes are metric (kinematic mode); required for fruit_depth. ~tf_timeout_s (s).
+    ~ee_frame (str), ~path_max_points (int), ~path_min_step_m (m): the end-effector path marker.
 
 Subscribes
     lsd_slam/keyframes (eyeinhand/Keyframe), lsd_slam/graph (eyeinhand/KeyframeGraph),
@@ -18,6 +19,8 @@ Publishes
     keyframes' filtered points, re-transformed when the graph moves keyframes.
     fruit_depth (geometry_msgs/PointStamped, in the image's frame): the fruit centre ray at the
     robust depth of the metric map inside the detection mask (point.z = depth, m).
+    ~markers (visualization_msgs/MarkerArray, in cloud_frame): ns ee_path (LINE_STRIP of ee_frame
+    positions from tf) and ns servo_target (SPHERE at the fruit found by fruit_depth).
 
 Malformed keyframes/graphs are dropped with one throttled line; no NaN/inf point is published.
 """
@@ -28,8 +31,10 @@ import threading
 import numpy as np
 import rospy
 import tf2_ros
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import Point, PointStamped
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
 
 from eyeinhand.config import Param
 from eyeinhand.errors import InputError
@@ -56,6 +61,9 @@ SPEC = (
     Param("fruit_depth_min_points", int, "map points in the mask needed for fruit_depth", 1, 100000),
     Param("metric", bool, "keyframes are metric (kinematic mode)"),
     Param("tf_timeout_s", float, "tf lookup timeout, s", 0.0, 5.0),
+    Param("ee_frame", str, "end-effector frame drawn as a path (right_gripper)"),
+    Param("path_max_points", int, "length of the end-effector path marker", 2, 100000),
+    Param("path_min_step_m", float, "minimum end-effector motion before a path point is added, m", 0.0, 1.0),
 )
 
 _FIELDS = [PointField("x", 0, PointField.FLOAT32, 1), PointField("y", 4, PointField.FLOAT32, 1),
@@ -97,6 +105,9 @@ class SlamBridgeNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.cloud_pub = rospy.Publisher("slam_pointcloud", PointCloud2, queue_size=2, latch=True)
         self.depth_pub = rospy.Publisher("fruit_depth", PointStamped, queue_size=5)
+        self.marker_pub = rospy.Publisher("~markers", MarkerArray, queue_size=2)
+        self._path: list[np.ndarray] = []
+        self._target: np.ndarray | None = None
         self.kf_sub = rospy.Subscriber("lsd_slam/keyframes", KeyframeMsg, self._on_keyframe, queue_size=50)
         self.graph_sub = rospy.Subscriber("lsd_slam/graph", KeyframeGraph, self._on_graph, queue_size=5)
         self.info_sub = rospy.Subscriber("camera_info", CameraInfo, self._on_info, queue_size=1)
@@ -139,6 +150,7 @@ class SlamBridgeNode:
         return pose_matrix([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
 
     def _publish_cloud(self, _event=None) -> None:
+        self._publish_markers()
         with self._lock:
             if self.map.version == self._published_version:
                 return
@@ -151,6 +163,34 @@ class SlamBridgeNode:
             points = (points @ tf[:3, :3].T + tf[:3, 3]).astype(np.float32)
         self.cloud_pub.publish(cloud_to_msg(points, grey, self.p["cloud_frame"], rospy.Time.now()))
         self._published_version = version
+
+    def _publish_markers(self) -> None:
+        """The end-effector path (LINE_STRIP) and the servo target (the fruit from fruit_depth), in cloud_frame."""
+        ee = self._lookup(self.p["cloud_frame"], self.p["ee_frame"], rospy.Time(0))
+        if ee is not None and (not self._path or np.linalg.norm(ee[:3, 3] - self._path[-1]) >= self.p[
+                "path_min_step_m"]):
+            self._path.append(ee[:3, 3].copy())
+            del self._path[:-self.p["path_max_points"]]
+        markers = MarkerArray()
+        stamp = rospy.Time.now()
+        if len(self._path) >= 2:
+            path = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns="ee_path", id=0)
+            path.header.frame_id, path.header.stamp = self.p["cloud_frame"], stamp
+            path.pose.orientation.w = 1.0
+            path.scale.x = 0.005
+            path.color = ColorRGBA(1.0, 0.6, 0.0, 1.0)
+            path.points = [Point(*map(float, p)) for p in self._path]
+            markers.markers.append(path)
+        if self._target is not None:
+            target = Marker(type=Marker.SPHERE, action=Marker.ADD, ns="servo_target", id=1)
+            target.header.frame_id, target.header.stamp = self.p["cloud_frame"], stamp
+            target.pose.position = Point(*map(float, self._target))
+            target.pose.orientation.w = 1.0
+            target.scale.x = target.scale.y = target.scale.z = 0.03
+            target.color = ColorRGBA(0.0, 1.0, 1.0, 0.8)
+            markers.markers.append(target)
+        if markers.markers:
+            self.marker_pub.publish(markers)
 
     def _fruit_depth(self, _event=None) -> None:
         if not self.p["metric"]:
@@ -188,6 +228,11 @@ class SlamBridgeNode:
                 return
         if result is None or not np.isfinite(result.point_cam).all():
             return
+        target = pose[:3, :3] @ result.point_cam + pose[:3, 3]  # slam_frame
+        if self.p["cloud_frame"] != self.p["slam_frame"]:
+            tf = self._lookup(self.p["cloud_frame"], self.p["slam_frame"], rospy.Time(0))
+            target = None if tf is None else tf[:3, :3] @ target + tf[:3, 3]
+        self._target = target
         out = PointStamped()
         out.header.stamp = msg.header.stamp
         out.header.frame_id = frame

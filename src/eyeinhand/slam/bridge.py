@@ -91,7 +91,7 @@ class CloudMap:
         ok = np.isfinite(pts).all(axis=1)
         return pts[ok], grey[ok]
 
-    def fruit_depth(self, mask: np.ndarray, camera: PinholeCamera, pose_wc: np.ndarray, newest: int = 2,
+    def fruit_depth(self, mask: np.ndarray, camera: PinholeCamera, pose_wc: np.ndarray, newest: int = 4,
                     min_points: int = 5) -> FruitDepth | None:
         """Depth of the fruit seen through ``mask`` (H, W bool, camera's size) from camera pose ``pose_wc``.
 
