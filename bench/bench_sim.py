@@ -8,8 +8,9 @@ scene with the arm sweeping. Prints, for the renderer the config picks (EGL if i
 baseline in the same run, for ER_TINY_RENDERER:
   sim_rtf     sim seconds per wall second (>= 1.0 means the node can run in real time)
   render_ms   median wall time of one 640x480 RGB + depth + segmentation render
-and a final JSON line with sim_rtf, render_ms (configured renderer), renderer, tiny_sim_rtf,
-tiny_render_ms, egl_speedup_vs_tiny.
+and a final JSON line with sim_rtf, render_ms (configured renderer), renderer, cpu_s_per_sim_s (CPU
+time of all the process's threads per sim second: what the sim needs whatever else runs),
+load_average, tiny_sim_rtf, tiny_render_ms, egl_speedup_vs_tiny.
 
 Run: scripts/eyeinhand exec python bench/bench_sim.py [--seconds S] [--scene FILE] [--no-tiny] [--no-message]
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 
@@ -42,7 +44,7 @@ def run(renderer: str, seconds: float, scene_path, with_message: bool) -> dict:
         sim.render()  # warm-up (first EGL frame builds the GL objects)
         next_frame = next_cmd = 0.0
         render_ms, frames = [], 0
-        wall0 = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         while sim.time_s < seconds:
             t = sim.time_s
             if t >= next_cmd:
@@ -58,9 +60,9 @@ def run(renderer: str, seconds: float, scene_path, with_message: bool) -> dict:
                 if to_message is not None:
                     to_message(rgb, "rgb8")
                 frames += 1
-        wall = time.perf_counter() - wall0
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
         return {"renderer": sim.renderer_name, "sim_rtf": sim.time_s / wall, "render_ms": statistics.median(render_ms),
-                "frames": frames, "sim_s": sim.time_s, "wall_s": wall}
+                "frames": frames, "sim_s": sim.time_s, "wall_s": wall, "cpu_per_sim_s": cpu / sim.time_s}
     finally:
         sim.close()
 
@@ -76,8 +78,11 @@ def main() -> int:
     print(f"{main_run['renderer']}: sim_rtf {main_run['sim_rtf']:.2f} ({main_run['frames']} frames, "
           f"{main_run['sim_s']:.1f} s sim in {main_run['wall_s']:.1f} s wall), "
           f"render {main_run['render_ms']:.1f} ms/frame")
+    print(f"{main_run['renderer']}: {main_run['cpu_per_sim_s']:.2f} CPU s (all threads) per sim s; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other processes slow the wall-clock figures)")
     result = {"sim_rtf": round(main_run["sim_rtf"], 3), "render_ms": round(main_run["render_ms"], 2),
-              "renderer": main_run["renderer"]}
+              "renderer": main_run["renderer"], "cpu_s_per_sim_s": round(main_run["cpu_per_sim_s"], 3),
+              "load_average": round(os.getloadavg()[0], 2)}
     if not args.no_tiny and main_run["renderer"] != "tiny":
         tiny = run("tiny", min(args.seconds, 5.0), args.scene, not args.no_message)
         print(f"tiny: sim_rtf {tiny['sim_rtf']:.2f} ({tiny['frames']} frames), render {tiny['render_ms']:.1f} ms/frame")
