@@ -37,6 +37,8 @@ recover_look_s: 1.5
 max_recoveries: 2
 extension_window_s: 1.5              # pushing forward without progress for this long = arm fully extended
 extension_min_progress_m: 0.004
+translation_only: true               # realise the IBVS rotation by translation: the gripper keeps the view's
+                                     # orientation, so the approach stays reachable near the arm's limit
 max_goal_lead_m: 0.03
 max_linear_speed_mps: 0.06           # camera velocity limits of the servo loop
 max_angular_speed_radps: 0.35

@@ -479,3 +479,16 @@ def test_scan_prefers_the_largest_view_whose_approach_is_reachable():
     best = machine.userdata["best_pose"] @ world.tip_T_cam
     assert best[1, 3] < -0.30 and abs(best[1, 2]) < 0.2  # not the larger but unreachable side view
     assert states[-1] == "Ready" and machine.userdata["servo_result"]["reason"].startswith("fruit reached")
+
+
+def test_rotation_as_translation_moves_the_image_point_alike():
+    from eyeinhand.harvest.states import rotation_as_translation
+    for u, v in [(330.0, 250.0), (400.0, 200.0), (250.0, 300.0)]:
+        features = Features(0.0, True, u, v, 5000)
+        x, y = (u - CX) / FX, (v - CY) / FX
+        L = interaction_matrix(x, y, 0.3)
+        velocity = -0.3 * np.linalg.pinv(L) @ np.array([x, y])
+        translated = rotation_as_translation(velocity, features, FX, (CX, CY), 0.3)
+        np.testing.assert_allclose(translated[3:], 0.0)
+        # same image motion up to the neglected cross terms (x*y*w), small near the centre
+        np.testing.assert_allclose(L @ translated, L @ velocity, atol=0.02 * np.abs(L @ velocity).max() + 1e-6)

@@ -38,6 +38,7 @@ SPEC = [
     Param("extension_window_s", float, "no progress along the camera axis over this window = fully extended, s",
           0.2, 10.0),
     Param("extension_min_progress_m", float, "progress below this in the window = fully extended, m", 0.0, 0.1),
+    Param("translation_only", bool, "servo by translation only, keeping the approach orientation"),
     Param("max_goal_lead_m", float, "streamed servo goal leads the measured gripper by at most, m", 0.001, 0.5),
     Param("max_linear_speed_mps", float, "camera velocity saturation, linear, m/s", 0.001, 1.0),
     Param("max_angular_speed_radps", float, "camera velocity saturation, angular, rad/s", 0.001, 3.0),

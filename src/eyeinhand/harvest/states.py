@@ -24,6 +24,22 @@ from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOu
 PREEMPTED = "preempted"
 
 
+def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float, centre, depth_m: float) -> np.ndarray:
+    """Realise the IBVS law's camera rotation by the translation that moves the image point alike.
+
+    For a point at (x, y) and depth Z, x' = -vx/Z - (1 + x^2) wy + ... and y' = -vy/Z + (1 + y^2) wx + ...,
+    so vx += Z (1 + x^2) wy and vy -= Z (1 + y^2) wx give the same first-order image motion with the
+    approach orientation kept (the fruit hangs near the arm's reach, where a turned gripper cannot go).
+    """
+    x = (features.cog_x - centre[0]) / fx
+    y = (features.cog_y - centre[1]) / fx
+    out = np.asarray(velocity, dtype=float).copy()
+    out[0] += depth_m * (1.0 + x * x) * out[4]
+    out[1] -= depth_m * (1.0 + y * y) * out[3]
+    out[3:] = 0.0
+    return out
+
+
 class HarvestState(State):
     """Common helpers: pre-emptable, pausable moves and preemption-aware sleeping."""
 
@@ -229,14 +245,14 @@ class ScanPlant(HarvestState):
             camera = pose @ tip_T_cam
             if any(np.linalg.norm(camera[:3, 3] - r) < 0.03 for r in rejected):
                 continue
-            if len(rejected) >= 8:
+            if len(rejected) >= 4:
                 break
             radius_px = math.sqrt(area / math.pi)
             depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
             ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
             fruit = camera[:3, 3] + depth * ray / np.linalg.norm(ray)
-            direction = (fruit - camera[:3, 3]) / np.linalg.norm(fruit - camera[:3, 3])
-            end_camera = geometry.camera_looking_at(fruit - (radius + self.cfg["standoff_m"]) * direction, fruit)
+            end_camera = camera.copy()  # the servo keeps the view's orientation (translation_only)
+            end_camera[:3, 3] = fruit - (radius + self.cfg["standoff_m"]) * camera[:3, 2]
             if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
                 return area, pose
             rejected.append(camera[:3, 3])
@@ -324,6 +340,8 @@ class VisualServo(HarvestState):
                         return self._finish(ud, "fruit reached: centred at the stand-off", features, err_px,
                                             depth, source, t_start)
                     velocity = np.asarray(ports.servo_velocity(features, depth), dtype=float)
+                    if cfg["translation_only"]:
+                        velocity = rotation_as_translation(velocity, features, fx, centre, depth)
                     gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
                     velocity[2] += cfg["forward_speed_mps"] * gate
                     velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"],
