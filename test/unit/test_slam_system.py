@@ -13,7 +13,7 @@ from eyeinhand.slam.sequence import Sequence, SequenceWriter
 from eyeinhand.slam.synthetic import PlaneScene
 from eyeinhand.slam.system import SlamSystem
 
-CAMERA = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0)
+CAMERA = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0).scaled(320, 240)  # rendered small: fast tests
 
 
 def poses(n):
@@ -57,12 +57,12 @@ def test_bad_input_never_crashes_or_gives_nan():
     slam = SlamSystem(slam_defaults("monocular"), CAMERA)
     scene = PlaneScene.two_planes(seed=4)
     with pytest.raises(InputError):
-        slam.process(np.zeros((240, 320, 3), np.uint8), 0.0)            # resolution change
+        slam.process(np.zeros((120, 160, 3), np.uint8), 0.0)            # resolution change
     with pytest.raises(InputError):
-        slam.process(np.zeros((480, 640, 2), np.uint8), 0.0)            # not an image
+        slam.process(np.zeros((240, 320, 2), np.uint8), 0.0)            # not an image
     grey, _ = scene.render(CAMERA, np.eye(4))
     slam.process(grey, 0.0)
-    flat = np.full((480, 640), 90, np.uint8)                              # textureless view
+    flat = np.full((240, 320), 90, np.uint8)                              # textureless view
     for i in range(3):
         result = slam.process(flat, 0.05 * (i + 1))
         assert result.pose_wc is None and not result.tracking_ok and "textureless" in result.message
