@@ -243,9 +243,9 @@ class ScanPlant(HarvestState):
         rejected: list[np.ndarray] = []
         for area, u, v, pose in ordered[:200]:
             camera = pose @ tip_T_cam
-            if any(np.linalg.norm(camera[:3, 3] - r) < 0.03 for r in rejected):
+            if any(np.linalg.norm(camera[:3, 3] - r) < 0.06 for r in rejected):
                 continue
-            if len(rejected) >= 4:
+            if len(rejected) >= 6:
                 break
             radius_px = math.sqrt(area / math.pi)
             depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
@@ -257,7 +257,12 @@ class ScanPlant(HarvestState):
                 return area, pose
             rejected.append(camera[:3, 3])
             self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
-        return ordered[0][0], ordered[0][3]
+        # nothing verified: the most frontal views (approach along the home axis) are the likeliest to reach
+        home_axis = self.home_camera()[:3, 2]
+        frontal = [v for v in ordered if float(np.dot((v[3] @ tip_T_cam)[:3, 2], home_axis)) > math.cos(
+            math.radians(15.0))]
+        choice = frontal[0] if frontal else ordered[0]
+        return choice[0], choice[3]
 
 
 class VisualServo(HarvestState):
