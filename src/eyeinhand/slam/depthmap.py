@@ -39,6 +39,7 @@ REG_DIST_VAR = 0.075 * 0.075
 STEREO_EPL_VAR_FAC = 2.0
 MAX_DIFF_CONSTANT = 40.0
 MAX_DIFF_GRAD_MULT = 0.5
+FILL_MAX_IDEPTH_RATIO = 1.25    # edge-aware hole filling (our addition): neighbours must agree within this
 
 
 @dataclass
@@ -55,7 +56,7 @@ class DepthMap:
     """Inverse depth, variance, validity and blacklist per pixel of one keyframe."""
 
     def __init__(self, keyframe: Frame, min_use_grad: float, pixel_noise: float, border_px: int = 4,
-                 subpixel: bool = True, smoothing: float = 1.0):
+                 subpixel: bool = True, smoothing: float = 1.0, edge_aware_fill: bool = False):
         self.keyframe = keyframe
         h, w = keyframe.images[0].shape
         self.shape = (h, w)
@@ -64,6 +65,7 @@ class DepthMap:
         self.border = int(border_px)
         self.subpixel = subpixel
         self.reg_dist_var = REG_DIST_VAR * smoothing
+        self.edge_aware_fill = edge_aware_fill
         self.valid = np.zeros((h, w), bool)
         self.idepth = np.zeros((h, w), np.float64)
         self.var = np.zeros((h, w), np.float64)
@@ -337,6 +339,13 @@ class DepthMap:
         ivs = cv2.boxFilter(iv, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
         th = np.where(self.blacklist < MIN_BLACKLIST, VAL_SUM_MIN_FOR_UNBLACKLIST, VAL_SUM_MIN_FOR_CREATE)
         fill = ~v & self.usable & (val_sum > th) & (ivs > 0)
+        if self.edge_aware_fill:
+            # do not interpolate across a depth edge: the 5x5 valid neighbours must agree within a ratio
+            k = np.ones((5, 5), np.uint8)
+            d = self.idepth.astype(np.float32)
+            hi = cv2.dilate(np.where(v, d, 0.0).astype(np.float32), k)
+            lo = cv2.erode(np.where(v, d, np.float32(1e9)).astype(np.float32), k)
+            fill &= hi <= FILL_MAX_IDEPTH_RATIO * lo
         self.idepth[fill] = div[fill] / ivs[fill]
         self.var[fill] = VAR_RANDOM_INIT_INITIAL
         self.validity[fill] = 0.0
@@ -395,7 +404,7 @@ class DepthMap:
         the new keyframe's Sim(3) scale is this keyframe's scale divided by mu.
         """
         new = DepthMap(new_keyframe, self.min_use_grad, self.var_i**0.5, self.border, self.subpixel,
-                       self.reg_dist_var / REG_DIST_VAR)
+                       self.reg_dist_var / REG_DIST_VAR, self.edge_aware_fill)
         cam = self.keyframe.camera
         h, w = self.shape
         ys, xs = np.nonzero(self.valid)

@@ -44,6 +44,7 @@ SLAM_SPEC = (
     Param("KFDistWeight", float, "keyframe selection weight of distance / mean depth", 0.0, 100.0),
     Param("useSubpixelStereo", bool, "refine stereo matches to sub-pixel"),
     Param("depthSmoothingFactor", float, "regularisation distance weight factor", 0.0, 100.0),
+    Param("edgeAwareFill", bool, "hole filling only where the 5x5 neighbours agree (not in LSD-SLAM)"),
     Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
     Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
     Param("kinematic_refine", bool, "kinematic mode: refine the tf pose by photometric alignment"),
@@ -160,7 +161,8 @@ class SlamSystem:
 
     def _new_depth(self, frame: Frame) -> DepthMap:
         return DepthMap(frame, self.p["minUseGrad"], self.p["cameraPixelNoise"], border_px=4,
-                        subpixel=self.p["useSubpixelStereo"], smoothing=self.p["depthSmoothingFactor"])
+                        subpixel=self.p["useSubpixelStereo"], smoothing=self.p["depthSmoothingFactor"],
+                        edge_aware_fill=self.p["edgeAwareFill"])
 
     def _start_map(self, frame: Frame, cam_to_world: Sim3) -> Keyframe:
         depth = self._new_depth(frame)
