@@ -237,7 +237,6 @@ class ScanPlant(HarvestState):
         the centre of gravity, depth from the apparent size of a nominal fruit); the end pose at the
         stand-off on that ray is checked with the robot's IK. With no reachable view, the largest wins.
         """
-        fx, cx, cy = self.ports.camera_intrinsics()
         radius = self.cfg["nominal_fruit_radius_m"]
         ordered = sorted(views, key=lambda v: -v[0])
         rejected: list[np.ndarray] = []
@@ -247,22 +246,32 @@ class ScanPlant(HarvestState):
                 continue
             if len(rejected) >= 6:
                 break
-            radius_px = math.sqrt(area / math.pi)
-            depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
-            ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
-            fruit = camera[:3, 3] + depth * ray / np.linalg.norm(ray)
-            end_camera = camera.copy()  # the servo keeps the view's orientation (translation_only)
-            end_camera[:3, 3] = fruit - (radius + self.cfg["standoff_m"]) * camera[:3, 2]
+            fruit = self._fruit_estimate(camera, area, u, v)
+            # aim the camera at the estimated fruit: the (translation-only) servo then approaches on that line
+            start_camera = geometry.camera_looking_at(camera[:3, 3], fruit)
+            direction = start_camera[:3, 2]
+            end_camera = geometry.camera_looking_at(fruit - (radius + self.cfg["standoff_m"]) * direction, fruit)
             if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
-                return area, pose
+                return area, geometry.tip_for_camera(start_camera, tip_T_cam)
             rejected.append(camera[:3, 3])
             self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
         # nothing verified: the most frontal views (approach along the home axis) are the likeliest to reach
         home_axis = self.home_camera()[:3, 2]
         frontal = [v for v in ordered if float(np.dot((v[3] @ tip_T_cam)[:3, 2], home_axis)) > math.cos(
             math.radians(15.0))]
-        choice = frontal[0] if frontal else ordered[0]
-        return choice[0], choice[3]
+        area, u, v, pose = frontal[0] if frontal else ordered[0]
+        return area, geometry.tip_for_camera(geometry.camera_looking_at((pose @ tip_T_cam)[:3, 3],
+                                                                         self._fruit_estimate(pose @ tip_T_cam, area,
+                                                                                              u, v)), tip_T_cam)
+
+    def _fruit_estimate(self, camera: np.ndarray, area: int, u: float, v: float) -> np.ndarray:
+        """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent size."""
+        fx, cx, cy = self.ports.camera_intrinsics()
+        radius = self.cfg["nominal_fruit_radius_m"]
+        radius_px = math.sqrt(area / math.pi)
+        depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
+        ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
+        return camera[:3, 3] + depth * ray / np.linalg.norm(ray)
 
 
 class VisualServo(HarvestState):
