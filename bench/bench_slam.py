@@ -12,8 +12,9 @@ per second the node would publish (one per processed frame, capped by keyframe_r
 new_keyframe_hz = keyframes created per second of scan time.
 
 The last line is one JSON object with flat keys: slam_pose_hz, slam_keyframe_hz, slam_ate_pct_path,
-slam_ate_rmse_m, slam_depth_abs_rel_mono, slam_depth_abs_rel_kinematic, the *_off_edges variants,
-densities, and the baseline's numbers with ratios (slam_speedup_vs_320x240).
+slam_ate_rmse_m, slam_depth_abs_rel_mono, slam_depth_abs_rel_kinematic (every valid pixel), the
+*_off_edges and *_viewer variants (see eyeinhand.slam.evaluate), densities, and the baseline's numbers
+with the ratio slam_speedup_vs_320x240.
 
 Run: scripts/eyeinhand exec python bench/bench_slam.py [--sequence DIR] [--frames N]
 """
@@ -62,7 +63,8 @@ def main(argv: list[str]) -> int:
             results[name] = m
             print(f"{name:10s} {m['working_resolution']:>8s}  fps {m['fps']:6.1f}  keyframes {m['keyframes']:3d}  "
                   f"ATE {m['ate_rmse_m'] * 1000:7.2f} mm ({m['ate_pct_path']:.2f} % of {m['path_length_m']:.3f} m)  "
-                  f"depth abs-rel {m['depth_abs_rel']:.3f} (off edges {m['depth_abs_rel_off_edges']:.3f})  "
+                  f"depth abs-rel {m['depth_abs_rel']:.3f} (off edges {m['depth_abs_rel_off_edges']:.3f}, "
+                  f"viewer-filtered {m['depth_abs_rel_viewer']:.3f} at {100 * m['density_viewer']:.1f} %)  "
                   f"delta<1.25 {m['depth_delta_1_25']:.3f}  density {100 * m['density']:.1f} %  "
                   f"lost {m['lost_frames']}")
     mono, kin, base = results["mono"], results["kinematic"], results["baseline"]
@@ -79,9 +81,13 @@ def main(argv: list[str]) -> int:
         "slam_ate_pct_path": mono["ate_pct_path"],
         "slam_depth_abs_rel_mono": mono["depth_abs_rel"],
         "slam_depth_abs_rel_mono_off_edges": mono["depth_abs_rel_off_edges"],
+        "slam_depth_abs_rel_mono_viewer": mono["depth_abs_rel_viewer"],
+        "slam_density_mono_viewer": mono["density_viewer"],
         "slam_density_mono": mono["density"],
         "slam_depth_abs_rel_kinematic": kin["depth_abs_rel"],
         "slam_depth_abs_rel_kinematic_off_edges": kin["depth_abs_rel_off_edges"],
+        "slam_depth_abs_rel_kinematic_viewer": kin["depth_abs_rel_viewer"],
+        "slam_density_kinematic_viewer": kin["density_viewer"],
         "slam_density_kinematic": kin["density"],
         "slam_baseline_resolution": base["working_resolution"],
         "slam_baseline_pose_hz": base["fps"],

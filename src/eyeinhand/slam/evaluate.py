@@ -94,35 +94,37 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
     # keyframe depth against ground truth at the keyframe's time
     stamp_index = {round(float(s), 6): i for i, s in enumerate(seq.stamps)}
     cam = slam.camera
-    per_kf, densities, pooled_est, pooled_gt, pooled_edge, pooled_view = [], [], [], [], [], []
+    # each subset of pixels gets its own per-keyframe median scale (monocular), then is pooled
+    subsets = ("all", "off_edges", "viewer")
+    pooled_e = {k: [] for k in subsets}
+    pooled_g = {k: [] for k in subsets}
+    densities, viewer_densities, evaluated = [], [], 0
     viewer = ViewerFilter.from_config(viewer_filter or config.defaults("slam_bridge"))
     for kf in slam.keyframes:
         idepth, var, _ = kf.arrays()
         densities.append(float(np.mean(idepth > 0)))
         shown = keyframe_mask(idepth, var, kf.cam_to_world.scale, viewer)
+        viewer_densities.append(float(np.mean(shown)))
         i = stamp_index.get(round(float(kf.stamp), 6))
         gt_depth = seq.depth_m(i) if i is not None else None
         if gt_depth is None:
             continue
         gt_small = sample_depth(gt_depth, cam.width, cam.height)
         with np.errstate(divide="ignore"):
-            depth = np.where(idepth > 0, kf.cam_to_world.scale / idepth, 0.0)
-        errs = depth_errors(depth, gt_small, median_scaling=not kinematic)
-        if errs is not None and errs["n"] >= 20:
-            per_kf.append(errs)
-            scale = errs["scale"]
-            ok = (depth > 0) & (gt_small > 0)
-            pooled_est.append(depth[ok] * scale)
-            pooled_gt.append(gt_small[ok])
-            pooled_edge.append(discontinuities(gt_small)[ok])
-            pooled_view.append(shown[ok])
-    pooled = smooth = view = None
-    if pooled_est:
-        e, g, edge = np.concatenate(pooled_est), np.concatenate(pooled_gt), np.concatenate(pooled_edge)
-        pooled = depth_errors(e, g, median_scaling=False)
-        smooth = depth_errors(e[~edge], g[~edge], median_scaling=False)
-        shown = np.concatenate(pooled_view)
-        view = depth_errors(e[shown], g[shown], median_scaling=False)
+            depth = np.where(idepth > 0, kf.cam_to_world.scale / np.where(idepth > 0, idepth, 1.0), 0.0)
+        ok = (depth > 0) & (gt_small > 0)
+        masks = {"all": ok, "off_edges": ok & ~discontinuities(gt_small), "viewer": ok & shown}
+        evaluated += int(ok.sum() >= 20)
+        for key, m in masks.items():
+            if m.sum() < 20:
+                continue
+            scale = float(np.median(gt_small[m] / depth[m])) if not kinematic else 1.0
+            pooled_e[key].append(depth[m] * scale)
+            pooled_g[key].append(gt_small[m])
+    res = {k: depth_errors(np.concatenate(pooled_e[k]), np.concatenate(pooled_g[k]), median_scaling=False)
+           if pooled_e[k] else None for k in subsets}
+    pooled, smooth, view = res["all"], res["off_edges"], res["viewer"]
+    edge_fraction = (1.0 - smooth["n"] / pooled["n"]) if pooled and smooth else float("nan")
     processed = n - (0 if not kinematic else sum(p is None for p in seq.poses_wc[:n]))
     out = {
         "mode": params["mode"],
@@ -138,11 +140,10 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         "depth_abs_rel_off_edges": smooth["abs_rel"] if smooth else float("nan"),
         "depth_abs_rel_viewer": view["abs_rel"] if view else float("nan"),
         "depth_delta_1_25_viewer": view["delta_1_25"] if view else float("nan"),
-        "density_viewer": float(np.mean(np.concatenate(pooled_view))) * float(np.mean(densities))
-        if pooled_view else 0.0,
-        "depth_edge_fraction": float(np.mean(np.concatenate(pooled_edge))) if pooled_edge else float("nan"),
+        "density_viewer": float(np.mean(viewer_densities)) if viewer_densities else 0.0,
+        "depth_edge_fraction": edge_fraction,
         "depth_within_10pct": pooled["within_10pct"] if pooled else float("nan"),
-        "depth_keyframes_evaluated": len(per_kf),
+        "depth_keyframes_evaluated": evaluated,
         "density": float(np.mean(densities)) if densities else 0.0,
         "fps": processed / busy_s if busy_s > 0 else float("nan"),
         "keyframes": len(slam.keyframes),
