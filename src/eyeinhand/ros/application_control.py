@@ -6,6 +6,7 @@ with ROS and runs the machine in a worker thread.
 Published
     ``~current_state`` (eyeinhand/State, latched): on every transition (Error carries the cause as
     its description). ``~servo_result`` (std_msgs/String, latched JSON): how the last servo ended.
+    ``~graph_dot`` (std_msgs/String, latched): the state machine in Graphviz DOT.
 Subscribed
     ``/state_machine_start`` (std_msgs/String, as in the 2015 code; data "start"), ``~change_state``
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
@@ -335,6 +336,8 @@ class ApplicationControlNode:
             raise EyeInHandError(f"{rospy.get_name()}: {err}") from None
         self.state_pub = rospy.Publisher("~current_state", State, queue_size=10, latch=True)
         self.result_pub = rospy.Publisher("~servo_result", String, queue_size=1, latch=True)
+        self.dot_pub = rospy.Publisher("~graph_dot", String, queue_size=1, latch=True)
+        self.dot_pub.publish(String(data=self.machine.to_dot("application_control")))
         self.machine.register_start_cb(self._on_state)
         self.machine.register_transition_cb(self._on_transition)
         rospy.Subscriber("/state_machine_start", String, self._on_start_msg, queue_size=10)
