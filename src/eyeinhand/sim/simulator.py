@@ -206,15 +206,32 @@ class Simulator:
                 "lightAmbientCoeff": lg.ambient * scale, "lightDiffuseCoeff": lg.diffuse * scale,
                 "lightSpecularCoeff": lg.specular, "shadow": int(lg.shadows)}
 
-    def _texture(self, name: str, base_rgb, contrast: float, blob_px: int, seed: int) -> int:
-        """A seeded noise texture (so SLAM finds gradients on large surfaces); returns a pybullet texture id."""
+    def _texture(self, name: str, base_rgb, contrast: float, blob_px: int, seed: int, detail: float = 0.3,
+                 detail_px: int = 1, veins: float = 0.0) -> int:
+        """A seeded noise texture (so SLAM finds gradients on large surfaces); returns a pybullet texture id.
+
+        Brightness = base * (1 + contrast * (blobs + detail * fine noise)): blobs of ``blob_px`` texels
+        and a finer octave of ``detail_px`` texels (1 = per-texel noise). ``veins`` > 0 adds a leaf's
+        lighter midrib along the texture's v axis with side veins, relative brightness ``veins``.
+        Brightness only (all channels scaled alike), so hue (CIELab a) is kept."""
         import cv2
 
         rng = np.random.default_rng(seed)
         small = rng.uniform(-1, 1, (256 // blob_px + 1, 256 // blob_px + 1, 1))
         field = cv2.resize(small, (256, 256), interpolation=cv2.INTER_CUBIC)[..., None]
-        fine = rng.uniform(-1, 1, (256, 256, 1)) * 0.3
-        img = np.clip(np.asarray(base_rgb)[None, None, :] * (1 + contrast * (field + fine)), 0, 1)
+        if detail_px <= 1:
+            fine = rng.uniform(-1, 1, (256, 256, 1)) * detail
+        else:
+            coarse = rng.uniform(-1, 1, (256 // detail_px + 1, 256 // detail_px + 1))
+            fine = cv2.resize(coarse, (256, 256), interpolation=cv2.INTER_LINEAR)[..., None] * detail
+        img = np.asarray(base_rgb)[None, None, :] * (1 + contrast * (field + fine))
+        if veins > 0:
+            u = np.linspace(-1, 1, 256)[None, :]
+            v = np.linspace(0, 1, 256)[:, None]
+            midrib = np.exp(-(u / 0.03) ** 2)
+            side = np.exp(-(((v - 0.35 * np.abs(u)) * 10.0) % 1.0 - 0.5) ** 2 / 0.004) * (np.abs(u) > 0.03)
+            img = img * (1 + veins * np.maximum(midrib, 0.6 * side))[..., None]
+        img = np.clip(img, 0, 1)
         path = Path(self._tmp.name) / f"{name}.png"
         cv2.imwrite(str(path), (img[..., ::-1] * 255).astype(np.uint8))
         return self._p.loadTexture(str(path))
@@ -274,14 +291,17 @@ class Simulator:
             yaw = math.atan2(away[1], away[0])
             vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=[0.01, 1.6, 1.2], rgbaColor=[0.75, 0.76, 0.78, 1])
             back = p.createMultiBody(0, -1, vis, centre.tolist(), p.getQuaternionFromEuler([0, 0, yaw]))
+            # a greenhouse wall is not blank: broad blotches plus 2-texel (2.5 cm) structure, which the
+            # hand camera resolves at the backdrop's 1.1-1.9 m, so semi-dense SLAM finds depth on it
             p.changeVisualShape(back, -1, textureUniqueId=self._texture("backdrop", (0.72, 0.74, 0.78), 0.25, 8,
-                                                                        seed + 1))
+                                                                        seed + 1, detail=1.2, detail_px=2))
         # the pole: a thin wooden stem from the floor up (hard obstacle)
         top = foot + np.array([0, 0, plant.stem_height_m])
         bottom = np.array([foot[0], foot[1], min(foot[2], s.floor_z_m)])
         self.stem = self._segment(bottom, top, plant.stem_radius_m, (*plant.stem_colour, 1), collide=True)
         self.obstacles.append(self.stem)
-        leaf_tex = self._texture("leaf", (1.0, 1.0, 1.0), 0.12, 4, seed + 2)
+        # leaves: mottling the camera resolves (16-texel blobs, 6-texel detail on a ~0.2 m blade) and veins
+        leaf_tex = self._texture("leaf", (1.0, 1.0, 1.0), 0.2, 16, seed + 2, detail=0.6, detail_px=6, veins=0.35)
         self.leaf_bodies = []
         for leaf in s.leaves:
             mesh, start, base = crop.leaf_blade(plant, leaf)
