@@ -11,7 +11,7 @@ KFUsageWeight: 19.0          # keyframe selection weight of lost point usage
 KFDistWeight: 19.0           # keyframe selection weight of distance / mean depth
 useSubpixelStereo: true
 depthSmoothingFactor: 1.0    # regularisation distance-weight factor
-edgeAwareFill: false         # true: fill holes only where the 5x5 neighbours agree within 25 % (not in LSD-SLAM)
+edgeAwareFill: true          # fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 4          # coarsest pyramid level tracked
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)

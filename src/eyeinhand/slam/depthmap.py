@@ -40,6 +40,7 @@ STEREO_EPL_VAR_FAC = 2.0
 MAX_DIFF_CONSTANT = 40.0
 MAX_DIFF_GRAD_MULT = 0.5
 FILL_MAX_IDEPTH_RATIO = 1.25    # edge-aware hole filling (our addition): neighbours must agree within this
+FILL_MAX_GREY_DIFF = 12.0       # edge-aware hole filling: only neighbours within this many grey levels count
 
 
 @dataclass
@@ -329,7 +330,16 @@ class DepthMap:
 
     # --- regularisation and hole filling -------------------------------------------------------------
     def fill_holes(self) -> None:
-        """Invalid usable pixels with enough valid neighbours get their inverse-variance mean."""
+        """Invalid usable pixels with enough valid neighbours get their inverse-variance mean.
+
+        LSD-SLAM fills from every valid pixel of the 5x5 window. With ``edge_aware_fill`` only
+        neighbours of similar keyframe intensity count (a cross-bilateral fill: a leaf pixel does not
+        take the backdrop's depth across the leaf's outline), and those must agree within
+        FILL_MAX_IDEPTH_RATIO.
+        """
+        if self.edge_aware_fill:
+            self._fill_holes_edge_aware()
+            return
         v = self.valid
         val = np.where(v, self.validity, 0.0).astype(np.float32)
         val_sum = cv2.boxFilter(val, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
@@ -339,13 +349,38 @@ class DepthMap:
         ivs = cv2.boxFilter(iv, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
         th = np.where(self.blacklist < MIN_BLACKLIST, VAL_SUM_MIN_FOR_UNBLACKLIST, VAL_SUM_MIN_FOR_CREATE)
         fill = ~v & self.usable & (val_sum > th) & (ivs > 0)
-        if self.edge_aware_fill:
-            # do not interpolate across a depth edge: the 5x5 valid neighbours must agree within a ratio
-            k = np.ones((5, 5), np.uint8)
-            d = self.idepth.astype(np.float32)
-            hi = cv2.dilate(np.where(v, d, 0.0).astype(np.float32), k)
-            lo = cv2.erode(np.where(v, d, np.float32(1e9)).astype(np.float32), k)
-            fill &= hi <= FILL_MAX_IDEPTH_RATIO * lo
+        self._set_filled(fill, div, ivs)
+
+    def _fill_holes_edge_aware(self) -> None:
+        rad = 2
+        h, w = self.shape
+        v = self.valid
+        grey = self.keyframe.images[0]
+        pad = ((rad, rad), (rad, rad))
+        pv = np.pad(v, pad)
+        pd = np.pad(np.where(v, self.idepth, 0.0), pad)
+        piv = np.pad(np.where(v, 1.0 / np.maximum(self.var, 1e-12), 0.0), pad)
+        pval = np.pad(np.where(v, self.validity, 0.0), pad)
+        pg = np.pad(grey, pad, mode="edge")
+        val_sum = np.zeros((h, w))
+        div = np.zeros((h, w))
+        ivs = np.zeros((h, w))
+        hi = np.zeros((h, w))
+        lo = np.full((h, w), np.inf)
+        for dy in range(2 * rad + 1):
+            for dx in range(2 * rad + 1):
+                sl = (slice(dy, dy + h), slice(dx, dx + w))
+                m = pv[sl] & (np.abs(pg[sl] - grey) <= FILL_MAX_GREY_DIFF)
+                val_sum += np.where(m, pval[sl], 0.0)
+                div += np.where(m, piv[sl] * pd[sl], 0.0)
+                ivs += np.where(m, piv[sl], 0.0)
+                hi = np.where(m, np.maximum(hi, pd[sl]), hi)
+                lo = np.where(m, np.minimum(lo, pd[sl]), lo)
+        th = np.where(self.blacklist < MIN_BLACKLIST, VAL_SUM_MIN_FOR_UNBLACKLIST, VAL_SUM_MIN_FOR_CREATE)
+        fill = ~v & self.usable & (val_sum > th) & (ivs > 0) & (hi <= FILL_MAX_IDEPTH_RATIO * lo)
+        self._set_filled(fill, div, ivs)
+
+    def _set_filled(self, fill: np.ndarray, div: np.ndarray, ivs: np.ndarray) -> None:
         self.idepth[fill] = div[fill] / ivs[fill]
         self.var[fill] = VAR_RANDOM_INIT_INITIAL
         self.validity[fill] = 0.0
