@@ -29,6 +29,8 @@ SUCC_VAR_INC_FAC = 1.01
 FAIL_VAR_INC_FAC = 1.1
 MAX_ERROR_STEREO = 1300.0
 MIN_DISTANCE_ERROR_STEREO = 1.5
+MAX_SAMPLE_RESIDUAL_STEREO = 8.0  # grey levels; occlusion test on each descriptor sample (our addition) ...
+SAMPLE_RESIDUAL_GRAD_FAC = 0.25    # ... plus this times the sample's gradient along the line (interpolation error)
 MAX_EPL_LENGTH_CROP = 30
 MIN_EPL_LENGTH_CROP = 3
 MIN_EPL_LENGTH_SQUARED = 1.0
@@ -192,6 +194,13 @@ class DepthMap:
         # inverse depth from the match
         mu = far_u + incx * best_pos
         mv = far_v + incy * best_pos
+        # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
+        # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
+        # edge (the occluder's disparity) with its far-side samples landing on other background texture:
+        # the SSD can stay small while those samples disagree. Such pixels get no observation.
+        m_res = interpolate_fast(fimg, mu[:, None] + incx[:, None] * k5, mv[:, None] + incy[:, None] * k5) - desc
+        tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
+        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -3
         x_dom = np.abs(incx) >= np.abs(incy)
         xr = (mu - cx) / fx
         yr = (mv - cy) / fy
