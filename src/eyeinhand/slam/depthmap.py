@@ -364,30 +364,43 @@ class DepthMap:
         rad = 2
         h, w = self.shape
         v = self.valid
-        grey = self.keyframe.images[0]
-        pad = ((rad, rad), (rad, rad))
-        pv = np.pad(v, pad)
-        pd = np.pad(np.where(v, self.idepth, 0.0), pad)
-        piv = np.pad(np.where(v, 1.0 / np.maximum(self.var, 1e-12), 0.0), pad)
-        pval = np.pad(np.where(v, self.validity, 0.0), pad)
-        pg = np.pad(grey, pad, mode="edge")
-        val_sum = np.zeros((h, w))
-        div = np.zeros((h, w))
-        ivs = np.zeros((h, w))
-        hi = np.zeros((h, w))
-        lo = np.full((h, w), np.inf)
-        for dy in range(2 * rad + 1):
-            for dx in range(2 * rad + 1):
-                sl = (slice(dy, dy + h), slice(dx, dx + w))
-                m = pv[sl] & (np.abs(pg[sl] - grey) <= FILL_MAX_GREY_DIFF)
-                val_sum += np.where(m, pval[sl], 0.0)
-                div += np.where(m, piv[sl] * pd[sl], 0.0)
-                ivs += np.where(m, piv[sl], 0.0)
-                hi = np.where(m, np.maximum(hi, pd[sl]), hi)
-                lo = np.where(m, np.minimum(lo, pd[sl]), lo)
+        val = np.where(v, self.validity, 0.0).astype(np.float32)
         th = np.where(self.blacklist < MIN_BLACKLIST, VAL_SUM_MIN_FOR_UNBLACKLIST, VAL_SUM_MIN_FOR_CREATE)
-        fill = ~v & self.usable & (val_sum > th) & (ivs > 0) & (hi <= FILL_MAX_IDEPTH_RATIO * lo)
-        self._set_filled(fill, div, ivs)
+        # the full 5x5 validity sum bounds the similar-grey one: only those holes are examined further
+        val_all = cv2.boxFilter(val, -1, (5, 5), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        ys, xs = np.nonzero(~v & self.usable & (val_all > th))
+        if len(ys) == 0:
+            return
+        wp = w + 2 * rad
+        flat = (ys + rad) * wp + (xs + rad)
+        pad = ((rad, rad), (rad, rad))
+        pv = np.pad(v, pad).ravel()
+        pd = np.pad(np.where(v, self.idepth, 0.0), pad).ravel()
+        piv = np.pad(np.where(v, 1.0 / np.maximum(self.var, 1e-12), 0.0), pad).ravel()
+        pval = np.pad(val, pad).ravel()
+        pg = np.pad(self.keyframe.images[0], pad, mode="edge").ravel()
+        g0 = pg[flat]
+        n = len(flat)
+        val_sum, div, ivs = np.zeros(n), np.zeros(n), np.zeros(n)
+        hi, lo = np.zeros(n), np.full(n, np.inf)
+        for dy in range(-rad, rad + 1):
+            for dx in range(-rad, rad + 1):
+                k = flat + dy * wp + dx
+                m = pv[k] & (np.abs(pg[k] - g0) <= FILL_MAX_GREY_DIFF)
+                d = pd[k]
+                val_sum += np.where(m, pval[k], 0.0)
+                div += np.where(m, piv[k] * d, 0.0)
+                ivs += np.where(m, piv[k], 0.0)
+                hi = np.where(m & (d > hi), d, hi)
+                lo = np.where(m & (d < lo), d, lo)
+        ok = (val_sum > th[ys, xs]) & (ivs > 0) & (hi <= FILL_MAX_IDEPTH_RATIO * lo)
+        fill = np.zeros(self.shape, bool)
+        fill[ys[ok], xs[ok]] = True
+        full_div = np.zeros(self.shape)
+        full_ivs = np.ones(self.shape)
+        full_div[ys[ok], xs[ok]] = div[ok]
+        full_ivs[ys[ok], xs[ok]] = ivs[ok]
+        self._set_filled(fill, full_div, full_ivs)
 
     def _set_filled(self, fill: np.ndarray, div: np.ndarray, ivs: np.ndarray) -> None:
         self.idepth[fill] = div[fill] / ivs[fill]
