@@ -52,7 +52,7 @@ class StereoResult:
     ok: np.ndarray
     idepth: np.ndarray
     var: np.ndarray
-    code: np.ndarray  # 0 ok, -1 out of image/geometry, -2 ambiguous, -3 error too large
+    code: np.ndarray  # 0 ok, -1 out of image/geometry, -2 ambiguous, -3 error too large, -5 occlusion test
 
 
 class DepthMap:
@@ -197,10 +197,10 @@ class DepthMap:
         # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
         # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
         # edge (the occluder's disparity) with its far-side samples landing on other background texture:
-        # the SSD can stay small while those samples disagree. Such pixels get no observation.
+        # the SSD can stay small while those samples disagree. Such pixels get no observation (code -5).
         m_res = interpolate_fast(fimg, mu[:, None] + incx[:, None] * k5, mv[:, None] + incy[:, None] * k5) - desc
         tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
-        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -3
+        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -5
         x_dom = np.abs(incx) >= np.abs(incy)
         xr = (mu - cx) / fx
         yr = (mv - cy) / fy
@@ -303,10 +303,12 @@ class DepthMap:
         self.idepth[ny, nx] = res.idepth[new]
         self.var[ny, nx] = res.var[new]
         self.validity[ny, nx] = VALIDITY_COUNTER_INITIAL_OBSERVE
-        fail_create = ~is_valid & ((res.code == -2) | (res.code == -3))
+        fail_create = ~is_valid & ((res.code == -2) | (res.code == -3) | (res.code == -5))
         self.blacklist[ys[fail_create], xs[fail_create]] -= 1
-        # ambiguous matches of existing hypotheses lose validity and gain variance
-        amb = is_valid & (res.code == -2)
+        # ambiguous matches, and matches failing the occlusion test, of existing hypotheses lose validity
+        # and gain variance (LSD-SLAM's -2 handling): a hypothesis whose +-2 sigma segment holds no
+        # consistent match eventually dies and is searched afresh over the full range
+        amb = is_valid & ((res.code == -2) | (res.code == -5))
         ay, ax = ys[amb], xs[amb]
         self.validity[ay, ax] = np.maximum(self.validity[ay, ax] - VALIDITY_COUNTER_DEC, 0.0)
         self.var[ay, ax] *= FAIL_VAR_INC_FAC
