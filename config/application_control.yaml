@@ -42,3 +42,7 @@ translation_only: true               # realise the IBVS rotation by translation:
 max_goal_lead_m: 0.03
 max_linear_speed_mps: 0.06           # camera velocity limits of the servo loop
 max_angular_speed_radps: 0.35
+# LookAndMove (config/transitions_look_and_move.yaml): the stand-off target backs off along the approach
+# line in these steps while the robot's IK rejects it (fruit near the reach), at most this far, m.
+look_and_move_backoff_step_m: 0.005
+look_and_move_max_backoff_m: 0.15

@@ -8,6 +8,7 @@
   <arg name="plant_position" default="" doc="[x, y] of the stem in base, m; empty = config/application_control.yaml" />
   <arg name="home_pose" default="" doc="gripper home [x y z qx qy qz qw]; empty = config/application_control.yaml" />
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
+  <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl or tiny" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
@@ -25,6 +26,7 @@
     <arg name="plant_position" value="$(arg plant_position)" />
     <arg name="home_pose" value="$(arg home_pose)" />
     <arg name="auto_start" value="$(arg auto_start)" />
+    <arg name="transitions" value="$(arg transitions)" />
     <arg name="output" value="$(arg output)" />
   </include>
 

@@ -34,11 +34,17 @@ RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth",
                  "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg")
 
 
+# approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
+STRATEGIES = {"servo": "transitions.yaml", "look-and-move": "transitions_look_and_move.yaml"}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default=str(config.CONFIG_DIR / "scenes" / "default.yaml"),
                         help="scene YAML (default: config/scenes/default.yaml)")
     parser.add_argument("--seed", type=int, default=None, help="override the scene's random seed")
     parser.add_argument("--record", metavar="FILE.bag", default=None, help="record the run to a bag")
+    parser.add_argument("--strategy", choices=sorted(STRATEGIES), default="servo",
+                        help="approach: visual servo (the paper) or look-and-move (one look, one open-loop move)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--timeout", type=float, default=420.0, help="wall-clock limit of the cycle, s")
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -142,11 +148,13 @@ def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout
 
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
-              keep_logs: bool = False) -> dict:
+              keep_logs: bool = False, strategy: str = "servo") -> dict:
     """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
     scene_path = Path(scene)
     if not scene_path.is_file():
         raise InputError(f"no scene file {scene_path}")
+    if strategy not in STRATEGIES:
+        raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
     launch_args, summary = scene_launch_args(scene_path, seed, workdir)
     port = free_port()
@@ -155,7 +163,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     result: dict = {}
     try:
         cmd = ["roslaunch", "-p", str(port), "eyeinhand", "harvest_sim.launch",
-               *launch_args, f"rviz:={'true' if rviz else 'false'}"]
+               *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
         launch = run.start("roslaunch", cmd)
         wait_master(run, launch, 60.0)
         os.environ.update({k: run.env[k] for k in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_HOME")})
@@ -183,6 +191,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     finally:
         run.stop_all()
     result.update(summary)
+    result["strategy"] = strategy
     result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
     if record:
         result["bag"] = str(Path(record).resolve())
@@ -215,7 +224,7 @@ def summary_lines(result: dict) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs)
+    result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy)
     if args.json:
         print(json.dumps(result))
     else:

@@ -9,7 +9,8 @@ Definitions (camera = the eye-in-hand optical frame, fruit = the target fruit as
 * ``stop_distance_mm``: camera origin to the fruit surface (centre distance minus radius);
 * ``pixel_error_px``: the fruit centre's projection to the principal point, px;
 * ``cycle_time_s``: sim time from leaving Ready (start) to returning to Ready;
-* success: the cycle reached the fruit (VisualServo ended in "goal reached"), lateral error
+* success: the cycle reached the fruit (its approach state, VisualServo or LookAndMove, ended in
+  "goal reached"), lateral error
   <= 10 mm, stop distance in [0, 60] mm, and no contact with the stem during the cycle.
 """
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 MAX_LATERAL_MM = 10.0
 STOP_RANGE_MM = (0.0, 60.0)
+APPROACH_STATES = ("VisualServo", "LookAndMove")  # servo or look-and-move: scored alike
 
 
 @dataclass(frozen=True)
@@ -78,7 +80,7 @@ def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: 
     t0, t1 = states[start].time_s, states[end].time_s
     out["cycle_time_s"] = round(t1 - t0, 3)
     errors = [s for s in cycle if s.name == "Error"]
-    out["reached"] = states[end - 1].name == "VisualServo"
+    out["reached"] = states[end - 1].name in APPROACH_STATES
     window = [s for s in truth if t0 <= s.time_s <= t1 + 1e-9]
     contact = any(s.stem_contact for s in window)
     out["stem_contact"] = contact

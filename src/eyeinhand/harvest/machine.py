@@ -17,7 +17,8 @@ def transitions_path(name: str) -> Path:
 def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     """Load the transition table named in ``cfg`` and build the machine (TransitionTableError if they do not fit)."""
     table = load_transitions(transitions_path(cfg["transitions_file"]))
-    machine = build_state_machine(table, all_states(ports, cfg), outcomes=("preempted",), log=log)
+    states = {label: state for label, state in all_states(ports, cfg).items() if label in table.states}
+    machine = build_state_machine(table, states, outcomes=("preempted",), log=log)
     machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
                              "error_cause": "", "servo_result": None, "resume_from_current": False})
     return machine

@@ -42,6 +42,9 @@ SPEC = [
     Param("max_goal_lead_m", float, "streamed servo goal leads the measured gripper by at most, m", 0.001, 0.5),
     Param("max_linear_speed_mps", float, "camera velocity saturation, linear, m/s", 0.001, 1.0),
     Param("max_angular_speed_radps", float, "camera velocity saturation, angular, rad/s", 0.001, 3.0),
+    Param("look_and_move_backoff_step_m", float, "look-and-move: back-off step when the stand-off is out of reach, m",
+          0.001, 0.1),
+    Param("look_and_move_max_backoff_m", float, "look-and-move: largest back-off from the stand-off, m", 0.0, 0.5),
 ]
 
 

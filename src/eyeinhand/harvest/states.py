@@ -467,7 +467,9 @@ class ErrorState(HarvestState):
 
 
 def all_states(ports: HarvestPorts, cfg: dict) -> dict[str, State]:
-    """The states by their labels in config/transitions.yaml."""
+    """The states by their labels in config/transitions*.yaml."""
+    from eyeinhand.harvest.look_and_move import LookAndMove  # imports this module
+
     return {
         "ColdBoot": ColdBoot(ports, cfg),
         "Ready": Ready(ports, cfg),
@@ -475,5 +477,6 @@ def all_states(ports: HarvestPorts, cfg: dict) -> dict[str, State]:
         "ScanPlant": ScanPlant(ports, cfg),
         "VisualServo": VisualServo(ports, cfg),
         "RecoverView": RecoverView(ports, cfg),
+        "LookAndMove": LookAndMove(ports, cfg),
         "Error": ErrorState(ports, cfg),
     }
