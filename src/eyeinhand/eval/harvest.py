@@ -36,6 +36,9 @@ RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth",
 
 # approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
 STRATEGIES = {"servo": "transitions.yaml", "look-and-move": "transitions_look_and_move.yaml"}
+# the state that approaches the fruit in each strategy: --push-cm events start when it is entered
+APPROACH_STATE = {"servo": "VisualServo", "look-and-move": "LookAndMove"}
+MAX_PUSH_CM = 20.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="FILE.bag", default=None, help="record the run to a bag")
     parser.add_argument("--strategy", choices=sorted(STRATEGIES), default="servo",
                         help="approach: visual servo (the paper) or look-and-move (one look, one open-loop move)")
+    parser.add_argument("--push-cm", type=float, default=None, metavar="X",
+                        help="push the target fruit X cm sideways (+y) during the approach (config/harvest.yaml)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--timeout", type=float, default=420.0, help="wall-clock limit of the cycle, s")
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -57,17 +62,41 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def scene_launch_args(scene_path: Path, seed: int | None, workdir: Path) -> tuple[list[str], dict]:
-    """Validate the scene; returns roslaunch args and the scene summary."""
+def push_event(push_cm: float, after_state: str, fruit: int) -> dict:
+    """The scene event of ``--push-cm``: ``push_cm`` along config/harvest.yaml's direction after ``after_state``."""
+    import math
+
+    if not (math.isfinite(push_cm) and 0.0 < push_cm <= MAX_PUSH_CM):
+        raise InputError(f"--push-cm must be in (0, {MAX_PUSH_CM:.0f}] cm, got {push_cm}")
+    cfg = config.defaults("harvest")["push"]
+    direction = [float(v) for v in cfg["direction"]]
+    norm = math.sqrt(sum(v * v for v in direction))
+    if len(direction) != 3 or norm == 0.0:
+        raise InputError("config/harvest.yaml: push.direction must be a non-zero [dx, dy, dz]")
+    offset = [round(push_cm / 100.0 * v / norm, 6) for v in direction]
+    return {"type": "push_fruit", "fruit": fruit, "offset_m": offset, "after_state": after_state,
+            "delay_s": float(cfg["delay_s"]), "duration_s": float(cfg["duration_s"])}
+
+
+def scene_launch_args(scene_path: Path, seed: int | None, workdir: Path, push_cm: float | None = None,
+                      strategy: str = "servo") -> tuple[list[str], dict]:
+    """Validate the scene (and write a per-run copy for --seed / --push-cm); roslaunch args and the summary."""
     from eyeinhand.sim.scene import Scene
 
     scene = Scene.load(scene_path)  # ConfigError names the bad field
     data = config.load_yaml(scene_path)
-    if seed is not None:
-        if seed < 0:
-            raise InputError(f"--seed must be >= 0, got {seed}")
-        data["seed"] = seed
-        scene_path = workdir / f"{scene_path.stem}_seed{seed}.yaml"
+    if seed is not None or push_cm is not None:
+        tag = scene_path.stem
+        if seed is not None:
+            if seed < 0:
+                raise InputError(f"--seed must be >= 0, got {seed}")
+            data["seed"] = seed
+            tag += f"_seed{seed}"
+        if push_cm is not None:
+            event = push_event(push_cm, APPROACH_STATE[strategy], scene.target_index)
+            data["events"] = list(data.get("events") or []) + [event]
+            tag += f"_push{push_cm:g}cm_{strategy}"
+        scene_path = workdir / f"{tag}.yaml"
         scene_path.write_text(yaml.safe_dump(data))
         scene = Scene.load(scene_path)
     args = [f"scene:={scene_path.resolve()}",
@@ -148,7 +177,7 @@ def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout
 
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
-              keep_logs: bool = False, strategy: str = "servo") -> dict:
+              keep_logs: bool = False, strategy: str = "servo", push_cm: float | None = None) -> dict:
     """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
     scene_path = Path(scene)
     if not scene_path.is_file():
@@ -156,7 +185,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     if strategy not in STRATEGIES:
         raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
-    launch_args, summary = scene_launch_args(scene_path, seed, workdir)
+    launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
     port = free_port()
     run = Run(port, workdir)
     t0 = time.monotonic()
@@ -192,6 +221,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         run.stop_all()
     result.update(summary)
     result["strategy"] = strategy
+    result["push_cm"] = push_cm
     result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
     if record:
         result["bag"] = str(Path(record).resolve())
@@ -210,6 +240,8 @@ def summary_lines(result: dict) -> list[str]:
 
     lines = [f"scene {result.get('scene')} (seed {result.get('seed')}): "
              f"{'SUCCESS' if result['success'] else 'FAILURE'}",
+             f"  strategy:            {result.get('strategy', 'servo')}, push {fmt(result.get('push_cm'), 'cm')}, "
+             f"fruit moved {fmt(result.get('fruit_displacement_mm'), 'mm')} during the cycle",
              f"  reached the fruit:   {result['reached']}",
              f"  centring error:      {fmt(result['pixel_error_px'], 'px')}, "
              f"{fmt(result['lateral_error_mm'], 'mm')} (fruit centre to the optical axis)",
@@ -224,7 +256,8 @@ def summary_lines(result: dict) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy)
+    result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
+                       args.push_cm)
     if args.json:
         print(json.dumps(result))
     else:

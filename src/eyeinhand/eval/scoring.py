@@ -9,6 +9,8 @@ Definitions (camera = the eye-in-hand optical frame, fruit = the target fruit as
 * ``stop_distance_mm``: camera origin to the fruit surface (centre distance minus radius);
 * ``pixel_error_px``: the fruit centre's projection to the principal point, px;
 * ``cycle_time_s``: sim time from leaving Ready (start) to returning to Ready;
+* ``fruit_displacement_mm``: how far the fruit centre moved (a scene push) between the first ground
+  truth of the cycle and the end of the cycle (largest distance), mm;
 * success: the cycle reached the fruit (its approach state, VisualServo or LookAndMove, ended in
   "goal reached"), lateral error
   <= 10 mm, stop distance in [0, 60] mm, and no contact with the stem during the cycle.
@@ -64,7 +66,7 @@ def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: 
     truth = sorted(truth, key=lambda s: s.time_s)
     out = {"success": False, "reached": False, "lateral_error_mm": None, "stop_distance_mm": None,
            "pixel_error_px": None, "cycle_time_s": None, "wall_time_s": _round(wall_time_s, 2), "states": [],
-           "failure": None, "stem_contact": None}
+           "failure": None, "stem_contact": None, "fruit_displacement_mm": None}
     start = next((i for i in range(1, len(states)) if states[i - 1].name == "Ready" and states[i].name != "Ready"),
                  None)
     if start is None:
@@ -84,6 +86,9 @@ def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: 
     window = [s for s in truth if t0 <= s.time_s <= t1 + 1e-9]
     contact = any(s.stem_contact for s in window)
     out["stem_contact"] = contact
+    if window:
+        moved = max(float(np.linalg.norm(s.fruit_centre - window[0].fruit_centre)) for s in window)
+        out["fruit_displacement_mm"] = _round(moved * 1000.0, 2)
     before = [s for s in truth if s.time_s <= t1 + 1e-9]
     final = before[-1] if before else None
     if final is not None:
