@@ -345,8 +345,9 @@ class DepthMap:
 
         LSD-SLAM fills from every valid pixel of the 5x5 window. With ``edge_aware_fill`` only
         neighbours of similar keyframe intensity count (a cross-bilateral fill: a leaf pixel does not
-        take the backdrop's depth across the leaf's outline), and those must agree within
-        FILL_MAX_IDEPTH_RATIO.
+        take the backdrop's depth across the leaf's outline), and those more certain than a random
+        start (variance < VAR_RANDOM_INIT_INITIAL) must agree within FILL_MAX_IDEPTH_RATIO (testing
+        random-start hypotheses too stops the monocular map from converging).
         """
         if self.edge_aware_fill:
             self._fill_holes_edge_aware()
@@ -379,6 +380,7 @@ class DepthMap:
         pv = np.pad(v, pad).ravel()
         pd = np.pad(np.where(v, self.idepth, 0.0), pad).ravel()
         piv = np.pad(np.where(v, 1.0 / np.maximum(self.var, 1e-12), 0.0), pad).ravel()
+        psure = np.pad(v & (self.var < VAR_RANDOM_INIT_INITIAL), pad).ravel()
         pval = np.pad(val, pad).ravel()
         pg = np.pad(self.keyframe.images[0], pad, mode="edge").ravel()
         g0 = pg[flat]
@@ -393,9 +395,10 @@ class DepthMap:
                 val_sum += np.where(m, pval[k], 0.0)
                 div += np.where(m, piv[k] * d, 0.0)
                 ivs += np.where(m, piv[k], 0.0)
-                hi = np.where(m & (d > hi), d, hi)
-                lo = np.where(m & (d < lo), d, lo)
-        ok = (val_sum > th[ys, xs]) & (ivs > 0) & (hi <= FILL_MAX_IDEPTH_RATIO * lo)
+                sure = m & psure[k]  # the agreement test: hypotheses more certain than a random start
+                hi = np.where(sure & (d > hi), d, hi)
+                lo = np.where(sure & (d < lo), d, lo)
+        ok = (val_sum > th[ys, xs]) & (ivs > 0) & (~np.isfinite(lo) | (hi <= FILL_MAX_IDEPTH_RATIO * lo))
         fill = np.zeros(self.shape, bool)
         fill[ys[ok], xs[ok]] = True
         full_div = np.zeros(self.shape)

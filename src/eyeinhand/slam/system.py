@@ -44,7 +44,7 @@ SLAM_SPEC = (
     Param("KFDistWeight", float, "keyframe selection weight of distance / mean depth", 0.0, 100.0),
     Param("useSubpixelStereo", bool, "refine stereo matches to sub-pixel"),
     Param("depthSmoothingFactor", float, "regularisation distance weight factor", 0.0, 100.0),
-    Param("edgeAwareFill", bool, "hole filling only where the 5x5 neighbours agree (not in LSD-SLAM)"),
+    Param("edgeAwareFill", bool, "hole filling only from similar-grey 5x5 neighbours that agree (not in LSD-SLAM)"),
     Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
     Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
     Param("kinematic_refine", bool, "kinematic mode: refine the tf pose by photometric alignment"),
