@@ -357,7 +357,7 @@ class ApplicationControlNode:
         rospy.loginfo("%s: state %s", rospy.get_name(), label)
 
     def _on_transition(self, from_label: str, outcome: str, to: str) -> None:
-        if from_label == "VisualServo" and outcome == "goal reached":
+        if from_label in ("VisualServo", "LookAndMove") and outcome == "goal reached":
             result = self.machine.userdata.get("servo_result") or {}
             self.result_pub.publish(String(data=json.dumps(result)))
             rospy.loginfo("%s: visual servo ended: %s", rospy.get_name(), result)
