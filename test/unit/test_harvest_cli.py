@@ -61,7 +61,7 @@ def test_bag_score_equals_the_live_score_of_the_same_messages(tmp_path):
 
     from eyeinhand.eval import messages
     from eyeinhand.eval.scoring import score_cycle
-    from eyeinhand.msg import SimGroundTruth, State
+    from eyeinhand.msg import FruitFeatures, SimGroundTruth, State
 
     path = tmp_path / "cycle.bag"
     states, truths = [], []
@@ -83,8 +83,9 @@ def test_bag_score_equals_the_live_score_of_the_same_messages(tmp_path):
             bag.write(messages.TRUTH_TOPIC, gt, gt.header.stamp)
             truths.append(gt)
         bag.write(messages.SERVO_RESULT_TOPIC, String(data='{"reason": "fruit reached"}'), rospy.Time(26))
+        bag.write(messages.FEATURES_TOPIC, FruitFeatures(found=False), rospy.Time(1))
     live = score_cycle([messages.state_event(m) for m in states], [messages.truth_sample(m) for m in truths],
-                       517.0, 517.0)
+                       517.0, 517.0, features=[messages.feature_sample(FruitFeatures(found=False))])
     offline = score_bag(path)
     assert offline.pop("servo_result") == {"reason": "fruit reached"}
     assert offline == live

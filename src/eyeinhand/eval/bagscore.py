@@ -12,11 +12,20 @@ from eyeinhand.errors import InputError
 from eyeinhand.eval import messages
 from eyeinhand.eval.scoring import score_cycle
 
-TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC)
+TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC,
+          messages.FEATURES_TOPIC, messages.RUN_INFO_TOPIC)
+# a bag without these cannot be scored (camera_info only when fx, fy are not given; servo_result is optional)
+REQUIRED_TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.FEATURES_TOPIC)
 
 
 def read_records(path: str | Path):
-    """(state events, truth samples, (fx, fy) or None, last servo result or None) from the bag at ``path``."""
+    """(states, truth samples, (fx, fy) or None, servo result or None, feature samples, run info) from ``path``.
+
+    ``run info`` is the JSON dict that ``eyeinhand harvest`` publishes on RUN_INFO_TOPIC (scene, seed,
+    strategy, push_cm), or {"scene": <name in the ground truth>} for a bag without it.
+
+    A bag lacking one of REQUIRED_TOPICS is an InputError naming them.
+    """
     from rosbags.rosbag1 import Reader, ReaderError
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -24,10 +33,14 @@ def read_records(path: str | Path):
     if not path.is_file():
         raise InputError(f"no bag file {path}")
     store = get_typestore(Stores.ROS1_NOETIC)
-    states, truth, focal, servo = [], [], None, None
+    states, truth, focal, servo, features, info = [], [], None, None, [], None
+    scene = None
     try:
         with Reader(path) as reader:
             connections = [c for c in reader.connections if c.topic in TOPICS]
+            missing = [t for t in REQUIRED_TOPICS if not any(c.topic == t for c in connections)]
+            if missing:
+                raise InputError(f"{path}: not a harvest recording: no {', '.join(missing)} in the bag")
             for conn in connections:
                 if conn.msgtype not in store.types:
                     store.register(get_types_from_msg(conn.msgdef, conn.msgtype))
@@ -37,22 +50,34 @@ def read_records(path: str | Path):
                     states.append(messages.state_event(msg))
                 elif conn.topic == messages.TRUTH_TOPIC:
                     truth.append(messages.truth_sample(msg))
+                    scene = scene or str(msg.scene)
                 elif conn.topic == messages.SERVO_RESULT_TOPIC:
                     servo = messages.servo_result(msg)
+                elif conn.topic == messages.FEATURES_TOPIC:
+                    features.append(messages.feature_sample(msg))
+                elif conn.topic == messages.RUN_INFO_TOPIC:
+                    info = messages.servo_result(msg)  # the same JSON-dict decoding
                 elif focal is None:
                     focal = messages.focal_lengths(msg)
     except ReaderError as err:
         raise InputError(f"cannot read bag {path}: {err}") from None
-    return states, truth, focal, servo
+    if info is None:  # recorded before run_info existed: the scene from the ground truth, the strategy from the states
+        names = {s.name for s in states}
+        strategy = "look-and-move" if "LookAndMove" in names else "servo" if "VisualServo" in names else None
+        info = {"scene": scene, "strategy": strategy}
+    return states, truth, focal, servo, features, info
 
 
-def score_bag(path: str | Path, fx: float | None = None, fy: float | None = None) -> dict:
-    """The score of the first cycle recorded in the bag."""
-    states, truth, focal, servo = read_records(path)
+def score_bag(path: str | Path, fx: float | None = None, fy: float | None = None, run_info: bool = False) -> dict:
+    """The score of the first cycle recorded in the bag (with ``run_info``: plus scene, seed, strategy, push_cm)."""
+    states, truth, focal, servo, features, info = read_records(path)
     if fx is None or fy is None:
         if focal is None:
             raise InputError(f"{path}: no {messages.CAMERA_INFO_TOPIC} recorded; pass fx and fy")
         fx, fy = focal
-    out = score_cycle(states, truth, fx, fy)
+    out = score_cycle(states, truth, fx, fy, features=features)
     out["servo_result"] = servo
+    if run_info:
+        for key in ("scene", "seed", "strategy", "push_cm"):
+            out[key] = info.get(key)
     return out

@@ -4,12 +4,14 @@ from __future__ import annotations
 import numpy as np
 
 from eyeinhand.arm import poses
-from eyeinhand.eval.scoring import StateEvent, TruthSample
+from eyeinhand.eval.scoring import FeatureSample, StateEvent, TruthSample
 
 STATE_TOPIC = "/application_control_node/current_state"
 TRUTH_TOPIC = "/sim/ground_truth"
 CAMERA_INFO_TOPIC = "/camera/camera_info"
 SERVO_RESULT_TOPIC = "/application_control_node/servo_result"
+FEATURES_TOPIC = "/fruit_detection_node/features"
+RUN_INFO_TOPIC = "/eyeinhand_harvest/run_info"  # std_msgs/String JSON (latched): scene, seed, strategy, push_cm
 
 
 def stamp_s(header) -> float:
@@ -30,6 +32,11 @@ def truth_sample(msg) -> TruthSample:
     pose = poses.matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
     return TruthSample(stamp_s(msg.header), np.array([c.x, c.y, c.z]), float(msg.fruit_radius), pose,
                        bool(msg.stem_contact), float(msg.visible_fraction))
+
+
+def feature_sample(msg) -> FeatureSample:
+    """eyeinhand/FruitFeatures -> FeatureSample."""
+    return FeatureSample(stamp_s(msg.header), bool(msg.found), int(msg.size_px))
 
 
 def focal_lengths(msg) -> tuple[float, float]:

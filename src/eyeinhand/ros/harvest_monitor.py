@@ -15,7 +15,7 @@ from std_msgs.msg import String
 
 from eyeinhand.eval import messages
 from eyeinhand.eval.scoring import score_cycle
-from eyeinhand.msg import SimGroundTruth, State
+from eyeinhand.msg import FruitFeatures, SimGroundTruth, State
 
 
 class CycleMonitor:
@@ -26,13 +26,15 @@ class CycleMonitor:
         self._lock = threading.Condition()
         self.states = []
         self.truth = []
+        self.features = []
         self.focal = None
         self.servo_result = None
         self.start_pub = rospy.Publisher("/state_machine_start", String, queue_size=1)
         self._subs = [rospy.Subscriber(state_topic, State, self._on_state, queue_size=50),
                       rospy.Subscriber(truth_topic, SimGroundTruth, self._on_truth, queue_size=200),
                       rospy.Subscriber(camera_info_topic, CameraInfo, self._on_info, queue_size=1),
-                      rospy.Subscriber(messages.SERVO_RESULT_TOPIC, String, self._on_servo_result, queue_size=5)]
+                      rospy.Subscriber(messages.SERVO_RESULT_TOPIC, String, self._on_servo_result, queue_size=5),
+                      rospy.Subscriber(messages.FEATURES_TOPIC, FruitFeatures, self._on_features, queue_size=50)]
 
     def _on_state(self, msg) -> None:
         with self._lock:
@@ -42,6 +44,10 @@ class CycleMonitor:
     def _on_truth(self, msg) -> None:
         with self._lock:
             self.truth.append(messages.truth_sample(msg))
+
+    def _on_features(self, msg) -> None:
+        with self._lock:
+            self.features.append(messages.feature_sample(msg))
 
     def _on_servo_result(self, msg) -> None:
         with self._lock:
@@ -96,8 +102,8 @@ class CycleMonitor:
 
     def score(self, wall_time_s) -> dict:
         with self._lock:
-            states, truth, focal = list(self.states), list(self.truth), self.focal
+            states, truth, focal, features = list(self.states), list(self.truth), self.focal, list(self.features)
         fx, fy = focal if focal is not None else (float("nan"), float("nan"))
-        out = score_cycle(states, truth, fx, fy, wall_time_s)
+        out = score_cycle(states, truth, fx, fy, wall_time_s, features)
         out["servo_result"] = self.servo_result
         return out
