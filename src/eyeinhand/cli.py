@@ -18,6 +18,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "exec": ("eyeinhand.cli", "run CMD ARGS... inside the project environment (venv + catkin devel space)"),
     "demo": ("eyeinhand.demo", "run the main job: one simulated harvest cycle, headless"),
     "harvest": ("eyeinhand.eval.harvest", "one simulated harvest cycle on a scene, scored from ground truth (--json)"),
+    "score": ("eyeinhand.eval.score", "re-score a recorded harvest cycle (.bag) offline, like the live run (--json)"),
     "detect": ("eyeinhand.detection.cli", "fruit features of image files (the paper's CIELab blob by default)"),
     "calibrate-gains": ("eyeinhand.camera.cli_gains", "colour gains from an image of a grey reference"),
     "calibrate-camera": ("eyeinhand.camera.cli_calibrate", "camera_info YAML from chessboard images"),

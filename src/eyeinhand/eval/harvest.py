@@ -31,7 +31,8 @@ from eyeinhand.errors import EyeInHandError, InputError
 RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth", "/camera/camera_info",
                  "/application_control_node/servo_result",
                  "/robot/limb/right/endpoint_state", "/fruit_detection_node/features", "/servo_set_goal",
-                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg")
+                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg",
+                 "/eyeinhand_harvest/run_info")
 
 
 # approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
@@ -203,6 +204,12 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         rospy.init_node("eyeinhand_harvest", anonymous=True, disable_signals=True)
         monitor = CycleMonitor()
         if record:
+            from std_msgs.msg import String
+
+            from eyeinhand.eval import messages
+
+            info = rospy.Publisher(messages.RUN_INFO_TOPIC, String, queue_size=1, latch=True)
+            info.publish(String(data=json.dumps({**summary, "strategy": strategy, "push_cm": push_cm})))
             record_path = Path(record).resolve()
             record_path.parent.mkdir(parents=True, exist_ok=True)
             run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder",
