@@ -492,3 +492,76 @@ def test_rotation_as_translation_moves_the_image_point_alike():
         np.testing.assert_allclose(translated[3:], 0.0)
         # same image motion up to the neglected cross terms (x*y*w), small near the centre
         np.testing.assert_allclose(L @ translated, L @ velocity, atol=0.02 * np.abs(L @ velocity).max() + 1e-6)
+
+
+def test_partly_occluded_fruit_is_not_placed_far_behind_the_real_one():
+    """A sliver's area underestimates the fruit's size; its extent does not, so the depth stays near the truth."""
+    from eyeinhand.harvest.states import apparent_radius_px, depth_from_size
+    radius_m, depth_m = 0.045, 0.35
+    true_radius_px = FX * radius_m / math.sqrt(depth_m ** 2 - radius_m ** 2)
+    xs, ys = np.meshgrid(np.arange(W) - CX, np.arange(H) - CY)
+    disc = xs ** 2 + ys ** 2 <= true_radius_px ** 2
+    sliver = disc & (xs > 0.6 * true_radius_px)  # a leaf hides all but a vertical strip at the fruit's right edge
+    rows, cols = np.nonzero(sliver)
+    bbox = (int(cols.min()), int(rows.min()), int(cols.ptp()) + 1, int(rows.ptp()) + 1)
+    area = int(sliver.sum())
+    area_only = depth_from_size(radius_m, apparent_radius_px(area), FX)
+    with_extent = depth_from_size(radius_m, apparent_radius_px(area, bbox), FX)
+    assert area_only > 2.0 * depth_m  # the area-equivalent radius of the sliver places the fruit far behind
+    # ~14 % visible (the high-occlusion scenes show 10-37 %): the strip's height is a 1.6 R chord
+    assert 0.95 * depth_m <= with_extent < 1.3 * depth_m
+    whole_rows, whole_cols = np.nonzero(disc)
+    whole_bbox = (0, 0, int(whole_cols.ptp()) + 1, int(whole_rows.ptp()) + 1)
+    assert abs(depth_from_size(radius_m, apparent_radius_px(int(disc.sum()), whole_bbox), FX) - depth_m) < 0.02
+
+
+def test_scan_waypoint_with_elevation_looks_down_at_the_stem_from_the_same_distance():
+    from eyeinhand.errors import ConfigError
+    from eyeinhand.harvest import geometry
+    plant, origin, height, radius = (1.17, -0.50), (0.064, -0.259), 0.25, 0.40
+    level, above = geometry.scan_camera_poses(plant, height, origin, radius, [0.0, [0.0, 25.0]])
+    stem = np.array([plant[0], plant[1], height])
+    assert np.linalg.norm(above[:3, 3] - stem) == pytest.approx(radius)
+    assert above[2, 3] - height == pytest.approx(radius * math.sin(math.radians(25.0)))
+    assert np.allclose(above[:3, 2], (stem - above[:3, 3]) / radius)  # optical axis on the stem point
+    assert np.allclose(above[:2, 3], stem[:2] + math.cos(math.radians(25.0)) * (level[:2, 3] - stem[:2]))
+    with pytest.raises(ConfigError):
+        geometry.scan_camera_poses(plant, height, origin, radius, [[0.0, 70.0]])
+
+
+def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
+    """Two views see the fruit; neither approach reaches the stand-off; the smaller one gets nearer and wins."""
+    from eyeinhand.harvest import geometry
+    from eyeinhand.harvest.states import ScanPlant
+    world = FakeWorld(fruit=(1.10, -0.50, 0.20))
+    cfg = config()
+    tip_T_cam = world.tip_T_cam
+    standoff = cfg["nominal_fruit_radius_m"] + cfg["standoff_m"]
+    short_m = {"big": 0.065, "small": 0.025}  # how far short of the stand-off each approach ends
+
+    def camera_at(offset):
+        return geometry.camera_looking_at(world.fruit + np.asarray(offset, float), world.fruit)
+
+    # neither is frontal (both > 15 deg off the home axis, base +x): the frontal fallback does not decide
+    cams = {"big": camera_at([-0.30, 0.20, 0.0]), "small": camera_at([-0.30, -0.12, 0.10])}
+
+    def reachable(tip):
+        world.reach_checks += 1
+        cam = tip @ tip_T_cam
+        name = "big" if cam[1, 3] > world.fruit[1] else "small"
+        return np.linalg.norm(cam[:3, 3] - world.fruit) >= standoff + short_m[name] - 1e-6
+
+    world.reachable = reachable
+    views = []
+    for name, area in (("big", 9000), ("small", 3000)):
+        rel = poses.invert(cams[name]) @ np.append(world.fruit, 1.0)
+        d = float(np.linalg.norm(rel[:3]))
+        r_px = FX * world.radius / math.sqrt(d * d - world.radius ** 2)
+        views.append((area, FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY,
+                      cams[name] @ poses.invert(tip_T_cam), r_px))
+    area, start_tip = ScanPlant(world, cfg).choose_view(views, tip_T_cam)
+    start = start_tip @ tip_T_cam
+    assert area == 3000 and np.allclose(start[:3, 3], cams["small"][:3, 3], atol=1e-9)
+    axis_to_fruit = (world.fruit - start[:3, 3]) / np.linalg.norm(world.fruit - start[:3, 3])
+    assert np.allclose(start[:3, 2], axis_to_fruit, atol=1e-6)  # aimed at the (exactly estimated) fruit
+    assert any("gets nearest" in message for _, message in world.logs)

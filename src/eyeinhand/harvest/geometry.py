@@ -36,17 +36,37 @@ def tip_for_camera(base_T_cam: np.ndarray, tip_T_cam: np.ndarray) -> np.ndarray:
 
 def scan_camera_poses(plant_xy: Sequence[float], height_m: float, approach_origin_xy: Sequence[float],
                       radius_m: float, angles_deg: Sequence[float]) -> list[np.ndarray]:
-    """Camera poses on a horizontal circle around the stem, facing it; angle 0 is the home pose."""
+    """Camera poses on a circle (sphere) around the stem, facing it; angle 0 is the home pose.
+
+    Each entry of ``angles_deg`` is an azimuth around the stem from the frontal view (in the
+    horizontal plane, the paper's scan), or a pair [azimuth, elevation]: elevation > 0 puts the
+    camera above the scan plane, looking down at the same point of the stem.
+    """
     plant = np.array([plant_xy[0], plant_xy[1], height_m], dtype=float)
     direction = plant[:2] - np.asarray(approach_origin_xy, float)
     if np.linalg.norm(direction) < 1e-6:
         raise ConfigError("plant_position_m coincides with approach_origin_m")
     base_angle = math.atan2(direction[1], direction[0])
     out = []
-    for angle in angles_deg:
-        if abs(angle) >= 90.0:
-            raise ConfigError(f"scan angle {angle} deg is not within (-90, 90) of the frontal approach")
+    for entry in angles_deg:
+        angle, elevation = scan_angle_pair(entry)
         a = base_angle + math.radians(angle)
-        camera = plant - radius_m * np.array([math.cos(a), math.sin(a), 0.0])
+        e = math.radians(elevation)
+        camera = plant - radius_m * np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e), -math.sin(e)])
         out.append(camera_looking_at(camera, plant))
     return out
+
+
+def scan_angle_pair(entry) -> tuple[float, float]:
+    """(azimuth, elevation) in deg of one scan_angles_deg entry: a number (elevation 0) or [azimuth, elevation]."""
+    if isinstance(entry, (list, tuple)):
+        if len(entry) != 2:
+            raise ConfigError(f"scan angle {list(entry)} must be an azimuth or [azimuth, elevation] in deg")
+        angle, elevation = float(entry[0]), float(entry[1])
+    else:
+        angle, elevation = float(entry), 0.0
+    if abs(angle) >= 90.0:
+        raise ConfigError(f"scan angle {angle} deg is not within (-90, 90) of the frontal approach")
+    if abs(elevation) >= 60.0:
+        raise ConfigError(f"scan elevation {elevation} deg is not within (-60, 60) of the scan plane")
+    return angle, elevation

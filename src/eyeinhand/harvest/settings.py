@@ -16,7 +16,8 @@ SPEC = [
     Param("approach_origin_m", list, "[x, y] in base from which the plant is approached (right shoulder), m"),
     Param("scan_height_m", float, "height of the home pose and the scan plane in base, m", -0.5, 1.5),
     Param("home_distance_m", float, "camera distance in front of the stem at home (paper: 0.40), m", 0.1, 1.0),
-    Param("scan_angles_deg", list, "scan waypoints: angles around the stem from the frontal view, deg"),
+    Param("scan_angles_deg", list, "scan waypoints: azimuths around the stem from the frontal view, or "
+          "[azimuth, elevation] pairs, deg"),
     Param("move_timeout_s", float, "a MoveArm goal without a result after this is a fault, s", 1.0, 300.0),
     Param("feature_rate_hz", float, "rate at which features are taken during scan and servo, Hz", 1.0, 100.0),
     Param("feature_timeout_s", float, "no features for this long means the detection node is dead or slow, s",

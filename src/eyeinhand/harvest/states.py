@@ -22,6 +22,8 @@ from eyeinhand.harvest import geometry
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOutcome
 
 PREEMPTED = "preempted"
+APPROACH_STEP_M = 0.02  # choose_view: how far back along an unreachable approach the next IK check goes
+APPROACH_STEPS = 5  # ... and how many checks (stand-off, then up to 80 mm short of it)
 
 
 def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float, centre, depth_m: float) -> np.ndarray:
@@ -38,6 +40,25 @@ def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float,
     out[1] -= depth_m * (1.0 + y * y) * out[3]
     out[3:] = 0.0
     return out
+
+
+def apparent_radius_px(size_px: int, bbox=(0, 0, 0, 0)) -> float:
+    """The fruit's apparent radius, px: the larger of the area-equivalent radius and half the blob's extent.
+
+    The area-equivalent radius assumes the whole fruit is visible; a fruit partly behind a leaf shows a
+    sliver whose area underestimates its size (and overestimates the depth derived from it) several
+    fold, while the sliver's longer side still spans (nearly) a full chord of the fruit. Occlusion and
+    clipping at the image border only shrink both measures, so the larger is the better one.
+    """
+    radius_px = math.sqrt(max(int(size_px), 1) / math.pi)
+    if bbox is not None and len(bbox) == 4:
+        radius_px = max(radius_px, 0.5 * float(max(bbox[2], bbox[3])))
+    return radius_px
+
+
+def depth_from_size(radius_m: float, radius_px: float, fx: float) -> float:
+    """Distance of a sphere's centre seen with apparent radius ``radius_px`` (tangent rays), m."""
+    return math.sqrt((fx * radius_m / radius_px) ** 2 + radius_m ** 2)
 
 
 class HarvestState(State):
@@ -97,7 +118,8 @@ class HarvestState(State):
         origin = home[:2, 3]
         radius = float(np.linalg.norm(np.asarray(plant, float) - origin))
         cameras = geometry.scan_camera_poses(plant, float(home[2, 3]), origin, radius, cfg["scan_angles_deg"])
-        return [home if abs(angle) < 1e-9 else cam for angle, cam in zip(cfg["scan_angles_deg"], cameras)]
+        return [home if max(abs(a) for a in geometry.scan_angle_pair(entry)) < 1e-9 else cam
+                for entry, cam in zip(cfg["scan_angles_deg"], cameras)]
 
     def home_camera(self) -> np.ndarray:
         cfg = self.cfg
@@ -184,7 +206,7 @@ class ScanPlant(HarvestState):
                          output_keys=["best_pose", "best_area_px", "error_cause"])
 
     def execute(self, ud) -> str:
-        views: list[tuple[int, float, float, np.ndarray]] = []  # (area, cog_x, cog_y, base_T_tip)
+        views: list[tuple[int, float, float, np.ndarray, float]] = []  # (area, cog_x, cog_y, base_T_tip, radius_px)
         last = {"stamp": None, "arrival": self.ports.now()}
         timeout = self.cfg["feature_timeout_s"]
 
@@ -200,7 +222,8 @@ class ScanPlant(HarvestState):
             if features.found and features.size_px >= self.cfg["min_fruit_area_px"]:
                 pose = self.ports.endpoint_at(features.stamp_s)
                 if pose is not None:
-                    views.append((features.size_px, features.cog_x, features.cog_y, pose))
+                    views.append((features.size_px, features.cog_x, features.cog_y, pose,
+                                  apparent_radius_px(features.size_px, features.bbox)))
 
         reached_any = False
         reasons = []
@@ -235,41 +258,56 @@ class ScanPlant(HarvestState):
         Beyond the paper (which kept the largest area): the fruit is near the arm's reach, so a side
         view may leave it unreachable. The fruit's position is estimated from each view (the ray through
         the centre of gravity, depth from the apparent size of a nominal fruit); the end pose at the
-        stand-off on that ray is checked with the robot's IK. With no reachable view, the largest wins.
+        stand-off on that ray is checked with the robot's IK. With no view reaching the stand-off, the view
+        whose approach reaches nearest to it (checked in ``APPROACH_STEP_M`` steps back along the ray) wins;
+        with none of these reachable either, the most frontal view, else the largest.
         """
         radius = self.cfg["nominal_fruit_radius_m"]
         ordered = sorted(views, key=lambda v: -v[0])
         rejected: list[np.ndarray] = []
-        for area, u, v, pose in ordered[:200]:
+        nearest = None  # (shortfall beyond the stand-off, m; area; start tip pose)
+        for area, u, v, pose, radius_px in ordered[:200]:
             camera = pose @ tip_T_cam
             if any(np.linalg.norm(camera[:3, 3] - r) < 0.06 for r in rejected):
                 continue
             if len(rejected) >= 6:
                 break
-            fruit = self._fruit_estimate(camera, area, u, v)
+            fruit = self._fruit_estimate(camera, radius_px, u, v)
             # aim the camera at the estimated fruit: the (translation-only) servo then approaches on that line
             start_camera = geometry.camera_looking_at(camera[:3, 3], fruit)
             direction = start_camera[:3, 2]
-            end_camera = geometry.camera_looking_at(fruit - (radius + self.cfg["standoff_m"]) * direction, fruit)
-            if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
-                return area, geometry.tip_for_camera(start_camera, tip_T_cam)
+            for step in range(APPROACH_STEPS):
+                shortfall = step * APPROACH_STEP_M
+                if nearest is not None and shortfall >= nearest[0]:
+                    break
+                end_camera = geometry.camera_looking_at(
+                    fruit - (radius + self.cfg["standoff_m"] + shortfall) * direction, fruit)
+                if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
+                    if step == 0:
+                        return area, geometry.tip_for_camera(start_camera, tip_T_cam)
+                    nearest = (shortfall, area, geometry.tip_for_camera(start_camera, tip_T_cam))
+                    break
             rejected.append(camera[:3, 3])
             self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
+        if nearest is not None:
+            self.ports.log("info", f"ScanPlant: no approach reaches the stand-off; the view with area {nearest[1]} px "
+                                   f"gets nearest (about {nearest[0] * 1000:.0f} mm short)")
+            return nearest[1], nearest[2]
         # nothing verified: the most frontal views (approach along the home axis) are the likeliest to reach
         home_axis = self.home_camera()[:3, 2]
         frontal = [v for v in ordered if float(np.dot((v[3] @ tip_T_cam)[:3, 2], home_axis)) > math.cos(
             math.radians(15.0))]
-        area, u, v, pose = frontal[0] if frontal else ordered[0]
+        area, u, v, pose, radius_px = frontal[0] if frontal else ordered[0]
         return area, geometry.tip_for_camera(geometry.camera_looking_at((pose @ tip_T_cam)[:3, 3],
-                                                                         self._fruit_estimate(pose @ tip_T_cam, area,
-                                                                                              u, v)), tip_T_cam)
+                                                                         self._fruit_estimate(pose @ tip_T_cam,
+                                                                                              radius_px, u, v)),
+                                             tip_T_cam)
 
-    def _fruit_estimate(self, camera: np.ndarray, area: int, u: float, v: float) -> np.ndarray:
-        """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent size."""
+    def _fruit_estimate(self, camera: np.ndarray, radius_px: float, u: float, v: float) -> np.ndarray:
+        """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent radius
+        (:func:`apparent_radius_px`, so that a partly occluded fruit is not placed far behind the real one)."""
         fx, cx, cy = self.ports.camera_intrinsics()
-        radius = self.cfg["nominal_fruit_radius_m"]
-        radius_px = math.sqrt(area / math.pi)
-        depth = math.sqrt((fx * radius / radius_px) ** 2 + radius ** 2)
+        depth = depth_from_size(self.cfg["nominal_fruit_radius_m"], radius_px, fx)
         ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
         return camera[:3, 3] + depth * ray / np.linalg.norm(ray)
 
@@ -298,9 +336,8 @@ class VisualServo(HarvestState):
         depth = self.ports.fruit_depth()
         if depth is not None and math.isfinite(depth) and depth > 0.0:
             return depth, "metric"
-        radius = self.cfg["nominal_fruit_radius_m"]
-        radius_px = math.sqrt(max(features.size_px, 1) / math.pi)
-        return math.sqrt((camera_fx * radius / radius_px) ** 2 + radius ** 2), "size"
+        return depth_from_size(self.cfg["nominal_fruit_radius_m"],
+                               apparent_radius_px(features.size_px, features.bbox), camera_fx), "size"
 
     def _servo(self, ud) -> str:
         cfg = self.cfg
