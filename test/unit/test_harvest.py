@@ -561,6 +561,11 @@ def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
                       cams[name] @ poses.invert(tip_T_cam), r_px))
     area, start_tip = ScanPlant(world, cfg).choose_view(views, tip_T_cam)
     start = start_tip @ tip_T_cam
+    # both reachable: the level view wins over the larger tilted one
+    assert world.reach_checks == 2 + 4 + 2  # stand-off of both, then 20 mm steps back (pruned by the best so far)
+    short_m.update(big=0.0, small=0.0)
+    assert ScanPlant(world, cfg).choose_view([(3000, *views[0][1:]), (9000, *views[1][1:])], tip_T_cam)[0] == 3000
+    assert world.reach_checks == 8 + 1  # a view reaching the stand-off costs one IK check
     assert area == 3000 and np.allclose(start[:3, 3], cams["small"][:3, 3], atol=1e-9)
     axis_to_fruit = (world.fruit - start[:3, 3]) / np.linalg.norm(world.fruit - start[:3, 3])
     assert np.allclose(start[:3, 2], axis_to_fruit, atol=1e-6)  # aimed at the (exactly estimated) fruit

@@ -24,6 +24,7 @@ from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOu
 PREEMPTED = "preempted"
 APPROACH_STEP_M = 0.02  # choose_view: how far back along an unreachable approach the next IK check goes
 APPROACH_STEPS = 5  # ... and how many checks (stand-off, then up to 80 mm short of it)
+LEVEL_TILT_DEG = 10.0  # choose_view: a view whose optical axis is within this of horizontal is a level (paper) view
 
 
 def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float, centre, depth_m: float) -> np.ndarray:
@@ -260,35 +261,36 @@ class ScanPlant(HarvestState):
         the centre of gravity, depth from the apparent size of a nominal fruit); the end pose at the
         stand-off on that ray is checked with the robot's IK. With no view reaching the stand-off, the view
         whose approach reaches nearest to it (checked in ``APPROACH_STEP_M`` steps back along the ray) wins;
-        with none of these reachable either, the most frontal view, else the largest.
+        with none of these reachable either, the most frontal view, else the largest. Level views (the
+        paper's horizontal scan) are tried before tilted ones (an elevated waypoint, the moves to it).
         """
         radius = self.cfg["nominal_fruit_radius_m"]
         ordered = sorted(views, key=lambda v: -v[0])
-        rejected: list[np.ndarray] = []
-        nearest = None  # (shortfall beyond the stand-off, m; area; start tip pose)
-        for area, u, v, pose, radius_px in ordered[:200]:
+        # the paper's level views first: a tilted one (an elevated waypoint) only when no level approach reaches
+        level = [v for v in ordered if abs(float((v[3] @ tip_T_cam)[2, 2])) < math.sin(math.radians(LEVEL_TILT_DEG))]
+        tilted = [v for v in ordered if not any(v is w for w in level)]
+        standoff = radius + self.cfg["standoff_m"]
+        unreached = []  # (area, fruit estimate, start camera) of the views whose stand-off is out of reach
+        for area, u, v, pose, radius_px, rejected in self._candidates(level, tilted, tip_T_cam):
             camera = pose @ tip_T_cam
-            if any(np.linalg.norm(camera[:3, 3] - r) < 0.06 for r in rejected):
-                continue
-            if len(rejected) >= 6:
-                break
             fruit = self._fruit_estimate(camera, radius_px, u, v)
             # aim the camera at the estimated fruit: the (translation-only) servo then approaches on that line
             start_camera = geometry.camera_looking_at(camera[:3, 3], fruit)
-            direction = start_camera[:3, 2]
-            for step in range(APPROACH_STEPS):
+            if self._approach_reaches(fruit, start_camera, standoff, tip_T_cam):
+                return area, geometry.tip_for_camera(start_camera, tip_T_cam)
+            rejected.append(camera[:3, 3])
+            unreached.append((area, fruit, start_camera))
+            self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
+        # none reaches the stand-off (checked first, one IK call per view): how near does each approach get?
+        nearest = None  # (shortfall beyond the stand-off, m; area; start tip pose)
+        for area, fruit, start_camera in unreached:
+            for step in range(1, APPROACH_STEPS):
                 shortfall = step * APPROACH_STEP_M
                 if nearest is not None and shortfall >= nearest[0]:
                     break
-                end_camera = geometry.camera_looking_at(
-                    fruit - (radius + self.cfg["standoff_m"] + shortfall) * direction, fruit)
-                if self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam)):
-                    if step == 0:
-                        return area, geometry.tip_for_camera(start_camera, tip_T_cam)
+                if self._approach_reaches(fruit, start_camera, standoff + shortfall, tip_T_cam):
                     nearest = (shortfall, area, geometry.tip_for_camera(start_camera, tip_T_cam))
                     break
-            rejected.append(camera[:3, 3])
-            self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
         if nearest is not None:
             self.ports.log("info", f"ScanPlant: no approach reaches the stand-off; the view with area {nearest[1]} px "
                                    f"gets nearest (about {nearest[0] * 1000:.0f} mm short)")
@@ -302,6 +304,25 @@ class ScanPlant(HarvestState):
                                                                          self._fruit_estimate(pose @ tip_T_cam,
                                                                                               radius_px, u, v)),
                                              tip_T_cam)
+
+    def _approach_reaches(self, fruit, start_camera, distance_m: float, tip_T_cam) -> bool:
+        """Whether the robot's IK reaches the camera ``distance_m`` before ``fruit`` on the start camera's axis."""
+        end_camera = geometry.camera_looking_at(fruit - distance_m * start_camera[:3, 2], fruit)
+        return self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam))
+
+    @staticmethod
+    def _candidates(level, tilted, tip_T_cam):
+        """Up to 6 distinct views (cameras >= 0.06 m apart) per group, largest first, with the group's rejected
+        camera positions (the caller appends to it when a view's approach does not reach)."""
+        for group in (level, tilted):
+            rejected: list[np.ndarray] = []
+            for view in group[:200]:
+                position = (view[3] @ tip_T_cam)[:3, 3]
+                if any(np.linalg.norm(position - r) < 0.06 for r in rejected):
+                    continue
+                if len(rejected) >= 6:
+                    break
+                yield (*view, rejected)
 
     def _fruit_estimate(self, camera: np.ndarray, radius_px: float, u: float, v: float) -> np.ndarray:
         """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent radius
