@@ -358,8 +358,16 @@ class RobotControlNode:
     def _execute_move(self, goal_msg) -> None:
         result = MoveArmResult(goal_reached=False, message="")
         name = rospy.get_name()
+        # a goal may arrive before the first endpoint state (start-up): give the state one timeout to arrive
+        timeout = self.cfg["state_timeout_s"]
+        deadline = rospy.get_time() + timeout
         joints, endpoint, age = self._state()
-        if joints is None or endpoint is None or age > self.cfg["state_timeout_s"]:
+        while (joints is None or endpoint is None or age > timeout) and rospy.get_time() < deadline:
+            if rospy.is_shutdown():
+                return
+            rospy.sleep(0.01)
+            joints, endpoint, age = self._state()
+        if joints is None or endpoint is None or age > timeout:
             result.message = (f"no fresh robot state (joint_states {age:.2f} s old); is the robot or "
                               "the simulator running?")
             rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
