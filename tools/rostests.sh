@@ -7,7 +7,10 @@ tests=("$@")
 failed=()
 for t in "${tests[@]}"; do
   printf '== rostest %s\n' "$t"
-  if ! rostest --text eyeinhand "$t" > "/tmp/rostest-$$-$t.log" 2>&1; then
+  # rostest's exit status alone is not enough: some failures (e.g. a test node that dies) exit 0
+  if ! rostest --text eyeinhand "$t" > "/tmp/rostest-$$-$t.log" 2>&1 \
+     || ! grep -q 'RESULT: SUCCESS' "/tmp/rostest-$$-$t.log" \
+     || grep -qE 'RESULT: FAIL|ERRORS: [1-9]|FAILURES: [1-9]' "/tmp/rostest-$$-$t.log"; then
     tail -n 40 "/tmp/rostest-$$-$t.log"
     failed+=("$t")
   else
