@@ -1,6 +1,11 @@
 # eyeinhand bench: what the quantitative study runs (see src/eyeinhand/bench/).
 micro:
   timeout_s: 900            # per micro-benchmark program under bench/, s
+  quick_args:               # extra arguments of each bench/bench_NAME.py with --quick
+    detection: [--repeats, 10]
+    ibvs: [--calls, 500]
+    sim: [--seconds, 5]
+    slam: [--frames, 60]
 harvest:
   scenes: config/scenes/paper/*.yaml   # the paper's 10 locations x 3 occlusion levels
   seeds: [1, 2, 3]          # full run: every scene with every seed (>= 90 trials)

@@ -35,7 +35,9 @@ class Options:
 def _micro(name: str, keys: dict[str, str], opts: Options) -> SectionResult:
     """Run bench/bench_<name>.py and pick ``keys`` (bench.json key -> key in its JSON line)."""
     cfg = opts.settings["micro"]
-    args = [PYTHON, str(PACKAGE_ROOT / "bench" / f"bench_{name}.py")] + (["--quick"] if opts.quick else [])
+    args = [PYTHON, str(PACKAGE_ROOT / "bench" / f"bench_{name}.py")]
+    if opts.quick:
+        args += [str(a) for a in cfg["quick_args"].get(name, [])]
     data = run_script(args, cfg["timeout_s"], f"bench/bench_{name}.py")
     values = {}
     for out_key, in_key in keys.items():
