@@ -17,7 +17,7 @@ EIH = str(PACKAGE_ROOT / "scripts" / "eyeinhand")
 
 
 class Progress:
-    """A one-line text progress bar on stderr for the long sections (no bar when stderr is not a tty)."""
+    """A text progress bar on stderr for the long sections: redrawn in a terminal, one line per step in a log."""
 
     def __init__(self, label: str, total: int, stream=sys.stderr):
         self.label, self.total, self.done, self.stream = label, max(total, 1), 0, stream
@@ -38,7 +38,7 @@ class Progress:
             self.stream.write("\r" + line[:120].ljust(120))
             if self.done >= self.total:
                 self.stream.write("\n")
-        elif self.done in (0, self.total) or note:
+        else:  # a log file: one line per step
             self.stream.write(line + "\n")
         self.stream.flush()
 
