@@ -17,10 +17,13 @@ test: setup
 	@$(MAKE) --no-print-directory unit
 	@$(MAKE) --no-print-directory integration
 
-# The quantitative study: report.md, plots and bench.json in bench/out/, then the README's results table.
+# The quantitative study: report.md, plots, bench.json and the trial bags in bench/out/; the report,
+# plots and bench.json are copied to docs/results/ (tracked) and the README's results table is
+# regenerated from docs/results/bench.json. `make bench BENCH_ARGS=--quick` for the short run.
 bench: setup
 	$(EIH) bench $(BENCH_ARGS)
-	$(EIH) exec python tools/readme_results.py bench/out/bench.json README.md
+	mkdir -p docs/results && cp bench/out/report.md bench/out/bench.json bench/out/*.png docs/results/
+	$(EIH) exec python tools/readme_results.py docs/results/bench.json README.md
 
 lint:
 	$(EIH) exec catkin_lint -W2 --offline . interfaces/baxter_core_msgs

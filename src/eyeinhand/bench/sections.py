@@ -116,7 +116,8 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
     except json.JSONDecodeError:
         result["failure"] = "trial printed malformed JSON"
     result.setdefault("wall_time_s", time.monotonic() - started)
-    return {**{k: v for k, v in trial.items() if k != "extra_args"}, **result}
+    # the trial's own fields (scene path, seed, variant) win over the run's echo of them
+    return {**result, **{k: v for k, v in trial.items() if k != "extra_args"}}
 
 
 def _percentile(values: list[float], q: float) -> float | None:
