@@ -23,8 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from eyeinhand.config import read_yaml
 from eyeinhand.errors import ConfigError
 from eyeinhand.fsm.core import ERROR_OUTCOME, State, StateMachine
 
@@ -152,15 +151,9 @@ def load_transitions(source: str | Path | list) -> TransitionTable:
         return _parse(source, "transitions")
     path = Path(source)
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise TransitionTableError(f"cannot read {path}: {err.strerror or err}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise TransitionTableError(f"{path}: invalid YAML{where}") from None
+        data = read_yaml(path)
+    except ConfigError as err:
+        raise TransitionTableError(str(err)) from None
     return _parse(data, str(path))
 
 
