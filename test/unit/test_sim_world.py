@@ -7,6 +7,7 @@ from eyeinhand.detection.colour import lab_a_reference
 from eyeinhand.errors import InputError
 from eyeinhand.sim import Scene, Simulator
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
+from eyeinhand.sim.experiment import look_at
 
 FRUIT = np.array([1.0, -0.5, 0.2])
 SCENE = {
@@ -22,16 +23,6 @@ SCENE = {
     "events": [{"type": "push_fruit", "offset_m": [0.0, 0.04, 0.0], "after_state": "VisualServo",
                 "delay_s": 0.5, "duration_s": 0.2}],
 }
-
-
-def look_at(eye, target):
-    z = np.asarray(target, float) - eye
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    pose = np.eye(4)
-    pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross(z, x), z, eye
-    return pose
 
 
 @pytest.fixture(scope="module")

@@ -134,7 +134,7 @@ def main() -> int:
                 for name, turn in (("left45", 45.0), ("right45", -45.0)):
                     a = math.radians(math.degrees(loc["azimuth"]) + 180.0 + turn)
                     eye = loc["fruit"] + HOME_DISTANCE_M * np.array([math.cos(a), math.sin(a), 0.0])
-                    views[name] = _look_at(eye + [0, 0, 0.05], loc["fruit"])
+                    views[name] = look_at(eye + [0, 0, 0.05], loc["fruit"])
                 fractions = {n: sim.visible_fraction(v)[0] for n, v in views.items()}
             finally:
                 sim.close()
@@ -144,7 +144,8 @@ def main() -> int:
     return 0
 
 
-def _look_at(eye, target) -> np.ndarray:
+def look_at(eye, target) -> np.ndarray:
+    """A camera pose (4x4, base frame, REP 103 optical axes) at ``eye`` looking at ``target``, image x level."""
     z = np.asarray(target, float) - eye
     z /= np.linalg.norm(z)
     x = np.cross(z, [0.0, 0.0, 1.0])
