@@ -2,5 +2,8 @@
 # a per-run copy of the scene (a push_fruit event, config/scenes/README.md), the same for both strategies.
 push:
   direction: [0.0, 1.0, 0.0]   # base frame (normalised): sideways, +y
-  delay_s: 3.0                 # sim s after the approach state (VisualServo / LookAndMove) is entered
+  within_m: 0.20               # the push starts when the hand camera first comes this close to the fruit
+                               # centre in the approach state (VisualServo / LookAndMove): both strategies
+                               # have sensed the fruit by then (the scan views are ~0.33 m from it)
+  delay_s: 0.0                 # and this many sim s later
   duration_s: 0.5              # the push is spread over this long, s

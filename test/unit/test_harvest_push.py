@@ -10,6 +10,7 @@ from eyeinhand.errors import InputError
 from eyeinhand.eval import harvest
 from eyeinhand.eval.scoring import StateEvent, TruthSample, score_cycle
 from eyeinhand.sim import Scene, Simulator
+from eyeinhand.sim.experiment import look_at
 
 SCENE = {
     "name": "push-test", "seed": 3, "plant": {"position": [1.07, -0.5, -0.92]},
@@ -36,20 +37,39 @@ def test_push_copy_targets_the_fruit_after_the_approach_state(tmp_path, strategy
     assert event.fruit == 1 and event.after_state == state
     np.testing.assert_allclose(event.offset_m, [0.0, 0.03, 0.0])
     assert event.delay_s == cfg["delay_s"] and event.duration_s == cfg["duration_s"]
+    assert event.within_m == cfg["within_m"] > 0.0
 
 
-def test_the_simulator_fires_the_look_and_move_push_only_for_that_state(tmp_path):
+def _camera_near_fruit(sim, fruit, distance_m):
+    """Joint angles that put the hand camera ``distance_m`` before ``fruit`` (along +x), looking at it."""
+    q = sim.joint_positions()
+    tip_T_cam = np.linalg.inv(sim.kin.transform(q, "right_gripper")) @ sim.camera_pose(q)
+    tip = look_at(fruit - [distance_m, 0.0, 0.0], fruit) @ np.linalg.inv(tip_T_cam)
+    res = sim.ik(tip)
+    assert res.valid, res.reason
+    return res.q
+
+
+def test_the_simulator_fires_the_look_and_move_push_near_the_fruit_only_for_that_state(tmp_path):
     args, _ = harvest.scene_launch_args(write_scene(tmp_path), None, tmp_path, 3.0, "look-and-move")
     sim = Simulator(Scene.load(next(a.split(":=", 1)[1] for a in args if a.startswith("scene:="))))
+    cfg = config.defaults("harvest")["push"]
     try:
         start = sim.fruit_position(1).copy()
+        assert np.linalg.norm(sim.camera_pose()[:3, 3] - start) > cfg["within_m"] + 0.05
+        near = _camera_near_fruit(sim, start, cfg["within_m"] - 0.03)
         sim.notify_state("VisualServo")
-        sim.step(5.0)
+        sim.reset_joints(near)
+        sim.step(2.0)
         np.testing.assert_allclose(sim.fruit_position(1), start)  # not the approach state of this strategy
+        sim.reset_joints(_camera_near_fruit(sim, start, cfg["within_m"] + 0.05))
         sim.notify_state("LookAndMove")
-        cfg = config.defaults("harvest")["push"]
-        sim.step(cfg["delay_s"] - 0.1)
-        np.testing.assert_allclose(sim.fruit_position(1), start)
+        sim.step(2.0)
+        np.testing.assert_allclose(sim.fruit_position(1), start)  # in the state, but the camera is not near yet
+        sim.reset_joints(near)
+        sim.step(cfg["delay_s"] + 0.02)
+        sim.step(0.02)
+        assert not np.allclose(sim.fruit_position(1), start)  # the push has begun
         for _ in range(int((cfg["duration_s"] + 0.2) / 0.02)):
             sim.step(0.02)
         np.testing.assert_allclose(sim.fruit_position(1), start + [0.0, 0.03, 0.0], atol=1e-9)

@@ -76,7 +76,8 @@ def push_event(push_cm: float, after_state: str, fruit: int) -> dict:
         raise InputError("config/harvest.yaml: push.direction must be a non-zero [dx, dy, dz]")
     offset = [round(push_cm / 100.0 * v / norm, 6) for v in direction]
     return {"type": "push_fruit", "fruit": fruit, "offset_m": offset, "after_state": after_state,
-            "delay_s": float(cfg["delay_s"]), "duration_s": float(cfg["duration_s"])}
+            "within_m": float(cfg["within_m"]), "delay_s": float(cfg["delay_s"]),
+            "duration_s": float(cfg["duration_s"])}
 
 
 def scene_launch_args(scene_path: Path, seed: int | None, workdir: Path, push_cm: float | None = None,

@@ -164,7 +164,9 @@ class CameraEffects:
 @dataclass(frozen=True)
 class Event:
     """Push a fruit by ``offset_m`` over ``duration_s``, ``delay_s`` after ``after_state`` is entered
-    (the application control node's state name) or at sim time ``delay_s`` when ``after_state`` is ''."""
+    (the application control node's state name) or at sim time ``delay_s`` when ``after_state`` is ''.
+    With ``within_m`` > 0 the delay counts from the first moment after that at which the hand camera is
+    within ``within_m`` of the fruit centre (a push during the approach, whatever the strategy's timing)."""
 
     kind: str
     fruit: int
@@ -172,6 +174,7 @@ class Event:
     after_state: str
     delay_s: float
     duration_s: float
+    within_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -329,7 +332,7 @@ def _leaves(data, where, seed, plant: Plant, n_fruits: int):
 
 
 def _event(data, where, n_fruits) -> Event:
-    f = _Fields(data, where, ("type", "fruit", "offset_m", "after_state", "delay_s", "duration_s"))
+    f = _Fields(data, where, ("type", "fruit", "offset_m", "after_state", "delay_s", "duration_s", "within_m"))
     kind = f.string("type", "push_fruit", ("push_fruit",))
     fruit = f.integer("fruit", 0, 0)
     if fruit >= n_fruits:
@@ -337,4 +340,5 @@ def _event(data, where, n_fruits) -> Event:
     if "offset_m" not in f.data:
         raise ConfigError(f"{where}.offset_m is required ([dx, dy, dz] in base, m)")
     return Event(kind, fruit, f.vector("offset_m", None, 3, -0.5, 0.5), f.string("after_state", "VisualServo"),
-                 f.number("delay_s", 0.0, 0, 3600), f.number("duration_s", 0.3, 0, 60))
+                 f.number("delay_s", 0.0, 0, 3600), f.number("duration_s", 0.3, 0, 60),
+                 f.number("within_m", 0.0, 0, 5))

@@ -162,7 +162,9 @@ class Simulator:
         self.last_command_time_s = -math.inf
         self.holding = True
         self._state_entered: dict[str, float] = {}
-        self._event_started = [False] * len(self.scene.events)
+        self._event_near: dict[int, float] = {}  # event -> sim time the camera first came within its within_m
+        self._event_applied: dict[int, np.ndarray] = {}  # event -> offset applied so far
+        self._event_done: set[int] = set()
         self._fruit_offsets = [np.zeros(3) for _ in self.scene.fruits]
         self._rng = np.random.default_rng(self.params["camera_noise_seed"])
         self._tmp = tempfile.TemporaryDirectory(prefix="eyeinhand-sim-")
@@ -446,26 +448,28 @@ class Simulator:
 
     def _run_events(self) -> None:
         for k, ev in enumerate(self.scene.events):
+            if k in self._event_done:
+                continue
             t0 = self._state_entered.get(ev.after_state) if ev.after_state else 0.0
             if t0 is None:
                 continue
+            if ev.within_m > 0.0:
+                if k not in self._event_near:
+                    camera = self.camera_pose()[:3, 3]
+                    if np.linalg.norm(self.fruit_position(ev.fruit) - camera) > ev.within_m:
+                        continue
+                    self._event_near[k] = self.time_s
+                t0 = self._event_near[k]
             start = t0 + ev.delay_s
             if self.time_s < start:
                 continue
             frac = 1.0 if ev.duration_s <= 0 else min(1.0, (self.time_s - start) / ev.duration_s)
-            done = getattr(self, "_event_done", set())
-            self._event_done = done
-            if k in done:
-                continue
             offset = np.asarray(ev.offset_m) * frac
-            applied = getattr(self, "_event_applied", {})
-            self._event_applied = applied
-            delta = offset - applied.get(k, np.zeros(3))
-            applied[k] = offset
-            self._event_started[k] = True
+            delta = offset - self._event_applied.get(k, np.zeros(3))
+            self._event_applied[k] = offset
             self._move_fruit(ev.fruit, delta)
             if frac >= 1.0:
-                done.add(k)
+                self._event_done.add(k)
 
     def _move_fruit(self, index: int, delta) -> None:
         self._fruit_offsets[index] = self._fruit_offsets[index] + delta
