@@ -62,3 +62,21 @@ def test_readme_table_is_generated_from_bench_json(tmp_path):
     assert "| harvest success rate | 90% |" in text
     assert "| SLAM pose rate, Hz | not measured |" in text
     assert "old" not in text and text.startswith("top\n") and text.endswith("bottom\n")
+
+
+@pytest.mark.parametrize("quick, seeds", [(False, None), (True, None), (False, (7,))])
+def test_seeds_option_replaces_the_configured_seeds_over_every_scene(tmp_path, monkeypatch, quick, seeds):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for k in range(4):
+        (scenes / f"loc{k}_low.yaml").write_text("name: x\n")
+    settings = {"harvest": {"scenes": str(scenes / "*.yaml"), "seeds": [1, 2], "quick_seeds": [1], "quick_scenes": 2,
+                            "workers": 1, "trial_timeout_s": 1}}
+    monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
+    monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": True})
+    opts = sections.Options(quick=quick, out_dir=tmp_path / "out", settings=settings, seeds=seeds)
+    trials = sections._trials(opts, "harvest", lambda seed: [("", [])])
+    expected_seeds = seeds or ((1,) if quick else (1, 2))
+    assert sorted({t["seed"] for t in trials}) == sorted(expected_seeds)
+    assert len(trials) == (2 if quick else 4) * len(expected_seeds)
+    assert opts.label() == ("quick" if quick else "full") + (" (seeds 7)" if seeds else "")

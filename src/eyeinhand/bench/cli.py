@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer trials and seeds (fits in ~10 minutes)")
     parser.add_argument("--only", action="append", choices=sorted(SECTIONS) + sorted(ALIASES), metavar="SECTION",
                         help=f"run only this section (repeatable): {', '.join(list(SECTIONS) + list(ALIASES))}")
+    parser.add_argument("--seeds", type=int, nargs="+", metavar="N",
+                        help="the trial sections (harvest, displacement) use these seeds instead of config/bench.yaml's "
+                             "(with every scene unless --quick)")
     parser.add_argument("--out", type=Path, default=config.PACKAGE_ROOT / "bench" / "out",
                         help="output folder for report.md, plots and bench.json (default bench/out/)")
     parser.add_argument("--json", action="store_true", help="print bench.json to stdout at the end")
@@ -35,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     settings = config.check(SPEC, config.defaults("bench"), where="config/bench.yaml")
     names = [ALIASES.get(n, n) for n in (args.only or SECTIONS)]
     names = [n for n in SECTIONS if n in names]
-    opts = Options(quick=args.quick, out_dir=args.out.resolve(), settings=settings)
+    opts = Options(quick=args.quick, out_dir=args.out.resolve(), settings=settings,
+                   seeds=tuple(args.seeds) if args.seeds else None)
     results = []
     for name in names:
         started = time.monotonic()
@@ -46,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         res.seconds = time.monotonic() - started
         print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
         results.append(res)
-    data = report.write(results, opts.out_dir, args.quick)
+    data = report.write(results, opts.out_dir, opts.label())
     print(f"bench: wrote {opts.out_dir / 'report.md'} and {opts.out_dir / 'bench.json'}")
     if args.json:
         print(json.dumps(data, sort_keys=True))

@@ -31,13 +31,14 @@ def nest(flat: dict) -> dict:
     return out
 
 
-def bench_json(results: list[SectionResult], quick: bool) -> dict:
+def bench_json(results: list[SectionResult], run: str) -> dict:
     flat: dict = {}
     for res in results:
         flat.update(res.values)
     data = nest(flat)
     data["meta"] = {
-        "quick": quick,
+        "quick": run.startswith("quick"),
+        "run": run,
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.machine()}, {platform.system()}, {__import__('os').cpu_count()} cores",
         "sections": {r.name: {"seconds": round(r.seconds, 1), "error": r.error} for r in results},
@@ -101,14 +102,14 @@ def _plot_hist(trials: list[dict], key: str, label: str, path: Path, limit: floa
     return True
 
 
-def write(results: list[SectionResult], out_dir: Path, quick: bool) -> dict:
+def write(results: list[SectionResult], out_dir: Path, run: str) -> dict:
     """Write bench.json, report.md and the plots into ``out_dir``; return the bench.json mapping."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    data = bench_json(results, quick)
+    data = bench_json(results, run)
     (out_dir / "bench.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     by_name = {r.name: r for r in results}
     lines = ["# eyeinhand benchmark report", "",
-             f"{data['meta']['date']}, {data['meta']['machine']}, {'quick' if quick else 'full'} run. "
+             f"{data['meta']['date']}, {data['meta']['machine']}, {run} run. "
              "Every number below was measured in this run; `bench.json` holds them.", ""]
     lines += ["## Sections", "", "| section | seconds | status |", "|---|---|---|"]
     for r in results:

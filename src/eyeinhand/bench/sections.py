@@ -30,6 +30,12 @@ class Options:
     quick: bool
     out_dir: Path
     settings: dict  # config/bench.yaml
+    seeds: tuple | None = None  # --seeds: replaces the trial sections' seed lists
+
+    def label(self) -> str:
+        """What kind of run this is, for the report: quick, full, or full with the seeds given."""
+        kind = "quick" if self.quick else "full"
+        return kind if self.seeds is None else f"{kind} (seeds {', '.join(map(str, self.seeds))})"
 
 
 def _micro(name: str, keys: dict[str, str], opts: Options) -> SectionResult:
@@ -154,7 +160,7 @@ def _trials(opts: Options, section: str, variants: Callable[[int], list[tuple[st
     """Every scene x seed x variant of ``section``; ``variants(seed)`` gives (name, extra harvest args)."""
     cfg = opts.settings[section]
     scenes = scene_files(cfg["scenes"])
-    seeds = cfg["quick_seeds"] if opts.quick else cfg["seeds"]
+    seeds = opts.seeds or (cfg["quick_seeds"] if opts.quick else cfg["seeds"])
     if opts.quick:
         scenes = scenes[:: max(1, len(scenes) // cfg["quick_scenes"])][: cfg["quick_scenes"]]
     bag_dir = opts.out_dir / "bags"
