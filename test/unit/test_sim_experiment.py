@@ -34,3 +34,11 @@ def test_home_is_reachable_and_the_fruit_just_out_of_reach(kin, k):
     facts = ex.check(kin, k)
     assert facts["home_reachable"] and not facts["fruit_reachable"]
     assert 0.0 < facts["short_of_fruit_m"] < 0.10
+
+
+def test_view_table_straight_on_low_occlusion_is_seen_and_reached_high_is_hidden():
+    ((daz, el, visible, reach),) = ex.view_table(0, "low", azimuths=(0,), elevations=(0,))
+    assert (daz, el) == (0, 0) and visible > 0.5
+    assert reach is not None and reach <= 0.105   # the camera can get within the success distance
+    ((_, _, hidden, _),) = ex.view_table(0, "high", azimuths=(0,), elevations=(0,))
+    assert hidden < 0.05                          # high occlusion: the leaf in front hides it from home

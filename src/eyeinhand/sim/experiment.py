@@ -17,6 +17,9 @@ occlusion varied by shaping the leaves. Here:
 
 ``python -m eyeinhand.sim.experiment`` rewrites config/scenes/paper/*.yaml and prints, per scene, the
 checks and the fruit's visible fraction from home and from 45 degrees left and right (rendered).
+``python -m eyeinhand.sim.experiment --views LOCATION LEVEL`` prints :func:`view_table`: for approach
+directions around the straight-on one, how much of the fruit a camera sees and how near the arm can
+bring the camera (a harvest succeeds only with the camera within 0.105 m of the fruit centre).
 """
 from __future__ import annotations
 
@@ -144,6 +147,44 @@ def main() -> int:
     return 0
 
 
+VIEW_DISTANCE_M = 0.33                      # the scan views' distance to the fruit
+REACH_DISTANCES_M = (0.08, 0.095, 0.105, 0.13, 0.16, 0.2, 0.25)
+
+
+def view_table(k: int, level: str, azimuths=(-60, -45, -30, -15, 0, 15, 30, 45), elevations=(0, 15, 30, 45)):
+    """Rows (azimuth offset deg, elevation deg, visible fraction, nearest reach m or None) of location ``k``.
+
+    The direction is measured at the fruit from the straight-on approach (the shoulder's ray through the
+    fruit, turned round); the visible fraction is rendered from ``VIEW_DISTANCE_M``; the reach is the
+    smallest of ``REACH_DISTANCES_M`` at which the camera, looking at the fruit centre from that direction,
+    is reachable by the IK (seeded from the untucked arm and the solver's fallback seeds)."""
+    from eyeinhand.sim.scene import Scene
+    from eyeinhand.sim.simulator import Simulator
+
+    kin = Kinematics.from_urdf()
+    loc = location(kin, k)
+    q0 = np.array(UNTUCK)
+    cam_T_tip = np.linalg.inv(kin.transform(q0, "eih_camera_optical")) @ kin.transform(q0, "right_gripper")
+    sim = Simulator(Scene.load(OUT_DIR / f"loc{k + 1:02d}_{level}.yaml"), {"camera_noise_std": 0.0})
+    rows = []
+    try:
+        for daz in azimuths:
+            for el in elevations:
+                a, e = math.radians(math.degrees(loc["azimuth"]) + 180.0 + daz), math.radians(el)
+                d = np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e), math.sin(e)])
+                visible = sim.visible_fraction(look_at(loc["fruit"] + VIEW_DISTANCE_M * d, loc["fruit"]))[0]
+                reach = None
+                for dist in REACH_DISTANCES_M:
+                    tip = look_at(loc["fruit"] + dist * d, loc["fruit"]) @ cam_T_tip
+                    if kin.ik(tip[:3, 3], matrix_to_quat(tip[:3, :3]), current=q0).valid:
+                        reach = dist
+                        break
+                rows.append((daz, el, visible, reach))
+    finally:
+        sim.close()
+    return rows
+
+
 def look_at(eye, target) -> np.ndarray:
     """A camera pose (4x4, base frame, REP 103 optical axes) at ``eye`` looking at ``target``, image x level."""
     z = np.asarray(target, float) - eye
@@ -155,5 +196,18 @@ def look_at(eye, target) -> np.ndarray:
     return pose
 
 
+def print_views(location_number: int, level: str) -> int:
+    if not 1 <= location_number <= LOCATIONS or level not in LEVELS:
+        print(f"--views: LOCATION in 1..{LOCATIONS} and LEVEL in {', '.join(LEVELS)}", file=sys.stderr)
+        return 2
+    print(f"loc{location_number:02d}_{level}: azimuth offset, elevation -> visible fraction from "
+          f"{VIEW_DISTANCE_M} m / nearest reachable camera distance to the fruit centre (m)")
+    for daz, el, visible, reach in view_table(location_number - 1, level):
+        print(f"{daz:5.0f} {el:4.0f}  {visible:4.2f}  {reach if reach is not None else 'out of reach'}")
+    return 0
+
+
 if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--views":
+        sys.exit(print_views(int(sys.argv[2]), sys.argv[3]))
     sys.exit(main())
