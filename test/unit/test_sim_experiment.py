@@ -37,8 +37,8 @@ def test_home_is_reachable_and_the_fruit_just_out_of_reach(kin, k):
 
 
 def test_view_table_straight_on_low_occlusion_is_seen_and_reached_high_is_hidden():
-    ((daz, el, visible, reach),) = ex.view_table(0, "low", azimuths=(0,), elevations=(0,))
+    ((daz, el, visible, reach),) = ex.view_table(0, "low", azimuths=(0,), elevations=(0,), distances=(0.105,))
     assert (daz, el) == (0, 0) and visible > 0.5
-    assert reach is not None and reach <= 0.105   # the camera can get within the success distance
-    ((_, _, hidden, _),) = ex.view_table(0, "high", azimuths=(0,), elevations=(0,))
+    assert reach == 0.105                         # the camera can get within the success distance
+    ((_, _, hidden, _),) = ex.view_table(0, "high", azimuths=(0,), elevations=(0,), distances=())
     assert hidden < 0.05                          # high occlusion: the leaf in front hides it from home

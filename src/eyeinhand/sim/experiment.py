@@ -151,12 +151,13 @@ VIEW_DISTANCE_M = 0.33                      # the scan views' distance to the fr
 REACH_DISTANCES_M = (0.08, 0.095, 0.105, 0.13, 0.16, 0.2, 0.25)
 
 
-def view_table(k: int, level: str, azimuths=(-60, -45, -30, -15, 0, 15, 30, 45), elevations=(0, 15, 30, 45)):
+def view_table(k: int, level: str, azimuths=(-60, -45, -30, -15, 0, 15, 30, 45), elevations=(0, 15, 30, 45),
+               distances=REACH_DISTANCES_M):
     """Rows (azimuth offset deg, elevation deg, visible fraction, nearest reach m or None) of location ``k``.
 
     The direction is measured at the fruit from the straight-on approach (the shoulder's ray through the
     fruit, turned round); the visible fraction is rendered from ``VIEW_DISTANCE_M``; the reach is the
-    smallest of ``REACH_DISTANCES_M`` at which the camera, looking at the fruit centre from that direction,
+    smallest of ``distances`` at which the camera, looking at the fruit centre from that direction,
     is reachable by the IK (seeded from the untucked arm and the solver's fallback seeds)."""
     from eyeinhand.sim.scene import Scene
     from eyeinhand.sim.simulator import Simulator
@@ -174,7 +175,7 @@ def view_table(k: int, level: str, azimuths=(-60, -45, -30, -15, 0, 15, 30, 45),
                 d = np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e), math.sin(e)])
                 visible = sim.visible_fraction(look_at(loc["fruit"] + VIEW_DISTANCE_M * d, loc["fruit"]))[0]
                 reach = None
-                for dist in REACH_DISTANCES_M:
+                for dist in distances:
                     tip = look_at(loc["fruit"] + dist * d, loc["fruit"]) @ cam_T_tip
                     if kin.ik(tip[:3, 3], matrix_to_quat(tip[:3, :3]), current=q0).valid:
                         reach = dist
