@@ -11,9 +11,16 @@ KFUsageWeight: 19.0          # keyframe selection weight of lost point usage
 KFDistWeight: 19.0           # keyframe selection weight of distance / mean depth
 useSubpixelStereo: true
 depthSmoothingFactor: 1.0    # regularisation distance-weight factor
+shiftedWindows: true         # line stereo also tries the 5-sample descriptors ending at the pixel (-4..0, 0..4); one replaces
+                             #   the centred match where both pass and it halves the SSD (less edge fattening; not in LSD-SLAM)
+propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyframe is kept if its grey differs by less than
+                             #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
+fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines
 edgeAwareFill: true          # fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 4          # coarsest pyramid level tracked
+trackingEdgeRatio: 0.0       # tracking leaves out keyframe points whose 5x5 inverse depths span more than this ratio
+trackingEdgeRadius: 2        #   (radius of that window, px): occluding outlines bias the pose (0 = off, as LSD-SLAM)
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
 kinematic_refine_max_m: 0.005  # largest accepted refinement of the camera position, m
 kinematic_initial_depth_m: 0.4 # depth unit of the first kinematic keyframe, m (rescaled at each keyframe)

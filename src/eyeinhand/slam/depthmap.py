@@ -39,8 +39,9 @@ MIN_EPL_ANGLE_SQUARED = 0.3 * 0.3
 MAX_IDEPTH = 20.0               # 1 / MIN_DEPTH (0.05)
 REG_DIST_VAR = 0.075 * 0.075
 STEREO_EPL_VAR_FAC = 2.0
-MAX_DIFF_CONSTANT = 40.0
+MAX_DIFF_CONSTANT = 40.0        # LSD-SLAM's propagation grey tolerance (the default of ``prop_max_diff``)
 MAX_DIFF_GRAD_MULT = 0.5
+SHIFTED_WINDOW_GAIN = 0.5       # shifted windows (our addition): SSD factor a shifted window must beat
 FILL_MAX_IDEPTH_RATIO = 1.25    # edge-aware hole filling (our addition): neighbours must agree within this
 FILL_MAX_GREY_DIFF = 12.0       # edge-aware hole filling: only neighbours within this many grey levels count
 
@@ -59,7 +60,8 @@ class DepthMap:
     """Inverse depth, variance, validity and blacklist per pixel of one keyframe."""
 
     def __init__(self, keyframe: Frame, min_use_grad: float, pixel_noise: float, border_px: int = 4,
-                 subpixel: bool = True, smoothing: float = 1.0, edge_aware_fill: bool = False):
+                 subpixel: bool = True, smoothing: float = 1.0, edge_aware_fill: bool = False,
+                 shifted_windows: bool = False, fill: bool = True, prop_max_diff: float = MAX_DIFF_CONSTANT):
         self.keyframe = keyframe
         h, w = keyframe.images[0].shape
         self.shape = (h, w)
@@ -69,6 +71,9 @@ class DepthMap:
         self.subpixel = subpixel
         self.reg_dist_var = REG_DIST_VAR * smoothing
         self.edge_aware_fill = edge_aware_fill
+        self.shifted_windows = shifted_windows
+        self.fill = fill
+        self.prop_max_diff = float(prop_max_diff)
         self.valid = np.zeros((h, w), bool)
         self.idepth = np.zeros((h, w), np.float64)
         self.var = np.zeros((h, w), np.float64)
@@ -77,6 +82,8 @@ class DepthMap:
         self.idepth_s = np.zeros((h, w), np.float64)
         self.var_s = np.zeros((h, w), np.float64)
         self.valid_s = np.zeros((h, w), bool)
+        # random-start hypotheses not yet confirmed by a stereo match: searched over the full range
+        self.unobserved = np.zeros((h, w), bool)
         mg = keyframe.max_grad
         self.max_validity = VALIDITY_COUNTER_MAX + VALIDITY_COUNTER_MAX_VARIABLE * mg / 255.0
         inner = np.zeros((h, w), bool)
@@ -87,9 +94,16 @@ class DepthMap:
 
     # --- initialisation ------------------------------------------------------------------------
     def initialize_random(self, rng: np.random.Generator) -> None:
-        """LSD's random start: usable pixels get inverse depth U(0.5, 1.5), variance 0.125, validity 20."""
+        """LSD's random start: usable pixels get inverse depth U(0.5, 1.5), variance 0.125, validity 20.
+
+        Unlike LSD-SLAM, these guesses are marked ``unobserved``: until a line-stereo match confirms
+        them, :meth:`update` searches their whole inverse-depth range instead of guess +- 2 sigma (a
+        plant 3x nearer than its backdrop lies outside every random guess's +- 2 sigma segment), and
+        the first successful match replaces the guess instead of being fused with it.
+        """
         m = self.usable
         self.valid = m.copy()
+        self.unobserved = m.copy()
         self.idepth = np.where(m, rng.uniform(0.5, 1.5, self.shape), 0.0)
         self.var = np.where(m, VAR_RANDOM_INIT_INITIAL, 0.0)
         self.validity = np.where(m, 20.0, 0.0)
@@ -166,41 +180,30 @@ class DepthMap:
         far_u -= incx * ext
         far_v -= incy * ext
         length = np.maximum(length, MIN_EPL_LENGTH_CROP)
-        # keyframe descriptor: 5 samples along the epipolar direction, spacing rho
+        # keyframe descriptor: 5 samples along the epipolar direction, spacing rho; with shifted windows also
+        # the two descriptors that end at the pixel (samples -4..0 and 0..4)
         rho_c = np.clip(rho, 0.7, 1.4)
         k5 = np.arange(-2, 3, dtype=np.float64)
-        su = xf[:, None] + epxn[:, None] * rho_c[:, None] * k5
-        sv = yf[:, None] + epyn[:, None] * rho_c[:, None] * k5
-        desc = interpolate_fast(kimg, su, sv).astype(np.float64)
-        # search, bucketed by segment length so short (converged) segments cost few samples
-        best_pos = np.zeros(n)
-        best_err = np.full(n, np.inf)
-        second_err = np.full(n, np.inf)
-        did_sub = np.zeros(n, bool)
-        todo = code == 0
         n_steps = np.floor(length + 1e-6).astype(int) + 1
-        lo_steps = 0
-        for steps in (4, 8, 16, MAX_EPL_LENGTH_CROP + 1):
-            sel = np.nonzero(todo & (n_steps > lo_steps) & (n_steps <= steps))[0]
-            lo_steps = steps
-            if len(sel):
-                out = self._search(fimg, far_u[sel], far_v[sel], incx[sel], incy[sel], length[sel], desc[sel], steps)
-                best_pos[sel], best_err[sel], second_err[sel], did_sub[sel] = out
-        code[(code == 0) & ~np.isfinite(best_err)] = -1
-        code[(code == 0) & (best_err > 4.0 * MAX_ERROR_STEREO)] = -3
-        code[(code == 0) & (MIN_DISTANCE_ERROR_STEREO * best_err > second_err)] = -2
-        grad_along = np.sum(np.diff(desc, axis=1) ** 2, 1) / (rho_c * rho_c)
-        code[(code == 0) & (best_err > MAX_ERROR_STEREO + np.sqrt(grad_along) * 20.0)] = -3
-        # inverse depth from the match
+        best = None
+        for shift in ((0, -2, 2) if self.shifted_windows else (0,)):
+            cand = self._match_window(kimg, fimg, xf, yf, epxn, epyn, rho_c, k5 + shift, far_u + incx * shift,
+                                      far_v + incy * shift, incx, incy, length, n_steps, code == 0)
+            if best is None:
+                best = cand
+            else:
+                # a shifted window replaces the centred one where both pass the tests and it matches clearly
+                # better (a centred descriptor that straddles an occluding outline matches the outline's
+                # disparity: edge fattening; the window on the pixel's own side does not). Where only a
+                # shifted window passes, nothing is rescued: such matches were found less accurate.
+                better = cand["ok"] & best["ok"] & (cand["err"] < SHIFTED_WINDOW_GAIN * best["err"])
+                for key in best:
+                    best[key] = np.where(better, cand[key], best[key])
+        code[(code == 0)] = best["code"][code == 0]
+        best_pos, did_sub = best["pos"], best["sub"]
+        grad_along = best["grad_along"]
         mu = far_u + incx * best_pos
         mv = far_v + incy * best_pos
-        # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
-        # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
-        # edge (the occluder's disparity) with its far-side samples landing on other background texture:
-        # the SSD can stay small while those samples disagree. Such pixels get no observation (code -5).
-        m_res = interpolate_fast(fimg, mu[:, None] + incx[:, None] * k5, mv[:, None] + incy[:, None] * k5) - desc
-        tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
-        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -5
         x_dom = np.abs(incx) >= np.abs(incy)
         xr = (mu - cx) / fx
         yr = (mv - cy) / fy
@@ -222,6 +225,49 @@ class DepthMap:
         code[(code == 0) & bad] = -1
         ok = code == 0
         return StereoResult(ok, np.where(ok, idepth, 0.0), np.where(ok, var, 0.0), code)
+
+    def _match_window(self, kimg, fimg, xf, yf, epxn, epyn, rho_c, offsets, far_u, far_v, incx, incy, length,
+                      n_steps, todo):
+        """Search one 5-sample descriptor (keyframe samples at ``offsets`` x rho along the epipolar direction).
+
+        ``far_u, far_v`` is where the descriptor's centre sample is sought first (the segment's start moved by
+        the centre's offset); the returned ``pos`` (px from there) is then also the pixel's own position from
+        the unmoved start. Codes: 0 ok, -1, -2, -3, -5 as in :class:`StereoResult`.
+        """
+        n = len(xf)
+        su = xf[:, None] + epxn[:, None] * rho_c[:, None] * offsets
+        sv = yf[:, None] + epyn[:, None] * rho_c[:, None] * offsets
+        desc = interpolate_fast(kimg, su, sv).astype(np.float64)
+        # search, bucketed by segment length so short (converged) segments cost few samples
+        best_pos = np.zeros(n)
+        best_err = np.full(n, np.inf)
+        second_err = np.full(n, np.inf)
+        did_sub = np.zeros(n, bool)
+        lo_steps = 0
+        for steps in (4, 8, 16, MAX_EPL_LENGTH_CROP + 1):
+            sel = np.nonzero(todo & (n_steps > lo_steps) & (n_steps <= steps))[0]
+            lo_steps = steps
+            if len(sel):
+                out = self._search(fimg, far_u[sel], far_v[sel], incx[sel], incy[sel], length[sel], desc[sel], steps)
+                best_pos[sel], best_err[sel], second_err[sel], did_sub[sel] = out
+        code = np.where(todo, 0, -1).astype(np.int8)
+        code[(code == 0) & ~np.isfinite(best_err)] = -1
+        code[(code == 0) & (best_err > 4.0 * MAX_ERROR_STEREO)] = -3
+        code[(code == 0) & (MIN_DISTANCE_ERROR_STEREO * best_err > second_err)] = -2
+        grad_along = np.sum(np.diff(desc, axis=1) ** 2, 1) / (rho_c * rho_c)
+        code[(code == 0) & (best_err > MAX_ERROR_STEREO + np.sqrt(grad_along) * 20.0)] = -3
+        # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
+        # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
+        # edge (the occluder's disparity) with its far-side samples landing on other background texture:
+        # the SSD can stay small while those samples disagree. Such pixels get no observation (code -5).
+        cu = far_u + incx * best_pos
+        cv_ = far_v + incy * best_pos
+        k5 = np.arange(-2, 3, dtype=np.float64)
+        m_res = interpolate_fast(fimg, cu[:, None] + incx[:, None] * k5, cv_[:, None] + incy[:, None] * k5) - desc
+        tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
+        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -5
+        return {"ok": code == 0, "err": best_err, "code": code, "pos": best_pos, "sub": did_sub,
+                "grad_along": grad_along}
 
     def _search(self, fimg, far_u, far_v, incx, incy, length, desc, steps):
         """SSD of the 5-sample descriptor at 1 px steps along each segment; best, second best, sub-pixel."""
@@ -291,8 +337,11 @@ class DepthMap:
         use_s = is_valid & self.valid_s[ys, xs]
         prior = np.where(use_s, d_s, np.where(is_valid, self.idepth[ys, xs], 1.0))
         sv = np.where(use_s, sv, np.sqrt(np.maximum(self.var[ys, xs], 0.0)))
-        lo = np.where(is_valid, np.maximum(prior - STEREO_EPL_VAR_FAC * sv, 0.0), 0.0)
-        hi = np.where(is_valid, np.minimum(prior + STEREO_EPL_VAR_FAC * sv, MAX_IDEPTH), MAX_IDEPTH)
+        guess = is_valid & self.unobserved[ys, xs]  # random starts: searched like new pixels
+        ranged = is_valid & ~guess
+        prior = np.where(guess, 1.0, prior)
+        lo = np.where(ranged, np.maximum(prior - STEREO_EPL_VAR_FAC * sv, 0.0), 0.0)
+        hi = np.where(ranged, np.minimum(prior + STEREO_EPL_VAR_FAC * sv, MAX_IDEPTH), MAX_IDEPTH)
         prior = np.clip(prior, 1e-3, MAX_IDEPTH)
         res = self.line_stereo(frame, pose_fk, ys, xs, lo, prior, hi, track_residual)
         stats = {"candidates": len(xs), "stereo_ok": int(res.ok.sum())}
@@ -303,12 +352,20 @@ class DepthMap:
         self.idepth[ny, nx] = res.idepth[new]
         self.var[ny, nx] = res.var[new]
         self.validity[ny, nx] = VALIDITY_COUNTER_INITIAL_OBSERVE
+        self.unobserved[ny, nx] = False
+        # a confirmed random start: the match replaces the guess (its validity counter stays)
+        conf = guess & res.ok & (res.var <= MAX_VAR) & (res.idepth > 0)
+        gy_, gx_ = ys[conf], xs[conf]
+        self.idepth[gy_, gx_] = res.idepth[conf]
+        self.var[gy_, gx_] = res.var[conf]
+        self.unobserved[gy_, gx_] = False
+        # failed searches leave a guess as it is; the rest is LSD's update of ranged hypotheses
         fail_create = ~is_valid & ((res.code == -2) | (res.code == -3) | (res.code == -5))
         self.blacklist[ys[fail_create], xs[fail_create]] -= 1
         # ambiguous matches, and matches failing the occlusion test, of existing hypotheses lose validity
         # and gain variance (LSD-SLAM's -2 handling): a hypothesis whose +-2 sigma segment holds no
         # consistent match eventually dies and is searched afresh over the full range
-        amb = is_valid & ((res.code == -2) | (res.code == -5))
+        amb = ranged & ((res.code == -2) | (res.code == -5))
         ay, ax = ys[amb], xs[amb]
         self.validity[ay, ax] = np.maximum(self.validity[ay, ax] - VALIDITY_COUNTER_DEC, 0.0)
         self.var[ay, ax] *= FAIL_VAR_INC_FAC
@@ -316,7 +373,7 @@ class DepthMap:
         self.valid[ay[gone], ax[gone]] = False
         self.blacklist[ay[gone], ax[gone]] -= 1
         # EKF fusion, or a variance increase if inconsistent
-        obs = is_valid & res.ok
+        obs = ranged & res.ok
         oy, ox = ys[obs], xs[obs]
         d_obs, v_obs = res.idepth[obs], res.var[obs]
         sm = self.valid_s[oy, ox]
@@ -347,8 +404,11 @@ class DepthMap:
         neighbours of similar keyframe intensity count (a cross-bilateral fill: a leaf pixel does not
         take the backdrop's depth across the leaf's outline), and those more certain than a random
         start (variance < VAR_RANDOM_INIT_INITIAL) must agree within FILL_MAX_IDEPTH_RATIO (testing
-        random-start hypotheses too stops the monocular map from converging).
+        random-start hypotheses too stops the monocular map from converging). Does nothing when the map
+        was made with ``fill=False``.
         """
+        if not self.fill:
+            return
         if self.edge_aware_fill:
             self._fill_holes_edge_aware()
             return
@@ -412,6 +472,7 @@ class DepthMap:
         self.var[fill] = VAR_RANDOM_INIT_INITIAL
         self.validity[fill] = 0.0
         self.valid[fill] = True
+        self.unobserved[fill] = False
 
     def regularize(self, remove_occlusions: bool, validity_th: float) -> None:
         """Radius-2 smoothing over consistent neighbours; drop pixels without enough consistent support.
@@ -466,7 +527,8 @@ class DepthMap:
         the new keyframe's Sim(3) scale is this keyframe's scale divided by mu.
         """
         new = DepthMap(new_keyframe, self.min_use_grad, self.var_i**0.5, self.border, self.subpixel,
-                       self.reg_dist_var / REG_DIST_VAR, self.edge_aware_fill)
+                       self.reg_dist_var / REG_DIST_VAR, self.edge_aware_fill, self.shifted_windows, self.fill,
+                       self.prop_max_diff)
         cam = self.keyframe.camera
         h, w = self.shape
         ys, xs = np.nonzero(self.valid)
@@ -484,24 +546,24 @@ class DepthMap:
         b = self.border
         inside = front & (ui >= b) & (vi >= b) & (ui < w - b) & (vi < h - b)
         d_new = 1.0 / zs
-        # photometric consistency of the warp (drops occluded / moved points)
-        new_img = new_keyframe.images[0]
-        gx, gy = new_keyframe.grads[0]
-        uc, vc = np.clip(ui, 0, w - 1), np.clip(vi, 0, h - 1)
+        # photometric consistency of the warp (drops occluded / moved points), as LSD-SLAM: the squared grey
+        # difference at the warped position must stay below C^2 + (0.5 |grad|)^2 (half-difference gradient)
         old_col = self.keyframe.images[0][ys, xs]
-        new_col = new_img[vc, uc]
-        grad = np.sqrt(gx[vc, uc] ** 2 + gy[vc, uc] ** 2) * 2.0
-        photo_ok = np.abs(new_col - old_col) < np.maximum(MAX_DIFF_CONSTANT, MAX_DIFF_GRAD_MULT * grad)
+        s3 = interpolate_fast(new_keyframe.stacked(0), u, v).astype(np.float64)
+        new_col, grad = s3[:, 0], np.hypot(s3[:, 1], s3[:, 2])
+        photo_ok = (new_col - old_col) ** 2 < self.prop_max_diff**2 + (MAX_DIFF_GRAD_MULT * grad) ** 2
         keep = inside & photo_ok
         ui, vi, d_new = ui[keep], vi[keep], d_new[keep]
         var_new = self.var[ys[keep], xs[keep]] * (d_new / d[keep]) ** 4
         validity = self.validity[ys[keep], xs[keep]]
+        unobserved = self.unobserved[ys[keep], xs[keep]]
         # collisions: nearest wins (assign in order of increasing inverse depth)
         order = np.argsort(d_new)
         ui, vi, d_new, var_new, validity = ui[order], vi[order], d_new[order], var_new[order], validity[order]
         new.idepth[vi, ui] = d_new
         new.var[vi, ui] = var_new
         new.validity[vi, ui] = validity
+        new.unobserved[vi, ui] = unobserved[order]  # a still unconfirmed random start stays one
         new.valid[vi, ui] = True
         new.valid &= new.usable | new.valid  # propagated depth is kept even off the gradient mask
         new.regularize(remove_occlusions=True, validity_th=VAL_SUM_MIN_FOR_KEEP)

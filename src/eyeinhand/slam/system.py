@@ -44,9 +44,16 @@ SLAM_SPEC = (
     Param("KFDistWeight", float, "keyframe selection weight of distance / mean depth", 0.0, 100.0),
     Param("useSubpixelStereo", bool, "refine stereo matches to sub-pixel"),
     Param("depthSmoothingFactor", float, "regularisation distance weight factor", 0.0, 100.0),
+    Param("shiftedWindows", bool, "line stereo also tries the two descriptors ending at the pixel (not in LSD-SLAM)"),
+    Param("fillHoles", bool, "fill invalid pixels from valid 5x5 neighbours (LSD-SLAM does)"),
+    Param("propagationMaxDiff", float, "grey tolerance of a depth point warped into a new keyframe (LSD-SLAM: 40)",
+          0.0, 255.0),
     Param("edgeAwareFill", bool, "hole filling only from similar-grey 5x5 neighbours that agree (not in LSD-SLAM)"),
     Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
     Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
+    Param("trackingEdgeRatio", float, "leave out tracking points near inverse-depth jumps above this ratio "
+          "(0 = keep all, as LSD-SLAM)", 0.0, 100.0),
+    Param("trackingEdgeRadius", int, "radius of that neighbourhood, px", 0, 5),
     Param("kinematic_refine", bool, "kinematic mode: refine the tf pose by photometric alignment"),
     Param("kinematic_refine_max_m", float, "kinematic mode: largest accepted refinement, m", 0.0, 1.0),
     Param("kinematic_initial_depth_m", float, "kinematic mode: depth unit of the first keyframe, m", 0.01, 10.0),
@@ -75,6 +82,8 @@ class Keyframe:
     _ref_version: int = -1
 
     final: dict | None = None
+    edge_ratio: float | None = None   # tracking leaves out points at depth discontinuities (TrackingReference)
+    edge_radius_px: int = 2
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(idepth, variance, grey) float32/uint8 at working resolution; invalid idepth = -1."""
@@ -107,7 +116,8 @@ class Keyframe:
     def reference(self, levels: int) -> TrackingReference:
         if self._reference is None or self._ref_version != self.depth.version:
             d = self.depth
-            self._reference = TrackingReference(self.frame, d.idepth_s, d.var_s, d.valid_s, levels)
+            self._reference = TrackingReference(self.frame, d.idepth_s, d.var_s, d.valid_s, levels,
+                                                self.edge_ratio, self.edge_radius_px)
             self._ref_version = d.version
         return self._reference
 
@@ -162,13 +172,18 @@ class SlamSystem:
     def _new_depth(self, frame: Frame) -> DepthMap:
         return DepthMap(frame, self.p["minUseGrad"], self.p["cameraPixelNoise"], border_px=4,
                         subpixel=self.p["useSubpixelStereo"], smoothing=self.p["depthSmoothingFactor"],
-                        edge_aware_fill=self.p["edgeAwareFill"])
+                        edge_aware_fill=self.p["edgeAwareFill"], shifted_windows=self.p["shiftedWindows"],
+                        fill=self.p["fillHoles"], prop_max_diff=self.p["propagationMaxDiff"])
+
+    def _edge_args(self) -> dict:
+        ratio = self.p["trackingEdgeRatio"]
+        return {"edge_ratio": ratio if ratio > 0 else None, "edge_radius_px": self.p["trackingEdgeRadius"]}
 
     def _start_map(self, frame: Frame, cam_to_world: Sim3) -> Keyframe:
         depth = self._new_depth(frame)
         if not self.kinematic:
             depth.initialize_random(self.rng)
-        kf = Keyframe(self.next_kf_id, frame, depth, cam_to_world)
+        kf = Keyframe(self.next_kf_id, frame, depth, cam_to_world, **self._edge_args())
         self.next_kf_id += 1
         if self.current is not None:
             self.current.freeze()
@@ -217,7 +232,7 @@ class SlamSystem:
         old = self.current
         new_depth, mu = old.depth.propagate_to(frame, pose_fk)
         sim = old.cam_to_world @ Sim3.from_se3(inv(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
-        kf = Keyframe(self.next_kf_id, frame, new_depth, sim)
+        kf = Keyframe(self.next_kf_id, frame, new_depth, sim, **self._edge_args())
         self.next_kf_id += 1
         self.constraints.append((old.id, kf.id, float(residual)))
         old.freeze()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from eyeinhand.slam.frame import Frame, interpolate_fast
@@ -31,12 +32,30 @@ class LevelPoints:
     var: np.ndarray     # (N,) inverse-depth variance
 
 
-class TrackingReference:
-    """A keyframe's depth at every pyramid level, built once per depth-map version."""
+def depth_edges(idepth: np.ndarray, valid: np.ndarray, ratio: float, radius_px: int) -> np.ndarray:
+    """Valid pixels whose (2r+1)^2 neighbourhood of valid inverse depths spans more than ``ratio``."""
+    k = np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
+    d = np.where(valid, idepth, 0.0).astype(np.float32)
+    hi = cv2.dilate(d, k)
+    lo = cv2.erode(np.where(valid, d, np.float32(np.inf)), k)
+    return valid & (hi > ratio * lo)
 
-    def __init__(self, keyframe: Frame, idepth: np.ndarray, var: np.ndarray, valid: np.ndarray, levels: int = 5):
+
+class TrackingReference:
+    """A keyframe's depth at every pyramid level, built once per depth-map version.
+
+    With ``edge_ratio`` set, points within ``edge_radius_px`` of an inverse-depth discontinuity of the
+    map (neighbourhood ratio above ``edge_ratio``) are left out (not in LSD-SLAM): next to an occluding
+    outline the keyframe's grey mixes foreground and background and the background is hidden or revealed
+    from frame to frame, so those points pull the pose even with exact depth.
+    """
+
+    def __init__(self, keyframe: Frame, idepth: np.ndarray, var: np.ndarray, valid: np.ndarray, levels: int = 5,
+                 edge_ratio: float | None = None, edge_radius_px: int = 2):
         self.keyframe = keyframe
         self.levels: list[LevelPoints | None] = []
+        if edge_ratio is not None:
+            valid = valid & ~depth_edges(idepth, valid, edge_ratio, edge_radius_px)
         d = np.where(valid, idepth, 0.0).astype(np.float64)
         iv = np.where(valid & (var > 0), 1.0 / np.maximum(var, 1e-12), 0.0)
         for level in range(levels):
@@ -122,8 +141,52 @@ class Tracker:
             out["J"] = np.hstack([jp, jr])
         return out
 
+    def _align_level(self, lp: LevelPoints, frame: Frame, level: int, pose: np.ndarray):
+        """Levenberg-Marquardt at one level from ``pose``; returns (pose, evaluation) or None if out of view."""
+        cur = self._evaluate(lp, frame, level, pose, True)
+        if cur is None:
+            return None
+        lam = 0.0
+        n_iter = 0
+        rejects = 0
+        for _ in range(MAX_ITERATIONS[level]):
+            n_iter += 1
+            jw = cur["J"] * cur["weight"][:, None]
+            h_mat = jw.T @ cur["J"]
+            g = jw.T @ cur["res"]
+            a = h_mat.copy()
+            a[np.diag_indices(6)] *= 1.0 + lam
+            try:
+                delta = -np.linalg.solve(a, g)
+            except np.linalg.LinAlgError:
+                break
+            new_pose = se3_exp(delta) @ pose
+            new = self._evaluate(lp, frame, level, new_pose, False)
+            if new is not None and new["err"] < cur["err"]:
+                ratio = new["err"] / cur["err"]
+                pose = new_pose
+                cur = self._evaluate(lp, frame, level, pose, True)
+                lam = 0.0 if lam <= 0.2 else lam * 0.5
+                rejects = 0
+                if ratio > 0.999 or float(delta @ delta) <= 1e-8:
+                    break
+            else:
+                rejects += 1
+                # LSD stops only when the step is tiny; in numpy each try costs ~1 ms, so a few
+                # consecutive rejections end the level instead
+                if float(delta @ delta) <= 1e-8 or rejects > MAX_REJECTS:
+                    break
+                lam = 0.2 if lam == 0 else lam * 2.0
+        self.iterations[level] = self.iterations.get(level, 0) + n_iter
+        return pose, cur
+
     def track(self, reference: TrackingReference, frame: Frame, pose_fk_init: np.ndarray) -> TrackResult:
-        """Align ``frame`` to the reference keyframe, starting at ``pose_fk_init`` (keyframe -> frame)."""
+        """Align ``frame`` to the reference keyframe, starting at ``pose_fk_init`` (keyframe -> frame).
+
+        Coarse to fine; if the result's error at the finest level is above the error of the finest level
+        aligned straight from ``pose_fk_init`` (a coarse level jumped into a wrong minimum, not in
+        LSD-SLAM), that direct alignment is kept instead.
+        """
         pose = np.array(pose_fk_init, float)
         last = None
         last_level = self.min_level
@@ -131,43 +194,17 @@ class Tracker:
             lp = reference.levels[level] if level < len(reference.levels) else None
             if lp is None:
                 continue
-            cur = self._evaluate(lp, frame, level, pose, True)
-            if cur is None:
+            out = self._align_level(lp, frame, level, pose)
+            if out is None:
                 return TrackResult(pose, False, 0.0, np.inf, 0.0, 0.0, f"too few points in view at level {level}")
-            lam = 0.0
-            n_iter = 0
-            rejects = 0
-            for _ in range(MAX_ITERATIONS[level]):
-                n_iter += 1
-                jw = cur["J"] * cur["weight"][:, None]
-                h_mat = jw.T @ cur["J"]
-                g = jw.T @ cur["res"]
-                a = h_mat.copy()
-                a[np.diag_indices(6)] *= 1.0 + lam
-                try:
-                    delta = -np.linalg.solve(a, g)
-                except np.linalg.LinAlgError:
-                    break
-                new_pose = se3_exp(delta) @ pose
-                new = self._evaluate(lp, frame, level, new_pose, False)
-                if new is not None and new["err"] < cur["err"]:
-                    ratio = new["err"] / cur["err"]
-                    pose = new_pose
-                    cur = self._evaluate(lp, frame, level, pose, True)
-                    lam = 0.0 if lam <= 0.2 else lam * 0.5
-                    rejects = 0
-                    if ratio > 0.999 or float(delta @ delta) <= 1e-8:
-                        break
-                else:
-                    rejects += 1
-                    # LSD stops only when the step is tiny; in numpy each try costs ~1 ms, so a few
-                    # consecutive rejections end the level instead
-                    if float(delta @ delta) <= 1e-8 or rejects > MAX_REJECTS:
-                        break
-                    lam = 0.2 if lam == 0 else lam * 2.0
-            last = cur
+            pose, last = out
             last_level = level
-            self.iterations[level] = self.iterations.get(level, 0) + n_iter
+        if last is not None and last_level < self.max_level:
+            start = self._evaluate(reference.levels[last_level], frame, last_level, pose_fk_init, False)
+            if start is not None and start["err"] < last["err"]:
+                out = self._align_level(reference.levels[last_level], frame, last_level, np.array(pose_fk_init, float))
+                if out is not None and out[1]["err"] < last["err"]:
+                    pose, last = out
         if last is None:
             return TrackResult(pose, False, 0.0, np.inf, 0.0, 0.0, "keyframe has no depth")
         lp = reference.levels[last_level]
