@@ -72,3 +72,72 @@ def test_propagation_keeps_depth_and_rescales_to_mean_one():
     depth = UNIT_M / (mu * new.idepth_s[new.valid_s])  # back to metres
     rel = np.abs(depth - truth2[new.valid_s]) / truth2[new.valid_s]
     assert new.density() > 0.5 and np.median(rel) < 0.01
+
+
+def test_random_start_far_from_the_truth_is_searched_over_the_full_range():
+    # a plane at inverse depth 4 (keyframe units): outside every random guess's +- 2 sigma segment
+    unit_m = 1.8
+    scene = PlaneScene.fronto_parallel(depth_m=0.45, seed=8)
+    kf, truth = frame_at(scene, np.eye(4), 0)
+    dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0)
+    dm.initialize_random(np.random.default_rng(0))
+    assert dm.unobserved[dm.valid].all()
+    for i in range(1, 6):
+        pose = se3_exp(np.array([0.005 * i, 0.001 * i, 0.0, 0.0, 0.0, 0.0]))
+        frame, _ = frame_at(scene, pose, i)
+        t = inv(pose)
+        t[:3, 3] /= unit_m
+        dm.update(frame, t)
+    confirmed = dm.valid_s & ~dm.unobserved
+    assert confirmed.sum() > 0.5 * dm.valid.sum()
+    rel = np.abs(unit_m / dm.idepth_s[confirmed] - truth[confirmed]) / truth[confirmed]
+    assert np.median(rel) < 0.05
+
+
+def occluded_view(pose_wc, near_m=0.3, far_m=0.6):
+    """A near plane covering x < 0 (world) in front of a far plane: grey, depth with an occluding outline."""
+    grey_far, depth_far = PlaneScene.fronto_parallel(depth_m=far_m, seed=3, texel_m=0.0016).render(CAMERA, pose_wc)
+    grey_near, depth_near = PlaneScene.fronto_parallel(depth_m=near_m, seed=4, texel_m=0.0008).render(CAMERA, pose_wc)
+    u = np.arange(CAMERA.width)[None, :].repeat(CAMERA.height, 0)
+    ray_x = (u - CAMERA.cx) / CAMERA.fx  # rotation-free poses: world ray = camera ray (z = 1)
+    x_world = pose_wc[0, 3] + (near_m - pose_wc[2, 3]) * ray_x
+    near = x_world < 0.0
+    return np.where(near, grey_near, grey_far).astype(np.float32), np.where(near, depth_near, depth_far)
+
+
+def test_shifted_windows_reduce_edge_fattening_at_an_occluding_outline():
+    # moving sideways, far-plane pixels just right of the near plane's outline must not take its depth
+    grey, truth = occluded_view(np.eye(4))
+    kf = Frame(0, 0.0, grey, CAMERA)
+    moved = se3_exp(np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    other = Frame(1, 0.05, occluded_view(moved)[0], CAMERA)
+    edge_col = int(np.argmax(truth[60] > 0.45))
+    fattened = {}
+    for shifted in (False, True):
+        dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0, shifted_windows=shifted)
+        ys, xs = np.nonzero(dm.usable)
+        n = len(xs)
+        res = dm.line_stereo(other, pose_fk(np.eye(4), moved), ys, xs, np.zeros(n), np.ones(n), np.full(n, 20.0))
+        sel = res.ok & (xs >= edge_col) & (xs < edge_col + 3)  # far-plane pixels next to the outline
+        depth = UNIT_M / np.maximum(res.idepth[sel], 1e-6)
+        fattened[shifted] = (int(np.sum(depth < 0.45)), int(sel.sum()))
+    assert fattened[True][1] > 30
+    assert fattened[True][0] / fattened[True][1] < 0.5 * fattened[False][0] / max(fattened[False][1], 1)
+
+
+def test_propagation_drops_points_whose_grey_changed():
+    scene = PlaneScene.fronto_parallel(depth_m=0.5, seed=9)
+    kf, truth = frame_at(scene, np.eye(4), 0)
+    moved = se3_exp(np.array([0.005, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    frame_grey, _ = scene.render(CAMERA, moved)
+    frame_grey[:, :80] += 30.0  # the left half now looks different (another surface, lighting)
+    frame = Frame(1, 0.05, frame_grey, CAMERA)
+    kept = {}
+    for tol in (5.0, 40.0):
+        dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0, prop_max_diff=tol)
+        dm.initialize_from(UNIT_M / np.maximum(truth, 1e-6), np.full(truth.shape, 1e-4), truth > 0)
+        new, _ = dm.propagate_to(frame, pose_fk(np.eye(4), moved))
+        kept[tol] = (new.valid[:, 10:75].mean(), new.valid[:, 85:150].mean())
+    assert kept[5.0][0] < 0.5 * kept[5.0][1]      # the changed half loses most of its points
+    assert kept[40.0][0] > 0.9 * kept[40.0][1]    # LSD-SLAM's tolerance keeps them
+    assert kept[5.0][1] > 0.8 * kept[40.0][1]

@@ -50,3 +50,16 @@ def test_textureless_keyframe_fails_and_flat_frame_gives_finite_pose(scene):
     # a featureless frame against a good keyframe: whatever the verdict, the pose stays finite
     result = Tracker(pixel_noise=5.0, min_level=0).track(reference(scene, np.eye(4)), flat, np.eye(4))
     assert np.isfinite(result.pose_fk).all() and np.isfinite(result.residual)
+
+
+def test_a_diverging_coarse_level_does_not_spoil_the_result(scene):
+    ref = reference(scene, np.eye(4))
+    rng = np.random.default_rng(0)
+    for level in (3, 4):  # coarse levels whose grey is garbage pull the pose anywhere
+        lp = ref.levels[level]
+        lp.colour = rng.uniform(0, 255, lp.colour.shape)
+    moved = se3_exp(np.array([0.004, -0.002, 0.002, 0.004, -0.006, 0.002]))
+    grey, _ = scene.render(CAMERA, moved)
+    result = Tracker(pixel_noise=5.0, min_level=0, max_level=4).track(ref, Frame(1, 0.05, grey, CAMERA), np.eye(4))
+    err = se3_log(result.pose_fk @ moved)
+    assert np.linalg.norm(err[:3]) < 1e-3 and np.linalg.norm(err[3:]) < 2e-3
