@@ -19,8 +19,8 @@ fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off:
 edgeAwareFill: true          # fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 4          # coarsest pyramid level tracked
-trackingEdgeRatio: 0.0       # tracking leaves out keyframe points whose 5x5 inverse depths span more than this ratio
-trackingEdgeRadius: 2        #   (radius of that window, px): occluding outlines bias the pose (0 = off, as LSD-SLAM)
+trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio
+trackingEdgeRadius: 1        #   (radius of that window, px): occluding outlines bias the pose (ratio 0 = off, as LSD-SLAM)
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
 kinematic_refine_max_m: 0.005  # largest accepted refinement of the camera position, m
 kinematic_initial_depth_m: 0.4 # depth unit of the first kinematic keyframe, m (rescaled at each keyframe)

@@ -6,7 +6,7 @@ from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.slam.frame import Frame
 from eyeinhand.slam.geometry import se3_exp, se3_log
 from eyeinhand.slam.synthetic import PlaneScene
-from eyeinhand.slam.tracker import Tracker, TrackingReference
+from eyeinhand.slam.tracker import Tracker, TrackingReference, depth_edges
 
 CAMERA = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0).scaled(160, 120)
 
@@ -63,3 +63,16 @@ def test_a_diverging_coarse_level_does_not_spoil_the_result(scene):
     result = Tracker(pixel_noise=5.0, min_level=0, max_level=4).track(ref, Frame(1, 0.05, grey, CAMERA), np.eye(4))
     err = se3_log(result.pose_fk @ moved)
     assert np.linalg.norm(err[:3]) < 1e-3 and np.linalg.norm(err[3:]) < 2e-3
+
+
+def test_tracking_reference_leaves_out_points_at_depth_jumps(scene):
+    grey, _ = scene.render(CAMERA, np.eye(4))
+    frame = Frame(0, 0.0, grey, CAMERA)
+    idepth = np.where(np.arange(CAMERA.width)[None, :] < 80, 3.0, 1.0) * np.ones((CAMERA.height, 1))
+    valid = np.ones(idepth.shape, bool)
+    var = np.full(idepth.shape, 1e-4)
+    assert depth_edges(idepth, valid, 1.25, 1)[:, 79:81].all() and depth_edges(idepth, valid, 1.25, 1).sum() == 2 * 120
+    full = TrackingReference(frame, idepth, var, valid)
+    cut = TrackingReference(frame, idepth, var, valid, edge_ratio=1.25, edge_radius_px=1)
+    assert len(full.levels[0].points) - len(cut.levels[0].points) == 2 * CAMERA.height
+    assert len(cut.levels[0].points) == np.sum(~depth_edges(idepth, valid, 1.25, 1))

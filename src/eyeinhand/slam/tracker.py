@@ -37,8 +37,9 @@ def depth_edges(idepth: np.ndarray, valid: np.ndarray, ratio: float, radius_px: 
     k = np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
     d = np.where(valid, idepth, 0.0).astype(np.float32)
     hi = cv2.dilate(d, k)
-    lo = cv2.erode(np.where(valid, d, np.float32(np.inf)), k)
-    return valid & (hi > ratio * lo)
+    lo = cv2.erode(np.where(valid, d, np.float32(np.inf)), k)  # only valid pixels are tested: lo is finite there
+    with np.errstate(over="ignore", invalid="ignore"):
+        return valid & (hi > ratio * lo)
 
 
 class TrackingReference:
