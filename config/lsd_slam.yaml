@@ -1,5 +1,6 @@
 # lsd_slam node and `eyeinhand slam-eval`: semi-dense direct SLAM (our Python LSD-SLAM).
-# LSD-SLAM's own parameter names are kept; defaults are the values Barth et al. (2016) ran.
+# LSD-SLAM's own parameter names are kept; defaults are the values Barth et al. (2016) ran, except where a comment
+# says "not in LSD-SLAM" or gives LSD-SLAM's value.
 
 # --- SLAM core (eyeinhand.slam.system.SLAM_SPEC) ---
 mode: monocular              # monocular (relative scale) | kinematic (poses from tf, metric depth)
@@ -16,7 +17,7 @@ shiftedWindows: true         # line stereo also tries the 5-sample descriptors e
 propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyframe is kept if its grey differs by less than
                              #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
 fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines
-edgeAwareFill: true          # fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
+edgeAwareFill: true          # with fillHoles: fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 4          # coarsest pyramid level tracked
 trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio
