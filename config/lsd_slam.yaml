@@ -12,8 +12,10 @@ KFUsageWeight: 19.0          # keyframe selection weight of lost point usage
 KFDistWeight: 19.0           # keyframe selection weight of distance / mean depth
 useSubpixelStereo: true
 depthSmoothingFactor: 1.0    # regularisation distance-weight factor
-shiftedWindows: true         # line stereo also tries the 5-sample descriptors ending at the pixel (-4..0, 0..4); one replaces
-                             #   the centred match where both pass and it halves the SSD (less edge fattening; not in LSD-SLAM)
+shiftedWindows: kinematic    # never | kinematic | always: line stereo also tries the 5-sample descriptors ending at the pixel
+                             #   (-4..0, 0..4); one replaces the centred match where both pass and it halves the SSD (less edge
+                             #   fattening; not in LSD-SLAM). Kinematic only: on the bench scan it cut kinematic depth error
+                             #   0.078 -> 0.061 but raised the monocular ATE (median of 6 runs 1.5 -> 2.9 %)
 propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyframe is kept if its grey differs by less than
                              #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
 fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines

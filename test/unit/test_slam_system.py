@@ -91,6 +91,17 @@ def test_bad_parameters_are_config_errors():
         SlamSystem(slam_defaults("sideways"), CAMERA)
 
 
+def test_shifted_windows_setting_per_mode():
+    grey = np.zeros((CAMERA.height, CAMERA.width), np.uint8)
+    for setting, mono, kin in (("never", False, False), ("kinematic", False, True), ("always", True, True)):
+        for mode, expected in (("monocular", mono), ("kinematic", kin)):
+            slam = SlamSystem(slam_defaults(mode, {"shiftedWindows": setting}), CAMERA)
+            slam.process(grey, 0.0, np.eye(4) if mode == "kinematic" else None)
+            assert slam.current.depth.shifted_windows is expected, (setting, mode)
+    with pytest.raises(ConfigError):
+        SlamSystem(slam_defaults("monocular", {"shiftedWindows": "sometimes"}), CAMERA)
+
+
 def test_slam_eval_cli_json(sequence_dir, capsys):
     assert cli.main(["slam-eval", "--sequence", str(sequence_dir), "--mode", "kinematic", "--max-frames", "15",
                      "--json"]) == 0

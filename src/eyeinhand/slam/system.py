@@ -44,7 +44,8 @@ SLAM_SPEC = (
     Param("KFDistWeight", float, "keyframe selection weight of distance / mean depth", 0.0, 100.0),
     Param("useSubpixelStereo", bool, "refine stereo matches to sub-pixel"),
     Param("depthSmoothingFactor", float, "regularisation distance weight factor", 0.0, 100.0),
-    Param("shiftedWindows", bool, "line stereo also tries the two descriptors ending at the pixel (not in LSD-SLAM)"),
+    Param("shiftedWindows", str, "when line stereo also tries the descriptors ending at the pixel (not in LSD-SLAM)",
+          choices=("never", "kinematic", "always")),
     Param("fillHoles", bool, "fill invalid pixels from valid 5x5 neighbours (LSD-SLAM does)"),
     Param("propagationMaxDiff", float, "grey tolerance of a depth point warped into a new keyframe (LSD-SLAM: 40)",
           0.0, 255.0),
@@ -144,6 +145,8 @@ class SlamSystem:
         self.input_camera = camera
         self.camera = camera.scaled(self.p["width"], self.p["height"])
         self.kinematic = self.p["mode"] == "kinematic"
+        self.shifted_windows = self.p["shiftedWindows"] == "always" or (
+            self.p["shiftedWindows"] == "kinematic" and self.kinematic)
         self.levels = 5
         self.tracker = Tracker(self.p["cameraPixelNoise"], self.p["trackingMinLevel"], self.p["trackingMaxLevel"])
         self.rng = np.random.default_rng(self.p["seed"])
@@ -172,7 +175,7 @@ class SlamSystem:
     def _new_depth(self, frame: Frame) -> DepthMap:
         return DepthMap(frame, self.p["minUseGrad"], self.p["cameraPixelNoise"], border_px=4,
                         subpixel=self.p["useSubpixelStereo"], smoothing=self.p["depthSmoothingFactor"],
-                        edge_aware_fill=self.p["edgeAwareFill"], shifted_windows=self.p["shiftedWindows"],
+                        edge_aware_fill=self.p["edgeAwareFill"], shifted_windows=self.shifted_windows,
                         fill=self.p["fillHoles"], prop_max_diff=self.p["propagationMaxDiff"])
 
     def _edge_args(self) -> dict:
