@@ -17,12 +17,12 @@ test: setup
 	@$(MAKE) --no-print-directory unit
 	@$(MAKE) --no-print-directory integration
 
-# The quantitative study: report.md, plots, bench.json and the trial bags in bench/out/; the report,
-# plots and bench.json are copied to docs/results/ (tracked) and the README's results table is
+# The quantitative study: report.md, plots, bench.json, results.json and the trial bags in bench/out/;
+# all but the bags are copied to docs/results/ (tracked) and the README's results table is
 # regenerated from docs/results/bench.json. `make bench BENCH_ARGS=--quick` for the short run.
 bench: setup
 	$(EIH) bench $(BENCH_ARGS)
-	mkdir -p docs/results && cp bench/out/report.md bench/out/bench.json bench/out/*.png docs/results/
+	mkdir -p docs/results && cp bench/out/report.md bench/out/bench.json bench/out/results.json bench/out/*.png docs/results/
 	$(EIH) exec python tools/readme_results.py docs/results/bench.json README.md
 
 lint:

@@ -80,3 +80,39 @@ def test_seeds_option_replaces_the_configured_seeds_over_every_scene(tmp_path, m
     assert sorted({t["seed"] for t in trials}) == sorted(expected_seeds)
     assert len(trials) == (2 if quick else 4) * len(expected_seeds)
     assert opts.label() == ("quick" if quick else "full") + (" (seeds 7)" if seeds else "")
+
+
+def test_failure_causes_are_categories_with_how_the_approach_ended():
+    far = {"success": False, "servo_result": {"reason": "arm fully extended"},
+           "failure": "lateral error 38.55 mm > 10 mm; stop distance 156.52 mm outside [0, 60] mm"}
+    farther = {**far, "failure": "lateral error 25.3 mm > 10 mm; stop distance -0.7 mm outside [0, 60] mm"}
+    crash = {"success": False, "failure": "crashed (exit 3): boom", "servo_result": None}
+    causes = sections.summarise([far, farther, crash, trial(True, 2.0, 20.0)])["failure_causes"]
+    assert causes == {"lateral error > 10 mm; stop distance outside [0, 60] mm (arm fully extended)": 2,
+                      "crashed (exit 3): boom": 1}
+
+
+def test_a_stored_run_is_re_rendered_to_the_same_numbers(tmp_path):
+    from eyeinhand.bench import cli
+
+    trials = [{**trial(True, 2.0, 20.0, stop=40.0), "id": "harvest-a-s1", "scene": "a.yaml", "seed": 1, "variant": "",
+               "occlusion": "low", "detected_home": True, "detected_scan": True},
+              {**trial(False, 30.0, 25.0, "lateral error 30 mm > 10 mm", 130.0), "id": "harvest-b-s1",
+               "scene": "b.yaml", "seed": 1, "variant": "", "occlusion": "high", "detected_home": False,
+               "detected_scan": True}]
+    harvest = sections.harvest_result(trials)
+    harvest.seconds = 12.0
+    micro = report.SectionResult("detection", values={"detection_ms": 1.5}, details={"median_ms": 1.5})
+    data = report.write([micro, harvest], tmp_path, "full (seeds 1)", "2026-01-01 00:00:00")
+    assert data["harvest"]["success_rate"] == 0.5 and data["viewpoints"]["single_rate"] == 0.5
+    results, label, date = cli.rewrite(tmp_path)
+    assert report.write(results, tmp_path, label, date) == data
+    text = (tmp_path / "report.md").read_text()
+    assert "2026-01-01 00:00:00" in text and "full (seeds 1) run" in text and "harvest-b-s1" in text
+
+
+def test_rewrite_of_a_folder_without_a_stored_run_is_a_clear_error(tmp_path):
+    from eyeinhand.bench import cli
+
+    with pytest.raises(EyeInHandError, match="not a stored benchmark run"):
+        cli.rewrite(tmp_path)

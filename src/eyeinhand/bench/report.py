@@ -1,12 +1,14 @@
 """Writing ``bench.json``, ``report.md`` and its PNG plots from the sections' results."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import time
 from pathlib import Path
 
 from eyeinhand.bench.run import SectionResult
+from eyeinhand.errors import InputError
 
 # published anchors the report compares against (from the benchmark issue and the paper)
 ANCHORS = {
@@ -17,6 +19,20 @@ ANCHORS = {
     "harvey_success": 0.58,
     "paper_cycle_s": 45.0,
 }
+
+
+RESULTS_FILE = "results.json"
+
+
+def read_results(out_dir: Path) -> tuple[list[SectionResult], str, str]:
+    """(section results, run label, date) stored by :func:`write` in ``out_dir``."""
+    path = out_dir / RESULTS_FILE
+    try:
+        stored = json.loads(path.read_text())
+        results = [SectionResult(**s) for s in stored["sections"]]
+        return results, stored["run"], stored["date"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise InputError(f"{path}: not a stored benchmark run ({err})") from None
 
 
 def nest(flat: dict) -> dict:
@@ -31,7 +47,7 @@ def nest(flat: dict) -> dict:
     return out
 
 
-def bench_json(results: list[SectionResult], run: str) -> dict:
+def bench_json(results: list[SectionResult], run: str, date: str | None = None) -> dict:
     flat: dict = {}
     for res in results:
         flat.update(res.values)
@@ -39,7 +55,7 @@ def bench_json(results: list[SectionResult], run: str) -> dict:
     data["meta"] = {
         "quick": run.startswith("quick"),
         "run": run,
-        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "date": date or time.strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.machine()}, {platform.system()}, {__import__('os').cpu_count()} cores",
         "sections": {r.name: {"seconds": round(r.seconds, 1), "error": r.error} for r in results},
     }
@@ -102,11 +118,24 @@ def _plot_hist(trials: list[dict], key: str, label: str, path: Path, limit: floa
     return True
 
 
-def write(results: list[SectionResult], out_dir: Path, run: str) -> dict:
-    """Write bench.json, report.md and the plots into ``out_dir``; return the bench.json mapping."""
+def _trial_table(trials: list[dict]) -> list[str]:
+    lines = ["| trial | scene | seed | strategy | push cm | success | lateral mm | stop mm | cycle s | failure |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for t in trials:
+        lines.append(f"| {t['id']} | {t['scene']} | {t['seed']} | {t.get('strategy') or ''} | "
+                     f"{_fmt(t.get('push_cm'))} | {t.get('success')} | {_fmt(t.get('lateral_error_mm'))} | "
+                     f"{_fmt(t.get('stop_distance_mm'))} | {_fmt(t.get('cycle_time_s'))} | {t.get('failure') or ''} |")
+    return lines + [""]
+
+
+def write(results: list[SectionResult], out_dir: Path, run: str, date: str | None = None) -> dict:
+    """Write bench.json, report.md, the plots and results.json (every section's result, with the trials, for
+    ``eyeinhand bench --rewrite``) into ``out_dir``; return the bench.json mapping."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    data = bench_json(results, run)
+    data = bench_json(results, run, date)
     (out_dir / "bench.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    stored = {"run": run, "date": data["meta"]["date"], "sections": [dataclasses.asdict(r) for r in results]}
+    (out_dir / RESULTS_FILE).write_text(json.dumps(stored, indent=1, sort_keys=True, default=str) + "\n")
     by_name = {r.name: r for r in results}
     lines = ["# eyeinhand benchmark report", "",
              f"{data['meta']['date']}, {data['meta']['machine']}, {run} run. "
@@ -127,22 +156,17 @@ def write(results: list[SectionResult], out_dir: Path, run: str) -> dict:
                   f"{s['trials']} trials, {s['successes']} successes ({100 * s['success_rate']:.0f}%). "
                   f"Anchors: SWEEPER {ANCHORS['sweeper_success']:.0%} / {ANCHORS['sweeper_cycle_s']:.0f} s, "
                   f"Harvey {ANCHORS['harvey_success']:.0%}, the paper ~{ANCHORS['paper_cycle_s']:.0f} s per cycle.",
-                  "", "| occlusion | trials | success | cycle s (median) | lateral mm (median / p90) |",
-                  "|---|---|---|---|---|"]
-        for level, g in harvest.details["by_occlusion"].items():
-            lines.append(f"| {level} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['cycle_time_s_median'])} | "
-                         f"{_fmt(g['lateral_error_mm_median'])} / {_fmt(g['lateral_error_mm_p90'])} |")
+                  "", "| occlusion | trials | success | cycle s (median / p90) | lateral mm (median / p90) | "
+                  "stop mm (median) |", "|---|---|---|---|---|---|"]
+        for level, g in [*harvest.details["by_occlusion"].items(), ("all", s)]:
+            lines.append(f"| {level} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['cycle_time_s_median'])} / "
+                         f"{_fmt(g['cycle_time_s_p90'])} | {_fmt(g['lateral_error_mm_median'])} / "
+                         f"{_fmt(g['lateral_error_mm_p90'])} | {_fmt(g['stop_distance_mm_median'])} |")
         lines += ["", "Failure causes:", "", "| cause | trials |", "|---|---|"]
         lines += [f"| {c} | {n} |" for c, n in s["failure_causes"].items()] or ["| none | 0 |"]
         lines += ["", "Every trial, with its seed (rerun one with "
-                  "`scripts/eyeinhand harvest --scene SCENE --seed SEED --json`):", "",
-                  "| trial | scene | seed | success | lateral mm | stop mm | cycle s | failure |",
-                  "|---|---|---|---|---|---|---|---|"]
-        for t in harvest.details["trials"]:
-            lines.append(f"| {t['id']} | {t['scene']} | {t['seed']} | {t.get('success')} | "
-                         f"{_fmt(t.get('lateral_error_mm'))} | {_fmt(t.get('stop_distance_mm'))} | "
-                         f"{_fmt(t.get('cycle_time_s'))} | {t.get('failure') or ''} |")
-        lines.append("")
+                  "`scripts/eyeinhand harvest --scene SCENE --seed SEED --json`):", ""]
+        lines += _trial_table(harvest.details["trials"])
         if _plot_viewpoints(harvest.details, out_dir / "viewpoints.png"):
             lines += ["## Viewpoints", "", "![detection rate: single vs multiple viewpoints](viewpoints.png)", ""]
         if _plot_hist(harvest.details["trials"], "lateral_error_mm", "final lateral error, mm",
@@ -154,10 +178,13 @@ def write(results: list[SectionResult], out_dir: Path, run: str) -> dict:
     disp = by_name.get("displacement")
     if disp and disp.details:
         lines += ["## Fruit displacement: visual servo vs look-and-move", "",
-                  "| strategy | trials | success |", "|---|---|---|"]
+                  "| strategy | trials | success | lateral mm (median / p90) |", "|---|---|---|---|"]
         for name, g in disp.details["by_strategy"].items():
-            lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} |")
-        lines.append("")
+            lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['lateral_error_mm_median'])} / "
+                         f"{_fmt(g['lateral_error_mm_p90'])} |")
+        lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED --strategy "
+                  "STRATEGY --push-cm CM --json`):", ""]
+        lines += _trial_table(disp.details["trials"])
     for name in ("detection", "ibvs", "sim", "slam"):
         r = by_name.get(name)
         if r and r.details:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import glob
 import json
+import re
 import statistics
 import subprocess
 import sys
@@ -135,6 +136,13 @@ def _percentile(values: list[float], q: float) -> float | None:
     return values[lo] + (values[hi] - values[lo]) * (pos - lo)
 
 
+def failure_cause(trial: dict) -> str:
+    """A trial's failure as a category: the scorer's reasons without their numbers, and how the approach ended."""
+    text = re.sub(r"-?\d+(\.\d+)? mm (>|outside)", r"\2", trial.get("failure") or "unknown")
+    reason = (trial.get("servo_result") or {}).get("reason")
+    return f"{text} ({reason})" if reason and not text.startswith(("crashed", "timed out")) else text
+
+
 def summarise(trials: list[dict]) -> dict:
     """Success rate and distributions over trials; every trial counts, failures as failures."""
     ok = [t for t in trials if t.get("success")]
@@ -142,7 +150,7 @@ def summarise(trials: list[dict]) -> dict:
     lateral = [float(t["lateral_error_mm"]) for t in reached]
     cycle = [float(t["cycle_time_s"]) for t in ok if t.get("cycle_time_s") is not None]
     stop = [float(t["stop_distance_mm"]) for t in reached if t.get("stop_distance_mm") is not None]
-    causes = Counter((t.get("failure") or "none") for t in trials if not t.get("success"))
+    causes = Counter(failure_cause(t) for t in trials if not t.get("success"))
     return {
         "trials": len(trials),
         "successes": len(ok),
@@ -178,7 +186,11 @@ def _trials(opts: Options, section: str, variants: Callable[[int], list[tuple[st
 
 
 def harvest(opts: Options) -> SectionResult:
-    trials = _trials(opts, "harvest", lambda seed: [("", [])])
+    return harvest_result(_trials(opts, "harvest", lambda seed: [("", [])]))
+
+
+def harvest_result(trials: list[dict]) -> SectionResult:
+    """The harvest section's numbers from its trials (also when re-rendering a stored run)."""
     summary = summarise(trials)
     values = {f"harvest.{k}": summary[k] for k in (
         "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90")}
@@ -210,12 +222,19 @@ def displacement(opts: Options) -> SectionResult:
         push = ["--push-cm", str(pushes[seed % len(pushes)])]
         return [(name, ["--strategy", name, *push]) for name in ("servo", "look-and-move")]
 
-    trials = _trials(opts, "displacement", variants)
+    return displacement_result(_trials(opts, "displacement", variants))
+
+
+def displacement_result(trials: list[dict]) -> SectionResult:
+    """The displacement section's numbers from its trials (also when re-rendering a stored run)."""
     per = {name: summarise([t for t in trials if t["variant"] == name]) for name in ("servo", "look-and-move")}
     values = {"displacement.servo_success": per["servo"]["success_rate"],
               "displacement.look_and_move_success": per["look-and-move"]["success_rate"]}
     return SectionResult("displacement", values=values, details={"by_strategy": per, "trials": trials})
 
+
+# sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``
+FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result}
 
 SECTIONS = {
     "detection": detection,
