@@ -44,8 +44,9 @@ def lookup(data, key):
 
 def table(data: dict, report_link: str) -> str:
     meta = data.get("meta", {})
-    lines = [f"Measured by `make bench` on {meta.get('date', '?')} ({meta.get('machine', '?')}, "
-             f"{meta.get('run') or ('quick' if meta.get('quick') else 'full')} run); full report: [{report_link}]({report_link}).", "",
+    run = meta.get("run") or ("quick" if meta.get("quick") else "full")
+    lines = [f"Measured by `make bench` on {meta.get('date', '?')} ({meta.get('machine', '?')}, {run} run); "
+             f"full report: [{report_link}]({report_link}).", "",
              "| measure | value |", "|---|---|"]
     for key, label, fmt in ROWS:
         value = lookup(data, key)
