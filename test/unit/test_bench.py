@@ -116,3 +116,24 @@ def test_rewrite_of_a_folder_without_a_stored_run_is_a_clear_error(tmp_path):
 
     with pytest.raises(EyeInHandError, match="not a stored benchmark run"):
         cli.rewrite(tmp_path)
+
+
+def test_update_re_runs_one_section_and_keeps_the_rest_of_the_stored_run(tmp_path, monkeypatch):
+    import argparse
+
+    from eyeinhand.bench import cli
+
+    trials = [{**trial(True, 2.0, 20.0, stop=40.0), "id": "harvest-a-s1", "scene": "a.yaml", "seed": 1, "variant": "",
+               "occlusion": "low", "detected_home": True, "detected_scan": True}]
+    old = report.SectionResult("detection", values={"detection_ms": 9.0}, details={"median_ms": 9.0})
+    report.write([old, sections.harvest_result(trials)], tmp_path, "full (seeds 1)", "2026-01-01 00:00:00")
+    monkeypatch.setitem(sections.SECTIONS, "detection",
+                        lambda opts: report.SectionResult("detection", values={"detection_ms": 1.0}))
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    assert cli.run(parser.parse_args(["--update", "--out", str(tmp_path)])) == 2  # which section?
+    assert cli.run(parser.parse_args(["--update", "--only", "detection", "--out", str(tmp_path)])) == 0
+    data = json.loads((tmp_path / "bench.json").read_text())
+    assert data["detection_ms"] == 1.0 and data["harvest"]["success_rate"] == 1.0
+    assert data["meta"]["date"] == "2026-01-01 00:00:00"
+    assert data["meta"]["run"].startswith("full (seeds 1); detection re-run ")

@@ -1,5 +1,5 @@
-"""``eyeinhand bench [--quick] [--only SECTION] [--seeds N...] [--out DIR] [--json] [--rewrite]``: the quantitative
-study."""
+"""``eyeinhand bench [--quick] [--only SECTION] [--seeds N...] [--out DIR] [--json] [--rewrite | --update]``: the
+quantitative study."""
 from __future__ import annotations
 
 import argparse
@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rewrite", action="store_true",
                         help="run nothing: re-render report.md, the plots and bench.json from DIR/results.json of an "
                              "earlier run (the trial sections' numbers are recomputed from its stored trials)")
+    parser.add_argument("--update", action="store_true",
+                        help="run the --only sections and replace just them in DIR's stored run (results.json), "
+                             "keeping the other sections; the report names the sections re-run and when")
 
 
 def rewrite(out_dir: Path) -> tuple[list, str, str]:
@@ -51,13 +54,19 @@ def rewrite(out_dir: Path) -> tuple[list, str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.rewrite:
-        out_dir = args.out.resolve()
+    out_dir = args.out.resolve()
+    if args.update and not args.only:
+        print("eyeinhand bench: --update needs --only SECTION (which sections to re-run)", file=sys.stderr)
+        return 2
+    stored = None
+    if args.rewrite or args.update:
         try:
-            results, label, date = rewrite(out_dir)
+            stored = rewrite(out_dir)
         except EyeInHandError as err:
             print(f"eyeinhand bench: {err}", file=sys.stderr)
             return 2
+    if args.rewrite:
+        results, label, date = stored
         data = report.write(results, out_dir, label, date)
         print(f"bench: rewrote {out_dir / 'report.md'} and {out_dir / 'bench.json'} from {report.RESULTS_FILE}")
         if args.json:
@@ -66,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     settings = config.check(SPEC, config.defaults("bench"), where="config/bench.yaml")
     names = [ALIASES.get(n, n) for n in (args.only or SECTIONS)]
     names = [n for n in SECTIONS if n in names]
-    opts = Options(quick=args.quick, out_dir=args.out.resolve(), settings=settings,
+    opts = Options(quick=args.quick, out_dir=out_dir, settings=settings,
                    seeds=tuple(args.seeds) if args.seeds else None)
     results = []
     for name in names:
@@ -78,8 +87,14 @@ def run(args: argparse.Namespace) -> int:
         res.seconds = time.monotonic() - started
         print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
         results.append(res)
-    data = report.write(results, opts.out_dir, opts.label())
-    print(f"bench: wrote {opts.out_dir / 'report.md'} and {opts.out_dir / 'bench.json'}")
+    label, date = opts.label(), None
+    if stored is not None:  # --update: the fresh sections replace theirs in the stored run
+        previous, previous_label, date = stored
+        fresh = {r.name: r for r in results}
+        results = [fresh.pop(r.name, r) for r in previous] + list(fresh.values())
+        label = f"{previous_label}; {', '.join(names)} re-run {time.strftime('%Y-%m-%d %H:%M:%S')} ({opts.label()})"
+    data = report.write(results, out_dir, label, date)
+    print(f"bench: wrote {out_dir / 'report.md'} and {out_dir / 'bench.json'}")
     if args.json:
         print(json.dumps(data, sort_keys=True))
     return 1 if any(r.error for r in results) else 0
