@@ -70,3 +70,27 @@ def scan_angle_pair(entry) -> tuple[float, float]:
     if abs(elevation) >= 60.0:
         raise ConfigError(f"scan elevation {elevation} deg is not within (-60, 60) of the scan plane")
     return angle, elevation
+
+
+def triangulate(origins, directions, weights=None, min_spread_deg: float = 5.0) -> np.ndarray | None:
+    """The point nearest (weighted least squares) to the rays ``origins[i] + t directions[i]``.
+
+    None when the rays are too close to parallel for a stable answer (every ray within ``min_spread_deg``
+    of their mean direction) or when the point lies behind the rays' origins.
+    """
+    origins = np.asarray(origins, float).reshape(-1, 3)
+    directions = np.asarray(directions, float).reshape(-1, 3)
+    directions = directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    weights = np.ones(len(origins)) if weights is None else np.asarray(weights, float)
+    mean = weights @ directions
+    mean /= np.linalg.norm(mean)
+    if len(origins) < 2 or np.max(np.arccos(np.clip(directions @ mean, -1.0, 1.0))) < math.radians(min_spread_deg):
+        return None
+    # sum_i w_i (I - d_i d_i^T) (p - o_i) = 0
+    projectors = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
+    a = np.einsum("i,ijk->jk", weights, projectors)
+    b = np.einsum("i,ijk,ik->j", weights, projectors, origins)
+    point = np.linalg.solve(a, b)
+    if np.any(np.einsum("ij,ij->i", point - origins, directions) <= 0.0):
+        return None
+    return point

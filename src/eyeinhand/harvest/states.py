@@ -257,15 +257,18 @@ class ScanPlant(HarvestState):
         """The view with the largest fruit area whose straight approach to the fruit is reachable.
 
         Beyond the paper (which kept the largest area): the fruit is near the arm's reach, so a side
-        view may leave it unreachable. The fruit's position is estimated from each view (the ray through
-        the centre of gravity, depth from the apparent size of a nominal fruit); the end pose at the
-        stand-off on that ray is checked with the robot's IK. With no view reaching the stand-off, the view
+        view may leave it unreachable. The fruit's position is triangulated from all views (the rays through
+        their centres of gravity, weighted by area; with the views too alike in direction, each view's own
+        estimate: the ray with the depth from the apparent size of a nominal fruit, which a partly hidden
+        fruit biases); the end pose at the stand-off on the line from the view to it is checked with the
+        robot's IK. With no view reaching the stand-off, the view
         whose approach reaches nearest to it (checked in ``APPROACH_STEP_M`` steps back along the ray) wins;
         with none of these reachable either, the most frontal view, else the largest. Level views (the
         paper's horizontal scan) are tried before tilted ones (an elevated waypoint, the moves to it).
         """
         radius = self.cfg["nominal_fruit_radius_m"]
         ordered = sorted(views, key=lambda v: -v[0])
+        common = self._fruit_triangulated(views, tip_T_cam)
         # the paper's level views first: a tilted one (an elevated waypoint) only when no level approach reaches
         level = [v for v in ordered if abs(float((v[3] @ tip_T_cam)[2, 2])) < math.sin(math.radians(LEVEL_TILT_DEG))]
         tilted = [v for v in ordered if not any(v is w for w in level)]
@@ -273,7 +276,7 @@ class ScanPlant(HarvestState):
         unreached = []  # (area, fruit estimate, start camera) of the views whose stand-off is out of reach
         for area, u, v, pose, radius_px, rejected in self._candidates(level, tilted, tip_T_cam):
             camera = pose @ tip_T_cam
-            fruit = self._fruit_estimate(camera, radius_px, u, v)
+            fruit = common if common is not None else self._fruit_estimate(camera, radius_px, u, v)
             # aim the camera at the estimated fruit: the (translation-only) servo then approaches on that line
             start_camera = geometry.camera_looking_at(camera[:3, 3], fruit)
             if self._approach_reaches(fruit, start_camera, standoff, tip_T_cam):
@@ -300,10 +303,9 @@ class ScanPlant(HarvestState):
         frontal = [v for v in ordered if float(np.dot((v[3] @ tip_T_cam)[:3, 2], home_axis)) > math.cos(
             math.radians(15.0))]
         area, u, v, pose, radius_px = frontal[0] if frontal else ordered[0]
-        return area, geometry.tip_for_camera(geometry.camera_looking_at((pose @ tip_T_cam)[:3, 3],
-                                                                         self._fruit_estimate(pose @ tip_T_cam,
-                                                                                              radius_px, u, v)),
-                                             tip_T_cam)
+        camera = pose @ tip_T_cam
+        fruit = common if common is not None else self._fruit_estimate(camera, radius_px, u, v)
+        return area, geometry.tip_for_camera(geometry.camera_looking_at(camera[:3, 3], fruit), tip_T_cam)
 
     def _approach_reaches(self, fruit, start_camera, distance_m: float, tip_T_cam) -> bool:
         """Whether the robot's IK reaches the camera ``distance_m`` before ``fruit`` on the start camera's axis."""
@@ -323,6 +325,17 @@ class ScanPlant(HarvestState):
                 if len(rejected) >= 6:
                     break
                 yield (*view, rejected)
+
+    def _fruit_triangulated(self, views, tip_T_cam) -> np.ndarray | None:
+        """The fruit centre from every view's ray through its centre of gravity (weighted by area), or None when
+        the views are too few or too alike in direction (then each view's size-based estimate is used)."""
+        fx, cx, cy = self.ports.camera_intrinsics()
+        origins, directions = [], []
+        for _, u, v, pose, _ in views:
+            camera = pose @ tip_T_cam
+            origins.append(camera[:3, 3])
+            directions.append(camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0]))
+        return geometry.triangulate(origins, directions, [v[0] for v in views]) if views else None
 
     def _fruit_estimate(self, camera: np.ndarray, radius_px: float, u: float, v: float) -> np.ndarray:
         """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent radius
