@@ -261,9 +261,9 @@ class ScanPlant(HarvestState):
         their centres of gravity, weighted by area; with the views too alike in direction, each view's own
         estimate: the ray with the depth from the apparent size of a nominal fruit, which a partly hidden
         fruit biases); the end pose at the stand-off on the line from the view to it is checked with the
-        robot's IK. With no view reaching the stand-off, the view
-        whose approach reaches nearest to it (checked in ``APPROACH_STEP_M`` steps back along the ray) wins;
-        with none of these reachable either, the most frontal view, else the largest. Level views (the
+        robot's IK. With no view reaching the stand-off, the view whose approach reaches nearest to it
+        (checked in ``APPROACH_STEP_M`` steps back along the line) wins; with none of these reachable
+        either, the most frontal view, else the largest. Level views (the
         paper's horizontal scan) are tried before tilted ones (an elevated waypoint, the moves to it).
         """
         radius = self.cfg["nominal_fruit_radius_m"]
