@@ -166,3 +166,25 @@ def test_stem_contact():
         assert s.stem_contact() and s.ground_truth().stem_contact
     finally:
         s.close()
+
+
+def test_principal_point_is_where_camera_info_says():
+    """The renderer's pixel centres sit at integer (u, v) as in camera_info: a fruit symmetric about the optical
+    axis images centred on cx (and, with the camera rolled 90 degrees, on cy), not half a pixel off."""
+    scene = {"name": "pp", "seed": 1, "plant": {"position": [1.3, -0.5, -0.92]}, "leaves": {"count": 0},
+             "fruits": [{"position": FRUIT.tolist(), "diameter_m": 0.06, "height_m": 0.06, "lobes": 0,
+                         "target": True, "peduncle": False}], "backdrop": False, "camera": {"noise_std": 0.0}}
+    s = Simulator(Scene.from_dict(scene))
+    try:
+        pose = look_at(FRUIT + [-0.4, 0.0, 0.0], FRUIT)
+        roll = np.eye(4)
+        roll[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # image x along the fruit's vertical axis
+        centres = []
+        for view in (pose, pose @ roll):
+            s.render_from(view)
+            rows, cols = np.nonzero(s._last_seg[1] == s.fruit_bodies[0])
+            centres.append((cols.mean(), rows.mean()))
+        assert abs(centres[0][0] - s.camera.cx) < 0.05   # left-right symmetric fruit
+        assert abs(centres[1][1] - s.camera.cy) < 0.05   # the same symmetry, now along the image rows
+    finally:
+        s.close()

@@ -538,8 +538,10 @@ class Simulator:
         gl = pose @ np.diag([1.0, -1.0, -1.0, 1.0])
         view = np.linalg.inv(gl)
         w, h, n, f = camera.width, camera.height, self.params["camera_near_m"], self.params["camera_far_m"]
-        proj = np.array([[2 * camera.fx / w, 0, 1 - 2 * camera.cx / w, 0],
-                         [0, 2 * camera.fy / h, 2 * camera.cy / h - 1, 0],
+        # pixel centres at integer (u, v) as in camera_info / OpenCV; OpenGL puts them at half-integers
+        cx, cy = camera.cx + 0.5, camera.cy + 0.5
+        proj = np.array([[2 * camera.fx / w, 0, 1 - 2 * cx / w, 0],
+                         [0, 2 * camera.fy / h, 2 * cy / h - 1, 0],
                          [0, 0, -(f + n) / (f - n), -2 * f * n / (f - n)],
                          [0, 0, -1, 0]])
         return view.T.ravel().tolist(), proj.T.ravel().tolist()
