@@ -24,7 +24,8 @@ scan_angles_deg: [0.0, 35.0, -35.0]  # waypoints around the stem from the fronta
                                      # but lengthened the scan and broke following a pushed fruit (harvest_push)
 move_timeout_s: 40.0
 feature_rate_hz: 20.0                # paper: detection at 20 Hz during the scan
-feature_timeout_s: 0.6               # no features this long = detection dead or slow -> Error
+feature_timeout_s: 1.5               # no features this long (sim s) = detection dead or slow -> Error; 0.6 s
+                                     # was exceeded once in 30 trials with two trials sharing 2 cores
 min_fruit_area_px: 150
 servo_rate_hz: 20.0                  # paper: 20 Hz servo loop
 forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis

@@ -45,7 +45,7 @@ def lookup(data, key):
 def table(data: dict, report_link: str) -> str:
     meta = data.get("meta", {})
     run = meta.get("run") or ("quick" if meta.get("quick") else "full")
-    lines = [f"Measured by `make bench` on {meta.get('date', '?')} ({meta.get('machine', '?')}, {run} run); "
+    lines = [f"Measured by `make bench` on {meta.get('date', '?')} ({meta.get('machine', '?')}; run: {run}); "
              f"full report: [{report_link}]({report_link}).", "",
              "| measure | value |", "|---|---|"]
     for key, label, fmt in ROWS:

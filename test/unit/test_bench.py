@@ -108,7 +108,7 @@ def test_a_stored_run_is_re_rendered_to_the_same_numbers(tmp_path):
     results, label, date = cli.rewrite(tmp_path)
     assert report.write(results, tmp_path, label, date) == data
     text = (tmp_path / "report.md").read_text()
-    assert "2026-01-01 00:00:00" in text and "full (seeds 1) run" in text and "harvest-b-s1" in text
+    assert "2026-01-01 00:00:00" in text and "run: full (seeds 1)." in text and "harvest-b-s1" in text
 
 
 def test_rewrite_of_a_folder_without_a_stored_run_is_a_clear_error(tmp_path):
@@ -136,4 +136,4 @@ def test_update_re_runs_one_section_and_keeps_the_rest_of_the_stored_run(tmp_pat
     data = json.loads((tmp_path / "bench.json").read_text())
     assert data["detection_ms"] == 1.0 and data["harvest"]["success_rate"] == 1.0
     assert data["meta"]["date"] == "2026-01-01 00:00:00"
-    assert data["meta"]["run"].startswith("full (seeds 1); detection re-run ")
+    assert data["meta"]["run"].startswith("full (seeds 1); detection re-run on ")

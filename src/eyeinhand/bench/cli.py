@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         previous, previous_label, date = stored
         fresh = {r.name: r for r in results}
         results = [fresh.pop(r.name, r) for r in previous] + list(fresh.values())
-        label = f"{previous_label}; {', '.join(names)} re-run {time.strftime('%Y-%m-%d %H:%M:%S')} ({opts.label()})"
+        label = f"{previous_label}; {', '.join(names)} re-run on {time.strftime('%Y-%m-%d %H:%M:%S')}"
     data = report.write(results, out_dir, label, date)
     print(f"bench: wrote {out_dir / 'report.md'} and {out_dir / 'bench.json'}")
     if args.json:

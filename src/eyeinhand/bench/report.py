@@ -138,8 +138,8 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
     (out_dir / RESULTS_FILE).write_text(json.dumps(stored, indent=1, sort_keys=True, default=str) + "\n")
     by_name = {r.name: r for r in results}
     lines = ["# eyeinhand benchmark report", "",
-             f"{data['meta']['date']}, {data['meta']['machine']}, {run} run. "
-             "Every number below was measured in this run; `bench.json` holds them.", ""]
+             f"{data['meta']['date']}, {data['meta']['machine']}, run: {run}. "
+             "Every number below was measured by this run; `bench.json` holds them.", ""]
     lines += ["## Sections", "", "| section | seconds | status |", "|---|---|---|"]
     for r in results:
         lines.append(f"| {r.name} | {r.seconds:.0f} | {'error: ' + r.error if r.error else 'ok'} |")
