@@ -67,11 +67,24 @@ def run(args: argparse.Namespace) -> int:
             return 2
     if args.rewrite:
         results, label, date = stored
-        data = report.write(results, out_dir, label, date)
-        print(f"bench: rewrote {out_dir / 'report.md'} and {out_dir / 'bench.json'} from {report.RESULTS_FILE}")
-        if args.json:
-            print(json.dumps(data, sort_keys=True))
-        return 0
+    else:
+        results, names, label = run_sections(args, out_dir)
+        date = None
+        if stored is not None:  # --update: the fresh sections replace theirs in the stored run
+            previous, previous_label, date = stored
+            fresh = {r.name: r for r in results}
+            results = [fresh.pop(r.name, r) for r in previous] + list(fresh.values())
+            label = f"{previous_label}; {', '.join(names)} re-run on {time.strftime('%Y-%m-%d %H:%M:%S')}"
+    data = report.write(results, out_dir, label, date)
+    print(f"bench: wrote {out_dir / 'report.md'} and {out_dir / 'bench.json'}"
+          + (f" from {report.RESULTS_FILE}" if args.rewrite else ""))
+    if args.json:
+        print(json.dumps(data, sort_keys=True))
+    return 1 if any(r.error for r in results) and not args.rewrite else 0
+
+
+def run_sections(args: argparse.Namespace, out_dir: Path) -> tuple[list, list[str], str]:
+    """Run the chosen sections (all by default, in their fixed order); (results, section names, run label)."""
     settings = config.check(SPEC, config.defaults("bench"), where="config/bench.yaml")
     names = [ALIASES.get(n, n) for n in (args.only or SECTIONS)]
     names = [n for n in SECTIONS if n in names]
@@ -87,14 +100,4 @@ def run(args: argparse.Namespace) -> int:
         res.seconds = time.monotonic() - started
         print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
         results.append(res)
-    label, date = opts.label(), None
-    if stored is not None:  # --update: the fresh sections replace theirs in the stored run
-        previous, previous_label, date = stored
-        fresh = {r.name: r for r in results}
-        results = [fresh.pop(r.name, r) for r in previous] + list(fresh.values())
-        label = f"{previous_label}; {', '.join(names)} re-run on {time.strftime('%Y-%m-%d %H:%M:%S')}"
-    data = report.write(results, out_dir, label, date)
-    print(f"bench: wrote {out_dir / 'report.md'} and {out_dir / 'bench.json'}")
-    if args.json:
-        print(json.dumps(data, sort_keys=True))
-    return 1 if any(r.error for r in results) else 0
+    return results, names, opts.label()

@@ -197,7 +197,8 @@ def look_at(eye, target) -> np.ndarray:
     return pose
 
 
-def print_views(location_number: int, level: str) -> int:
+def print_views(location: str, level: str) -> int:
+    location_number = int(location) if location.isdigit() else 0
     if not 1 <= location_number <= LOCATIONS or level not in LEVELS:
         print(f"--views: LOCATION in 1..{LOCATIONS} and LEVEL in {', '.join(LEVELS)}", file=sys.stderr)
         return 2
@@ -210,5 +211,5 @@ def print_views(location_number: int, level: str) -> int:
 
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--views":
-        sys.exit(print_views(int(sys.argv[2]), sys.argv[3]))
+        sys.exit(print_views(sys.argv[2], sys.argv[3]))
     sys.exit(main())
