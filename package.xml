@@ -32,6 +32,8 @@
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>cv_bridge</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rosbag</exec_depend>  <!-- eyeinhand harvest record -->
+  <exec_depend>topic_tools</exec_depend>  <!-- throttles the recorded camera images -->
   <exec_depend>rviz</exec_depend>  <!-- slam.launch rviz:=true, make rviz-snapshot -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -15,9 +15,9 @@ harvest:
   trial_timeout_s: 300      # wall clock per trial, s; a timeout counts as a failure
 displacement:
   scenes: config/scenes/paper/*medium*.yaml
-  seeds: [0, 1, 2]
+  seeds: [0]                # full run: each scene once per strategy (20 trials), the push sizes spread over scenes
   quick_seeds: [1]
   quick_scenes: 2
   workers: 2
   trial_timeout_s: 300
-  push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; seed i uses push_cm[i % 3]
+  push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; scene k with seed s uses push_cm[(k + s) % 3]

@@ -22,6 +22,7 @@ ROWS = [  # (bench.json key, label, format)
     ("harvest.cycle_time_s_median", "cycle time, median sim s", "{:.1f}"),
     ("harvest.lateral_error_mm_median", "final lateral error, median mm", "{:.1f}"),
     ("harvest.lateral_error_mm_p90", "final lateral error, p90 mm", "{:.1f}"),
+    ("harvest.rescored_identical_rate", "harvest trials whose bag re-scores to the live result", "{:.0%}"),
     ("viewpoints.single_rate", "fruit detected from the home view alone", "{:.0%}"),
     ("viewpoints.multi_rate", "fruit detected after the scan", "{:.0%}"),
     ("displacement.servo_success", "pushed fruit: visual servo success", "{:.0%}"),

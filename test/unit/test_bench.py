@@ -75,7 +75,7 @@ def test_seeds_option_replaces_the_configured_seeds_over_every_scene(tmp_path, m
     monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
     monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": True})
     opts = sections.Options(quick=quick, out_dir=tmp_path / "out", settings=settings, seeds=seeds)
-    trials = sections._trials(opts, "harvest", lambda seed: [("", [])])
+    trials = sections._trials(opts, "harvest", lambda seed, k: [("", [])])
     expected_seeds = seeds or ((1,) if quick else (1, 2))
     assert sorted({t["seed"] for t in trials}) == sorted(expected_seeds)
     assert len(trials) == (2 if quick else 4) * len(expected_seeds)
@@ -137,3 +137,34 @@ def test_update_re_runs_one_section_and_keeps_the_rest_of_the_stored_run(tmp_pat
     assert data["detection_ms"] == 1.0 and data["harvest"]["success_rate"] == 1.0
     assert data["meta"]["date"] == "2026-01-01 00:00:00"
     assert data["meta"]["run"].startswith("full (seeds 1); detection re-run on ")
+
+
+def test_displacement_spreads_the_push_sizes_over_scenes_with_one_push_per_scene(tmp_path, monkeypatch):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for k in range(3):
+        (scenes / f"loc{k}_medium.yaml").write_text("name: x\n")
+    settings = {"displacement": {"scenes": str(scenes / "*.yaml"), "seeds": [0], "quick_seeds": [1],
+                                 "quick_scenes": 2, "workers": 1, "trial_timeout_s": 1, "push_cm": [2.0, 3.5, 5.0]}}
+    monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
+    monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": True})
+    opts = sections.Options(quick=False, out_dir=tmp_path / "out", settings=settings)
+    trials = sections.displacement(opts).details["trials"]
+    pushes = {}
+    for t in trials:
+        pushes.setdefault(t["scene"], set()).add(t["extra_args"][-1])
+    assert len(trials) == 6 and sorted(pushes.values(), key=str) == [{"2.0"}, {"3.5"}, {"5.0"}]
+
+
+def test_a_bag_that_rescores_differently_is_reported_by_key(tmp_path, monkeypatch):
+    from eyeinhand.eval import score
+
+    bag = tmp_path / "t.bag"
+    bag.write_bytes(b"")
+    monkeypatch.setattr(score, "score", lambda path: {"success": True, "lateral_error_mm": 3.0, "bag": str(path)})
+    assert sections.rescore(str(bag), {"success": True, "lateral_error_mm": 3.0}) == []
+    assert sections.rescore(str(bag), {"success": True, "lateral_error_mm": 3.5}) == ["lateral_error_mm"]
+    assert sections.rescore(str(tmp_path / "missing.bag"), {}) is None
+    s = sections.summarise([{**trial(True), "rescore_mismatch": []}, {**trial(True), "rescore_mismatch": ["x"]},
+                            trial(False, failure="crashed")])
+    assert (s["rescored"], s["rescored_identical"]) == (2, 1)

@@ -118,6 +118,16 @@ def _plot_hist(trials: list[dict], key: str, label: str, path: Path, limit: floa
     return True
 
 
+def _rescored(trials: list[dict], summary: dict) -> str:
+    """One sentence: how many trials' bags re-score offline (``eyeinhand score``) to the live result."""
+    if not summary.get("rescored"):
+        return "No bag of these trials was re-scored."
+    text = (f"Re-scored offline from their bags (`scripts/eyeinhand score BAG`): {summary['rescored_identical']} of "
+            f"{summary['rescored']} identical to the live result.")
+    odd = [f"{t['id']} ({', '.join(t['rescore_mismatch'])})" for t in trials if t.get("rescore_mismatch")]
+    return text + (" Differing keys: " + "; ".join(odd) + "." if odd else "")
+
+
 def _trial_table(trials: list[dict]) -> list[str]:
     lines = ["| trial | scene | seed | strategy | push cm | success | lateral mm | stop mm | cycle s | failure |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -164,6 +174,7 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
                          f"{_fmt(g['lateral_error_mm_p90'])} | {_fmt(g['stop_distance_mm_median'])} |")
         lines += ["", "Failure causes:", "", "| cause | trials |", "|---|---|"]
         lines += [f"| {c} | {n} |" for c, n in s["failure_causes"].items()] or ["| none | 0 |"]
+        lines += ["", _rescored(harvest.details["trials"], s)]
         lines += ["", "Every trial, with its seed (rerun one with "
                   "`scripts/eyeinhand harvest --scene SCENE --seed SEED --json`):", ""]
         lines += _trial_table(harvest.details["trials"])
@@ -182,6 +193,7 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
         for name, g in disp.details["by_strategy"].items():
             lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['lateral_error_mm_median'])} / "
                          f"{_fmt(g['lateral_error_mm_p90'])} |")
+        lines += ["", _rescored(disp.details["trials"], disp.details["summary"])]
         lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED --strategy "
                   "STRATEGY --push-cm CM --json`):", ""]
         lines += _trial_table(disp.details["trials"])

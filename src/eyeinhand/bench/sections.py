@@ -123,8 +123,24 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
     except json.JSONDecodeError:
         result["failure"] = "trial printed malformed JSON"
     result.setdefault("wall_time_s", time.monotonic() - started)
+    if trial.get("bag") and "cycle_time_s" in result:  # the live run scored the cycle: so must its bag
+        result["rescore_mismatch"] = rescore(trial["bag"], result)
     # the trial's own fields (scene path, seed, variant) win over the run's echo of them
     return {**result, **{k: v for k, v in trial.items() if k != "extra_args"}}
+
+
+def rescore(bag: str, live: dict) -> list[str] | None:
+    """Re-score a trial's bag offline (``eyeinhand score``): the keys whose value differs from the live run,
+    [] when every key the bag can give is identical, None when there is no bag to score."""
+    from eyeinhand.eval.score import score
+
+    if not Path(bag).is_file():
+        return None
+    try:
+        offline = score(bag)
+    except EyeInHandError as err:
+        return [f"unscorable: {err}"]
+    return sorted(k for k, v in offline.items() if k != "bag" and live.get(k) != v)
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -151,8 +167,11 @@ def summarise(trials: list[dict]) -> dict:
     cycle = [float(t["cycle_time_s"]) for t in ok if t.get("cycle_time_s") is not None]
     stop = [float(t["stop_distance_mm"]) for t in reached if t.get("stop_distance_mm") is not None]
     causes = Counter(failure_cause(t) for t in trials if not t.get("success"))
+    rescored = [t for t in trials if t.get("rescore_mismatch") is not None]
     return {
         "trials": len(trials),
+        "rescored": len(rescored),
+        "rescored_identical": sum(not t["rescore_mismatch"] for t in rescored),
         "successes": len(ok),
         "success_rate": len(ok) / len(trials) if trials else 0.0,
         "cycle_time_s_median": statistics.median(cycle) if cycle else None,
@@ -164,19 +183,20 @@ def summarise(trials: list[dict]) -> dict:
     }
 
 
-def _trials(opts: Options, section: str, variants: Callable[[int], list[tuple[str, list[str]]]]) -> list[dict]:
-    """Every scene x seed x variant of ``section``; ``variants(seed)`` gives (name, extra harvest args)."""
+def _trials(opts: Options, section: str, variants: Callable[[int, int], list[tuple[str, list[str]]]]) -> list[dict]:
+    """Every scene x seed x variant of ``section``; ``variants(seed, k)`` gives (name, extra harvest args) for
+    the k-th scene of the section's whole set."""
     cfg = opts.settings[section]
-    scenes = scene_files(cfg["scenes"])
+    scenes = list(enumerate(scene_files(cfg["scenes"])))
     seeds = opts.seeds or (cfg["quick_seeds"] if opts.quick else cfg["seeds"])
     if opts.quick:
         scenes = scenes[:: max(1, len(scenes) // cfg["quick_scenes"])][: cfg["quick_scenes"]]
     bag_dir = opts.out_dir / "bags"
     bag_dir.mkdir(parents=True, exist_ok=True)
     trials = []
-    for scene in scenes:
+    for k, scene in scenes:
         for seed in seeds:
-            for variant, extra in variants(seed):
+            for variant, extra in variants(seed, k):
                 tag = f"{section}-{scene.stem}-s{seed}" + (f"-{variant}" if variant else "")
                 trials.append({"id": tag, "scene": str(scene.relative_to(PACKAGE_ROOT)), "seed": seed,
                                "variant": variant, "occlusion": scene_occlusion(scene),
@@ -186,7 +206,7 @@ def _trials(opts: Options, section: str, variants: Callable[[int], list[tuple[st
 
 
 def harvest(opts: Options) -> SectionResult:
-    return harvest_result(_trials(opts, "harvest", lambda seed: [("", [])]))
+    return harvest_result(_trials(opts, "harvest", lambda seed, k: [("", [])]))
 
 
 def harvest_result(trials: list[dict]) -> SectionResult:
@@ -194,6 +214,8 @@ def harvest_result(trials: list[dict]) -> SectionResult:
     summary = summarise(trials)
     values = {f"harvest.{k}": summary[k] for k in (
         "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90")}
+    values["harvest.rescored_identical_rate"] = (summary["rescored_identical"] / summary["rescored"]
+                                                 if summary["rescored"] else None)
     by_level = {}
     for level in sorted({t["occlusion"] for t in trials}):
         by_level[level] = summarise([t for t in trials if t["occlusion"] == level])
@@ -217,9 +239,9 @@ def harvest_result(trials: list[dict]) -> SectionResult:
 def displacement(opts: Options) -> SectionResult:
     pushes = opts.settings["displacement"]["push_cm"]
 
-    def variants(seed: int) -> list[tuple[str, list[str]]]:
-        # the same push for both strategies; seeds cycle through the configured push sizes
-        push = ["--push-cm", str(pushes[seed % len(pushes)])]
+    def variants(seed: int, k: int) -> list[tuple[str, list[str]]]:
+        # the same push for both strategies; scenes (and seeds) cycle through the configured push sizes
+        push = ["--push-cm", str(pushes[(k + seed) % len(pushes)])]
         return [(name, ["--strategy", name, *push]) for name in ("servo", "look-and-move")]
 
     return displacement_result(_trials(opts, "displacement", variants))
@@ -230,7 +252,8 @@ def displacement_result(trials: list[dict]) -> SectionResult:
     per = {name: summarise([t for t in trials if t["variant"] == name]) for name in ("servo", "look-and-move")}
     values = {"displacement.servo_success": per["servo"]["success_rate"],
               "displacement.look_and_move_success": per["look-and-move"]["success_rate"]}
-    return SectionResult("displacement", values=values, details={"by_strategy": per, "trials": trials})
+    return SectionResult("displacement", values=values, details={"by_strategy": per, "summary": summarise(trials),
+                                                                "trials": trials})
 
 
 # sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``

@@ -4,8 +4,9 @@ It starts its own ROS master on a free port (so several runs can go side by side
 ``harvest_sim.launch`` for the scene, waits for Ready, sends ``start`` on /state_machine_start,
 waits for the machine to come back to Ready, scores the cycle from ``/sim/ground_truth``
 (:mod:`eyeinhand.eval.scoring`) and shuts everything down. With ``--record`` the topics the
-scorer needs (and a few more) go to a bag that :func:`eyeinhand.eval.bagscore.score_bag` scores
-offline to the same numbers.
+scorer needs (and a few more: commands, tf, and the rectified camera images throttled to
+``RECORD_IMAGE_HZ`` by topic_tools) go to a bag that :func:`eyeinhand.eval.bagscore.score_bag`
+scores offline to the same numbers.
 
 The control nodes only learn where the plant stands (``plant.position``) and the scene's home pose
 (``robot_home``), what an operator places and tells the robot; the fruit's position stays in the
@@ -32,7 +33,9 @@ RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth",
                  "/application_control_node/servo_result",
                  "/robot/limb/right/endpoint_state", "/fruit_detection_node/features", "/servo_set_goal",
                  "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg",
-                 "/eyeinhand_harvest/run_info")
+                 "/eyeinhand_harvest/run_info", "/camera/image_rect_color/throttled")
+# the camera images go to the bag at this reduced rate (topic_tools throttle), Hz
+RECORD_IMAGE_HZ = 1.0
 
 
 # approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
@@ -213,10 +216,13 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
             info.publish(String(data=json.dumps({**summary, "strategy": strategy, "push_cm": push_cm})))
             record_path = Path(record).resolve()
             record_path.parent.mkdir(parents=True, exist_ok=True)
+            run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
+                                   str(RECORD_IMAGE_HZ), RECORD_TOPICS[-1], "__name:=harvest_image_throttle"])
             run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder",
                                  *RECORD_TOPICS])
-            if not wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0):
-                raise EyeInHandError("rosbag record did not subscribe within 30 s")
+            if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0)
+                    and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), 30.0)):
+                raise EyeInHandError("rosbag record or the image throttle did not subscribe within 30 s")
         score, problem = monitor.run_cycle(ready_timeout_wall_s=180.0, cycle_timeout_wall_s=timeout_s)
         if problem is not None:
             score["success"] = False
