@@ -29,13 +29,14 @@ import yaml
 from eyeinhand import config
 from eyeinhand.errors import EyeInHandError, InputError
 
+# the camera images go to the bag on this topic, throttled to RECORD_IMAGE_HZ (topic_tools throttle)
+RECORD_IMAGE_TOPIC = "/camera/image_rect_color/throttled"
+RECORD_IMAGE_HZ = 1.0
 RECORD_TOPICS = ("/application_control_node/current_state", "/sim/ground_truth", "/camera/camera_info",
                  "/application_control_node/servo_result",
                  "/robot/limb/right/endpoint_state", "/fruit_detection_node/features", "/servo_set_goal",
                  "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg",
-                 "/eyeinhand_harvest/run_info", "/camera/image_rect_color/throttled")
-# the camera images go to the bag at this reduced rate (topic_tools throttle), Hz
-RECORD_IMAGE_HZ = 1.0
+                 "/eyeinhand_harvest/run_info", RECORD_IMAGE_TOPIC)
 
 
 # approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
@@ -217,7 +218,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
             record_path = Path(record).resolve()
             record_path.parent.mkdir(parents=True, exist_ok=True)
             run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
-                                   str(RECORD_IMAGE_HZ), RECORD_TOPICS[-1], "__name:=harvest_image_throttle"])
+                                   str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
             run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder",
                                  *RECORD_TOPICS])
             if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0)
