@@ -9,6 +9,7 @@ feedback_rate_hz: 20.0        # MoveArm feedback (distance_to_goal) rate, Hz (>=
 position_tolerance_m: 0.005   # goal reached within 5 mm (the 2015 code's tolerance), m
 orientation_tolerance_rad: 0.05
 settle_timeout_s: 3.0         # after the trajectory ends, time allowed to get within tolerance, s
+settle_speed_mps: 0.01        # ... and to slow below this: the series-elastic links swing through the tolerance, m/s
 ik_wait_s: 10.0               # how long ColdBoot-style waits for the IK service may take, s
 tf_timeout_s: 0.2             # tf lookup timeout, s
 base_frame: base

@@ -54,6 +54,8 @@ SPEC = [
     Param("position_tolerance_m", float, "goal reached when the gripper is this close, m", 0.0005, 0.1),
     Param("orientation_tolerance_rad", float, "and its orientation this close, rad", 0.001, 1.0),
     Param("settle_timeout_s", float, "time allowed after the trajectory to reach tolerance, s", 0.1, 30.0),
+    Param("settle_speed_mps", float, "and the gripper must move slower than this (the links still swing), m/s",
+          0.0001, 1.0),
     Param("ik_wait_s", float, "how long to wait for the IK service to appear, s", 0.1, 60.0),
     Param("tf_timeout_s", float, "tf lookup timeout, s", 0.01, 5.0),
     Param("base_frame", str, "the robot's base frame"),
@@ -280,6 +282,14 @@ class RobotControlNode:
             age = (rospy.Time.now() - self._joints_stamp).to_sec()
         return joints, endpoint, age
 
+    def _endpoint_speed(self) -> float:
+        """The gripper's linear speed from the last endpoint_state, m/s (inf before the first one)."""
+        with self._lock:
+            twist = self._endpoint_twist
+        if twist is None:
+            return float("inf")
+        return float(np.linalg.norm([twist.linear.x, twist.linear.y, twist.linear.z]))
+
     def _hold(self, measured: bool = False) -> None:
         """Stop: freeze the joint command where it is (``measured``: command the measured joints instead).
 
@@ -421,12 +431,14 @@ class RobotControlNode:
                 return
             if elapsed >= traj.duration_s:
                 angle = poses.angle_distance(endpoint, goal)
-                if distance <= self.cfg["position_tolerance_m"] and angle <= self.cfg["orientation_tolerance_rad"]:
+                if (distance <= self.cfg["position_tolerance_m"] and angle <= self.cfg["orientation_tolerance_rad"]
+                        and self._endpoint_speed() <= self.cfg["settle_speed_mps"]):
                     result.goal_reached = True
                     self.server.set_succeeded(result)
                     return
                 if elapsed > traj.duration_s + self.cfg["settle_timeout_s"]:
-                    result.message = (f"did not settle: {distance * 1000:.1f} mm and {angle:.3f} rad from the goal "
+                    result.message = (f"did not settle: {distance * 1000:.1f} mm and {angle:.3f} rad from the goal, "
+                                      f"moving at {self._endpoint_speed() * 1000:.0f} mm/s, "
                                       f"{self.cfg['settle_timeout_s']:.1f} s after the trajectory ended")
                     rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
                     self.server.set_aborted(result, result.message)
