@@ -18,10 +18,12 @@ approach_origin_m: [0.064, -0.259]   # right shoulder (s0 axis) seen from above
 home_pose: []
 scan_height_m: 0.25
 home_distance_m: 0.40                # paper: home 0.40 m in front of the plant
-scan_angles_deg: [0.0, 35.0, -35.0]  # waypoints around the stem from the frontal view, azimuth in the
-                                     # horizontal plane (paper). An entry may also be [azimuth, elevation]:
-                                     # adding [0.0, 25.0] (a view from 25 deg above) made loc05_high succeed,
-                                     # but lengthened the scan and broke following a pushed fruit (harvest_push)
+scan_angles_deg: [0.0, 10.0, -10.0]  # waypoints around the stem from the frontal view, azimuth in the
+                                     # horizontal plane (paper). The arm gets the camera within harvesting
+                                     # distance of a fruit at the paper's reach limit only from within about
+                                     # 10 deg of straight on, so wider views find fruit it cannot then reach
+                                     # (with +-35: high occlusion 0 of 30). An entry may also be
+                                     # [azimuth, elevation], e.g. [0.0, 25.0] for a view from above.
 move_timeout_s: 40.0
 feature_rate_hz: 20.0                # paper: detection at 20 Hz during the scan
 feature_timeout_s: 1.5               # no features this long (sim s) = detection dead or slow -> Error; 0.6 s

@@ -303,12 +303,13 @@ def test_no_fruit_in_any_view_goes_back_to_ready():
 
 def test_scan_keeps_the_pose_with_the_largest_area():
     world = FakeWorld()
-    # the fruit is hidden from the frontal view and visible only from the +35 deg waypoint's side
-    world.hidden = lambda w: (w.pose @ w.tip_T_cam)[1, 3] < -0.40
+    # the fruit is hidden from the frontal view (camera y -0.50) and visible only from the -10 deg waypoint
+    # (y -0.42), the one nearer the robot's centre
+    world.hidden = lambda w: (w.pose @ w.tip_T_cam)[1, 3] < -0.45
     machine, states, _ = run_cycle(world)
     assert states[:5] == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant", "VisualServo"]
     best = machine.userdata["best_pose"] @ world.tip_T_cam
-    assert best[1, 3] >= -0.40
+    assert best[1, 3] >= -0.45
 
 
 def test_detection_dying_mid_servo_goes_through_error_to_ready():
@@ -419,12 +420,13 @@ def test_pause_during_a_move_holds_and_resumes():
 
 
 def test_unreachable_waypoint_is_skipped_all_unreachable_is_an_error():
+    wide = config(scan_angles_deg=[0.0, 35.0, -35.0])  # side waypoints well apart from home
     world = FakeWorld(reach_x=0.72)  # only the home pose and nothing deeper
-    _, states, _ = run_cycle(world)
+    _, states, _ = run_cycle(world, wide)
     assert states[:4] == ["ColdBoot", "Ready", "MoveToHome", "ScanPlant"]
     assert any("skipped" in m for level, m in world.logs if level == "warn")
     world = FakeWorld(reach_x=0.5)
-    _, states, _ = run_cycle(world)
+    _, states, _ = run_cycle(world, wide)
     assert states[:4] == ["ColdBoot", "Ready", "MoveToHome", "Error"]
 
 
@@ -474,7 +476,7 @@ def test_scan_prefers_the_largest_view_whose_approach_is_reachable():
         return f
 
     world._render = render
-    machine, states, _ = run_cycle(world)
+    machine, states, _ = run_cycle(world, config(scan_angles_deg=[0.0, 35.0, -35.0]))
     assert world.reach_checks >= 2
     best = machine.userdata["best_pose"] @ world.tip_T_cam
     assert best[1, 3] < -0.30 and abs(best[1, 2]) < 0.2  # not the larger but unreachable side view

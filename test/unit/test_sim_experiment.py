@@ -42,3 +42,17 @@ def test_view_table_straight_on_low_occlusion_is_seen_and_reached_high_is_hidden
     assert reach == 0.105                         # the camera can get within the success distance
     ((_, _, hidden, _),) = ex.view_table(0, "high", azimuths=(0,), elevations=(0,), distances=())
     assert hidden < 0.05                          # high occlusion: the leaf in front hides it from home
+
+
+def test_high_occlusion_hides_the_fruit_from_home_and_one_scan_side_but_not_the_other(kin):
+    from eyeinhand.sim.scene import Scene
+    from eyeinhand.sim.simulator import Simulator
+
+    scene = Scene.load(ex.OUT_DIR / "loc02_high.yaml")
+    sim = Simulator(scene, {"camera_noise_std": 0.0})
+    try:
+        views = {name: sim.visible_fraction(pose)[0] for name, pose in ex.scan_views(kin, scene).items()}
+    finally:
+        sim.close()
+    sides = sorted(v for name, v in views.items() if name != "home")
+    assert views["home"] < 0.01 and sides[0] < 0.01 and sides[-1] > 0.8

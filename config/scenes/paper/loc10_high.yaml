@@ -18,8 +18,7 @@ leaves:
   count: 16
   height_range_m: [0.9, 1.7]
   occluders:
-  - {fruit: 0, bearing_deg: 168.64, distance_m: 0.075, length_m: 0.2, width_m: 0.13}
-  - {fruit: 0, bearing_deg: 208.64, distance_m: 0.08}
+  - {fruit: 0, bearing_deg: 184.14, distance_m: 0.25, length_m: 0.3, width_m: 0.16}
 lighting:
   direction: [-0.6, -0.3, 1.0]
   ambient: 0.55

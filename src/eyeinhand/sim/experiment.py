@@ -12,8 +12,12 @@ occlusion varied by shaping the leaves. Here:
   our IK reaches; the gripper at the fruit centre with that orientation is out of reach (the arm's
   stretch along the ray ends 5-8 cm short of it);
 * occlusion: ``low`` = generated leaves only, ``medium`` = one leaf partly covering the fruit from
-  home, ``high`` = leaves covering it from home and from one side, so that only a sideways viewpoint
-  sees it (the paper: "fully visible in one view and entirely occluded in another").
+  home, ``high`` = a broad leaf hanging ``HIGH_LEAF_DISTANCE_M`` in front of the fruit that hides it from
+  home and from one side waypoint of the scan, while the other side waypoint (``scan_angles_deg`` of
+  config/application_control.yaml) sees past its edge (the paper: "fully visible in one view and entirely
+  occluded in another"). The open side alternates with the location. The leaf stands so far in front
+  of the fruit because the arm brings the camera near enough to harvest only from within about 10
+  degrees of the straight-on approach (``--views``): the parallax of a small sideways step must clear it.
 
 ``python -m eyeinhand.sim.experiment`` rewrites config/scenes/paper/*.yaml and prints, per scene, the
 checks and the fruit's visible fraction from home and from 45 degrees left and right (rendered).
@@ -40,6 +44,9 @@ LOCATIONS = 10
 LEVELS = ("low", "medium", "high")
 OUT_DIR = CONFIG_DIR / "scenes" / "paper"
 UNTUCK = (0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.50)
+HIGH_LEAF_DISTANCE_M = 0.25     # the high-occlusion leaf's centre, in front of the fruit
+HIGH_LEAF_BEARING_DEG = 15.5    # ... turned this far from the straight-on ray: its edge just covers the
+                                # fruit from home (visible fraction 0.00 at every location)
 
 
 def shoulder(kin: Kinematics) -> np.ndarray:
@@ -78,9 +85,8 @@ def scene_dict(kin: Kinematics, k: int, level: str) -> dict:
     occluders = {
         "low": [],
         "medium": [{"fruit": 0, "bearing_deg": round(towards_robot + 42.0, 2), "distance_m": 0.08}],
-        "high": [{"fruit": 0, "bearing_deg": round(towards_robot, 2), "distance_m": 0.075,
-                  "length_m": 0.2, "width_m": 0.13},
-                 {"fruit": 0, "bearing_deg": round(towards_robot + 40.0, 2), "distance_m": 0.08}],
+        "high": [{"fruit": 0, "bearing_deg": round(towards_robot + HIGH_LEAF_BEARING_DEG * (1 if k % 2 else -1), 2),
+                  "distance_m": HIGH_LEAF_DISTANCE_M, "length_m": 0.3, "width_m": 0.16}],
     }[level]
     return {
         "name": f"paper_loc{k + 1:02d}_{level}",
@@ -129,22 +135,37 @@ def main() -> int:
             data = scene_dict(kin, k, level)
             path = OUT_DIR / f"loc{k + 1:02d}_{level}.yaml"
             path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
-            sim = Simulator(Scene.load(path), {"camera_noise_std": 0.0})
+            scene = Scene.load(path)
+            sim = Simulator(scene, {"camera_noise_std": 0.0})
             try:
-                loc = location(kin, k)
-                res = kin.ik(loc["home"], loc["quat"], current=np.array(UNTUCK))
-                views = {"home": sim.camera_pose(res.q)}
-                for name, turn in (("left45", 45.0), ("right45", -45.0)):
-                    a = math.radians(math.degrees(loc["azimuth"]) + 180.0 + turn)
-                    eye = loc["fruit"] + HOME_DISTANCE_M * np.array([math.cos(a), math.sin(a), 0.0])
-                    views[name] = look_at(eye + [0, 0, 0.05], loc["fruit"])
-                fractions = {n: sim.visible_fraction(v)[0] for n, v in views.items()}
+                fractions = {name: sim.visible_fraction(pose)[0] for name, pose in scan_views(kin, scene).items()}
             finally:
                 sim.close()
-            print(f"{path.name}: fruit {np.round(loc['fruit'], 3).tolist()}, home reachable, fruit out of reach "
-                  f"(stretch ends {facts['short_of_fruit_m'] * 100:.1f} cm short), visible fraction "
+            print(f"{path.name}: fruit {np.round(location(kin, k)['fruit'], 3).tolist()}, home reachable, fruit out "
+                  f"of reach (stretch ends {facts['short_of_fruit_m'] * 100:.1f} cm short), visible fraction "
                   + ", ".join(f"{n} {f:.2f}" for n, f in fractions.items()))
     return 0
+
+
+def scan_views(kin: Kinematics, scene) -> dict:
+    """{label: camera pose} of the harvest scan's waypoints for ``scene`` (home from its ``robot_home``,
+    angles from config/application_control.yaml), as ScanPlant computes them."""
+    from eyeinhand.arm import poses
+    from eyeinhand.config import load_yaml
+    from eyeinhand.harvest import geometry
+
+    q0 = np.array(UNTUCK)
+    tip_T_cam = np.linalg.inv(kin.transform(q0, "right_gripper")) @ kin.transform(q0, "eih_camera_optical")
+    home = poses.matrix(scene.robot_home[:3], scene.robot_home[3:]) @ tip_T_cam
+    stem = np.asarray(scene.plant.position[:2], float)
+    angles = load_yaml(CONFIG_DIR / "application_control.yaml")["scan_angles_deg"]
+    radius = float(np.linalg.norm(stem - home[:2, 3]))
+    cameras = geometry.scan_camera_poses(stem, float(home[2, 3]), home[:2, 3], radius, angles)
+    views = {}
+    for entry, camera in zip(angles, cameras):
+        frontal = not any(geometry.scan_angle_pair(entry))
+        views["home" if frontal else f"scan {entry}"] = home if frontal else camera
+    return views
 
 
 VIEW_DISTANCE_M = 0.33                      # the scan views' distance to the fruit
