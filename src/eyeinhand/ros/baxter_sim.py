@@ -1,12 +1,12 @@
 """baxter_sim: the pybullet Baxter shim with Baxter's own ROS interface (RSDK 1.2.0) and its hand camera.
 
-The simulation runs in one thread; it owns the sim clock and publishes ``/clock`` every step (launch
-files set ``/use_sim_time``). Callbacks only store the latest message under a lock; the loop applies
+The simulation runs in one thread; it owns the sim clock and publishes ``/clock`` at ``~clock_rate_hz``
+(launch files set ``/use_sim_time``). Callbacks only store the latest message under a lock; the loop applies
 them at the next step. Every stamp is sim time.
 
 Parameters (``~name``, defaults and ranges in ``config/baxter_sim.yaml`` / ``eyeinhand.sim.simulator.SPEC``):
     ``~scene`` (str, scene YAML), ``~real_time_factor`` (1.0 = real time, 0 = as fast as possible),
-    ``~step_s``, ``~renderer``, rates ``~joint_state_rate_hz``, ``~robot_state_rate_hz``,
+    ``~step_s``, ``~renderer``, rates ``~clock_rate_hz``, ``~joint_state_rate_hz``, ``~robot_state_rate_hz``,
     ``~camera_rate_hz``, ``~ground_truth_rate_hz``, robot ``~start_enabled``, ``~command_timeout_s``,
     ``~speed_ratio``, ``~series_elastic``, ``~sea_stiffness``, ``~sea_damping``, camera ``~camera_*``, IK
     ``~ik_*``; ``~state_topic`` (str, the application's State topic that starts timed scene events).
@@ -262,8 +262,9 @@ class BaxterSimNode:
     def _loop(self) -> None:
         p = self.params
         dt = p["step_s"]
-        periods = {"joints": 1.0 / p["joint_state_rate_hz"], "state": 1.0 / p["robot_state_rate_hz"],
-                   "camera": 1.0 / p["camera_rate_hz"], "truth": 1.0 / p["ground_truth_rate_hz"]}
+        periods = {"clock": 1.0 / p["clock_rate_hz"], "joints": 1.0 / p["joint_state_rate_hz"],
+                   "state": 1.0 / p["robot_state_rate_hz"], "camera": 1.0 / p["camera_rate_hz"],
+                   "truth": 1.0 / p["ground_truth_rate_hz"]}
         due = dict.fromkeys(periods, 0.0)
         self.pub_started.publish(Empty())
         wall0, sim0 = time.monotonic(), self.sim.time_s
@@ -273,7 +274,9 @@ class BaxterSimNode:
                 self.sim.step(dt)
                 t = self.sim.time_s
                 stamp = rospy.Time.from_sec(t)
-                self.pub_clock.publish(Clock(clock=stamp))
+                if t + 1e-9 >= due["clock"]:
+                    due["clock"] = t + periods["clock"] - 1e-9
+                    self.pub_clock.publish(Clock(clock=stamp))
                 with self._lock:
                     self._q_snapshot = self.sim.joint_positions()
                 if t + 1e-9 >= due["joints"]:
