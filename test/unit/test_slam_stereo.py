@@ -74,6 +74,25 @@ def test_propagation_keeps_depth_and_rescales_to_mean_one():
     assert new.density() > 0.5 and np.median(rel) < 0.01
 
 
+@pytest.mark.parametrize("unit_m", [1.35, 0.15])
+def test_existing_hypothesis_far_from_the_mean_depth_is_observed_again(unit_m):
+    # a hypothesis at inverse depth 3 (or 1/3) keyframe units, searched within +- 0.1 of the truth: the
+    # descriptor rescale factor is z_frame / z_keyframe (about 1 here), not z_frame in keyframe units
+    scene = PlaneScene.fronto_parallel(depth_m=0.45, seed=11)
+    kf, truth = frame_at(scene, np.eye(4), 0)
+    moved = se3_exp(np.array([0.02, 0.004, 0.0, 0.0, 0.0, 0.0]))
+    other, _ = frame_at(scene, moved, 1)
+    dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0)
+    ys, xs = np.nonzero(dm.usable & (truth > 0))
+    d = unit_m / truth[ys, xs]
+    t = inv(moved)
+    t[:3, 3] /= unit_m
+    res = dm.line_stereo(other, t, ys, xs, 0.97 * d, d, 1.03 * d)
+    assert res.ok.mean() > 0.5
+    rel = np.abs(unit_m / res.idepth[res.ok] - truth[ys, xs][res.ok]) / truth[ys, xs][res.ok]
+    assert np.median(rel) < 0.02
+
+
 def test_random_start_far_from_the_truth_is_searched_over_the_full_range():
     # a plane at inverse depth 4 (keyframe units): outside every random guess's +- 2 sigma segment
     unit_m = 1.8

@@ -155,9 +155,9 @@ class DepthMap:
         epxn, epyn = epx / norm, epy / norm
         q = np.stack([(xf - cx) / fx, (yf - cy) / fy, np.ones(n)], axis=1)
         rq = q @ r.T
-        # rescale factor at the prior depth
-        p_prior_z = rq[:, 2] + t[2] * prior_idepth
-        rho = p_prior_z / prior_idepth
+        # rescale factor z_frame / z_keyframe of the point at the prior inverse depth d: the point q / d lands at
+        # depth (R q)_z / d + t_z, so the ratio is (R q)_z + t_z d (LSD-SLAM: pReal[2] * prior_idepth)
+        rho = rq[:, 2] + t[2] * prior_idepth
         code[(code == 0) & ~((rho > 0.7) & (rho < 1.4))] = -1
         # end points of the search segment
         zf = rq[:, 2] + t[2] * min_idepth
