@@ -160,3 +160,37 @@ def test_propagation_drops_points_whose_grey_changed():
     assert kept[5.0][0] < 0.5 * kept[5.0][1]      # the changed half loses most of its points
     assert kept[40.0][0] > 0.9 * kept[40.0][1]    # LSD-SLAM's tolerance keeps them
     assert kept[5.0][1] > 0.8 * kept[40.0][1]
+
+
+def test_support_counts_consistent_observations_and_survives_propagation():
+    scene = PlaneScene.fronto_parallel(depth_m=0.45, seed=10)
+    kf, truth = frame_at(scene, np.eye(4), 0)
+    dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0, fill=False)
+    for i in range(1, 5):
+        pose = se3_exp(np.array([0.003 * i, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        dm.update(frame_at(scene, pose, i)[0], pose_fk(np.eye(4), pose))
+    assert dm.support.max() <= 4 and np.median(dm.support[dm.valid]) >= 3
+    assert (dm.published_mask(4) == (dm.valid_s & (dm.support >= 4))).all()
+    assert (dm.published_mask(0) == dm.valid_s).all()
+    moved = se3_exp(np.array([0.012, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    new, _ = dm.propagate_to(frame_at(scene, moved, 5)[0], pose_fk(np.eye(4), moved))
+    assert np.median(new.support[new.valid]) >= 3  # a propagated hypothesis keeps its observations
+
+
+def test_published_mask_leaves_out_edge_fattened_pixels_at_an_occluding_outline():
+    # a few sideways frames over an occluding outline: pixels with repeated consistent observations and a
+    # small variance are far more accurate than all valid pixels, and enough of them remain
+    grey, truth = occluded_view(np.eye(4))
+    dm = DepthMap(Frame(0, 0.0, grey, CAMERA), min_use_grad=9.0, pixel_noise=5.0, shifted_windows=True, fill=False)
+    for i in range(1, 9):
+        pose = se3_exp(np.array([0.002 * i, 0.0005 * i, 0.0, 0.0, 0.0, 0.0]))
+        dm.update(Frame(i, 0.05 * i, occluded_view(pose)[0], CAMERA), pose_fk(np.eye(4), pose))
+
+    def wrong(mask):  # published pixels more than 10 % off, and the published fraction of the image
+        m = mask & (truth > 0)
+        return int(np.sum(np.abs(UNIT_M / dm.idepth_s[m] - truth[m]) > 0.1 * truth[m])), float(m.mean())
+
+    wrong_all, dens_all = wrong(dm.published_mask(0, 0.0))
+    wrong_pub, dens_pub = wrong(dm.published_mask(6, 0.08))
+    assert wrong_all >= 5 and wrong_pub <= 0.2 * wrong_all
+    assert dens_pub > 0.5 * dens_all

@@ -102,6 +102,23 @@ def test_shifted_windows_setting_per_mode():
         SlamSystem(slam_defaults("monocular", {"shiftedWindows": "sometimes"}), CAMERA)
 
 
+def test_publish_filter_setting_per_mode_and_published_arrays(sequence_dir):
+    seq = Sequence.load(sequence_dir)
+    for setting, mono, kin in (("never", False, False), ("kinematic", False, True), ("always", True, True)):
+        for mode, expected in (("monocular", mono), ("kinematic", kin)):
+            slam = SlamSystem(slam_defaults(mode, {"publishFilter": setting}), seq.camera)
+            assert (slam.publish_filter != (0, 0.0)) is expected, (setting, mode)
+    slam = SlamSystem(slam_defaults("kinematic", {"publishFilter": "always", "publishMinSupport": 3}), seq.camera)
+    for i in range(8):
+        slam.process(seq.rgb(i), float(seq.stamps[i]), seq.poses_wc[i])
+    kf = slam.current
+    idepth, var, _ = kf.arrays()  # what the node publishes
+    shown = kf.depth.published_mask(*slam.publish_filter)
+    assert ((idepth > 0) == shown).all() and (var[~shown] == -1).all()
+    assert 0 < shown.sum() < kf.depth.valid_s.sum()
+    assert (kf.depth.support[shown] >= 3).all()
+
+
 def test_slam_eval_cli_json(sequence_dir, capsys):
     assert cli.main(["slam-eval", "--sequence", str(sequence_dir), "--mode", "kinematic", "--max-frames", "15",
                      "--json"]) == 0

@@ -5,8 +5,9 @@ Parameters (defaults and ranges in config/lsd_slam.yaml)
     ~width, ~height (int, px): working resolution (the 640x480 input is box-averaged to it).
     ~minUseGrad, ~cameraPixelNoise, ~KFUsageWeight, ~KFDistWeight, ~useSubpixelStereo,
     ~depthSmoothingFactor, ~trackingMinLevel, ~trackingMaxLevel: LSD-SLAM's parameters.
-    ~shiftedWindows, ~propagationMaxDiff, ~fillHoles, ~edgeAwareFill, ~trackingEdgeRatio, ~trackingEdgeRadius:
-    our stereo, propagation, hole-filling and tracking variants (see config/lsd_slam.yaml).
+    ~shiftedWindows, ~propagationMaxDiff, ~fillHoles, ~edgeAwareFill, ~trackingEdgeRatio, ~trackingEdgeRadius,
+    ~publishFilter, ~publishMinSupport, ~publishMaxRelStd: our stereo, propagation, hole-filling, tracking and
+    keyframe-message variants (see config/lsd_slam.yaml).
     ~kinematic_refine (bool), ~kinematic_refine_max_m (m), ~kinematic_initial_depth_m (m).
     ~lost_reinit_frames (int), ~seed (int).
     ~world_frame (str): pose frame in kinematic mode (base); ~camera_frame (str): eih_camera_optical.

@@ -44,6 +44,7 @@ MAX_DIFF_GRAD_MULT = 0.5
 SHIFTED_WINDOW_GAIN = 0.5       # shifted windows (our addition): SSD factor a shifted window must beat
 FILL_MAX_IDEPTH_RATIO = 1.25    # edge-aware hole filling (our addition): neighbours must agree within this
 FILL_MAX_GREY_DIFF = 12.0       # edge-aware hole filling: only neighbours within this many grey levels count
+SUPPORT_FAIL_COST = 2           # support counter (our addition): a failed observation of a hypothesis costs this
 
 
 @dataclass
@@ -79,6 +80,9 @@ class DepthMap:
         self.var = np.zeros((h, w), np.float64)
         self.validity = np.zeros((h, w), np.float64)
         self.blacklist = np.zeros((h, w), np.int32)
+        # support (our addition): consistent stereo observations of the current hypothesis minus failed ones
+        # (inconsistent, ambiguous or occlusion-test failures); 0 for random starts, filled and unconfirmed pixels
+        self.support = np.zeros((h, w), np.int32)
         self.idepth_s = np.zeros((h, w), np.float64)
         self.var_s = np.zeros((h, w), np.float64)
         self.valid_s = np.zeros((h, w), bool)
@@ -352,6 +356,7 @@ class DepthMap:
         self.idepth[ny, nx] = res.idepth[new]
         self.var[ny, nx] = res.var[new]
         self.validity[ny, nx] = VALIDITY_COUNTER_INITIAL_OBSERVE
+        self.support[ny, nx] = 1
         self.unobserved[ny, nx] = False
         # a confirmed random start: the match replaces the guess (its validity counter stays)
         conf = guess & res.ok & (res.var <= MAX_VAR) & (res.idepth > 0)
@@ -359,6 +364,7 @@ class DepthMap:
         self.idepth[gy_, gx_] = res.idepth[conf]
         self.var[gy_, gx_] = res.var[conf]
         self.unobserved[gy_, gx_] = False
+        self.support[gy_, gx_] = 1
         # failed searches leave a guess as it is; the rest is LSD's update of ranged hypotheses
         fail_create = ~is_valid & ((res.code == -2) | (res.code == -3) | (res.code == -5))
         self.blacklist[ys[fail_create], xs[fail_create]] -= 1
@@ -369,6 +375,7 @@ class DepthMap:
         ay, ax = ys[amb], xs[amb]
         self.validity[ay, ax] = np.maximum(self.validity[ay, ax] - VALIDITY_COUNTER_DEC, 0.0)
         self.var[ay, ax] *= FAIL_VAR_INC_FAC
+        self.support[ay, ax] -= SUPPORT_FAIL_COST
         gone = self.var[ay, ax] > MAX_VAR
         self.valid[ay[gone], ax[gone]] = False
         self.blacklist[ay[gone], ax[gone]] -= 1
@@ -381,6 +388,7 @@ class DepthMap:
         incons = diff * diff > v_obs + np.where(sm, self.var_s[oy, ox], self.var[oy, ox])
         iy, ix = oy[incons], ox[incons]
         self.var[iy, ix] *= FAIL_VAR_INC_FAC
+        self.support[iy, ix] -= SUPPORT_FAIL_COST
         self.valid[iy[self.var[iy, ix] > MAX_VAR], ix[self.var[iy, ix] > MAX_VAR]] = False
         cons = ~incons
         cy_, cx_ = oy[cons], ox[cons]
@@ -388,6 +396,7 @@ class DepthMap:
         wgt = v_obs[cons] / (v_obs[cons] + vp)
         self.idepth[cy_, cx_] = np.maximum((1.0 - wgt) * d_obs[cons] + wgt * self.idepth[cy_, cx_], 1e-6)
         self.var[cy_, cx_] = np.minimum(self.var[cy_, cx_], wgt * vp)
+        self.support[cy_, cx_] += 1
         self.validity[cy_, cx_] = np.minimum(self.validity[cy_, cx_] + VALIDITY_COUNTER_INC,
                                              self.max_validity[cy_, cx_])
         stats.update(created=int(new.sum()), fused=int(cons.sum()), inconsistent=int(incons.sum()))
@@ -471,6 +480,7 @@ class DepthMap:
         self.idepth[fill] = div[fill] / ivs[fill]
         self.var[fill] = VAR_RANDOM_INIT_INITIAL
         self.validity[fill] = 0.0
+        self.support[fill] = 0
         self.valid[fill] = True
         self.unobserved[fill] = False
 
@@ -556,6 +566,7 @@ class DepthMap:
         ui, vi, d_new = ui[keep], vi[keep], d_new[keep]
         var_new = self.var[ys[keep], xs[keep]] * (d_new / d[keep]) ** 4
         validity = self.validity[ys[keep], xs[keep]]
+        support = self.support[ys[keep], xs[keep]]
         unobserved = self.unobserved[ys[keep], xs[keep]]
         # collisions: nearest wins (assign in order of increasing inverse depth)
         order = np.argsort(d_new)
@@ -563,6 +574,7 @@ class DepthMap:
         new.idepth[vi, ui] = d_new
         new.var[vi, ui] = var_new
         new.validity[vi, ui] = validity
+        new.support[vi, ui] = support[order]
         new.unobserved[vi, ui] = unobserved[order]  # a still unconfirmed random start stays one
         new.valid[vi, ui] = True
         new.valid &= new.usable | new.valid  # propagated depth is kept even off the gradient mask
@@ -577,6 +589,23 @@ class DepthMap:
         new.idepth_s /= mu
         new.var_s /= mu * mu
         return new, mu
+
+    def published_mask(self, min_support: int = 0, max_rel_std: float = 0.0) -> np.ndarray:
+        """The pixels a keyframe message carries: the regularised map, filtered (not in LSD-SLAM).
+
+        ``min_support``: only pixels whose hypothesis had at least this many more consistent than failed
+        stereo observations (``support``); ``max_rel_std``: only pixels whose regularised inverse-depth
+        standard deviation is at most this fraction of the inverse depth. 0 switches a test off (0, 0
+        publishes every valid pixel, as LSD-SLAM). A hypothesis made from one or two line-stereo matches is
+        often wrong where a descriptor straddles an occluding outline; requiring repeated consistent
+        observations and a small variance leaves those out without touching what mapping and tracking use.
+        """
+        m = self.valid_s
+        if min_support > 0:
+            m = m & (self.support >= min_support)
+        if max_rel_std > 0:
+            m = m & (self.var_s <= (max_rel_std * self.idepth_s) ** 2)
+        return m
 
     def density(self) -> float:
         return float(self.valid_s.mean())

@@ -50,6 +50,12 @@ SLAM_SPEC = (
     Param("propagationMaxDiff", float, "grey tolerance of a depth point warped into a new keyframe (LSD-SLAM: 40)",
           0.0, 255.0),
     Param("edgeAwareFill", bool, "hole filling only from similar-grey 5x5 neighbours that agree (not in LSD-SLAM)"),
+    Param("publishFilter", str, "when keyframe messages carry only well-observed pixels (not in LSD-SLAM)",
+          choices=("never", "kinematic", "always")),
+    Param("publishMinSupport", int, "published pixels need this many more consistent than failed stereo "
+          "observations (0 = no test)", 0, 1000),
+    Param("publishMaxRelStd", float, "published pixels need inverse-depth std <= this fraction of the inverse "
+          "depth (0 = no test)", 0.0, 10.0),
     Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
     Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
     Param("trackingEdgeRatio", float, "leave out tracking points near inverse-depth jumps above this ratio "
@@ -85,14 +91,16 @@ class Keyframe:
     final: dict | None = None
     edge_ratio: float | None = None   # tracking leaves out points at depth discontinuities (TrackingReference)
     edge_radius_px: int = 2
+    publish_filter: tuple[int, float] = (0, 0.0)  # (min support, max relative std): DepthMap.published_mask
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(idepth, variance, grey) float32/uint8 at working resolution; invalid idepth = -1."""
         if self.final is not None:
             return self.final["idepth"], self.final["var"], self.final["grey"]
         d = self.depth
-        idepth = np.where(d.valid_s, d.idepth_s, -1.0).astype(np.float32)
-        var = np.where(d.valid_s, d.var_s, -1.0).astype(np.float32)
+        shown = d.published_mask(*self.publish_filter)
+        idepth = np.where(shown, d.idepth_s, -1.0).astype(np.float32)
+        var = np.where(shown, d.var_s, -1.0).astype(np.float32)
         grey = np.clip(self.frame.images[0], 0, 255).astype(np.uint8)
         return idepth, var, grey
 
@@ -147,6 +155,8 @@ class SlamSystem:
         self.kinematic = self.p["mode"] == "kinematic"
         self.shifted_windows = self.p["shiftedWindows"] == "always" or (
             self.p["shiftedWindows"] == "kinematic" and self.kinematic)
+        filtered = self.p["publishFilter"] == "always" or (self.p["publishFilter"] == "kinematic" and self.kinematic)
+        self.publish_filter = (self.p["publishMinSupport"], self.p["publishMaxRelStd"]) if filtered else (0, 0.0)
         self.levels = 5
         self.tracker = Tracker(self.p["cameraPixelNoise"], self.p["trackingMinLevel"], self.p["trackingMaxLevel"])
         self.rng = np.random.default_rng(self.p["seed"])
@@ -180,7 +190,8 @@ class SlamSystem:
 
     def _edge_args(self) -> dict:
         ratio = self.p["trackingEdgeRatio"]
-        return {"edge_ratio": ratio if ratio > 0 else None, "edge_radius_px": self.p["trackingEdgeRadius"]}
+        return {"edge_ratio": ratio if ratio > 0 else None, "edge_radius_px": self.p["trackingEdgeRadius"],
+                "publish_filter": self.publish_filter}
 
     def _start_map(self, frame: Frame, cam_to_world: Sim3) -> Keyframe:
         depth = self._new_depth(frame)
