@@ -20,7 +20,7 @@ propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyf
                              #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
 fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines
 edgeAwareFill: true          # with fillHoles: fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
-publishFilter: kinematic     # never | kinematic | always: keyframe messages carry only well-observed pixels (not in LSD-SLAM):
+publishFilter: always        # never | kinematic | always: keyframe messages carry only well-observed pixels (not in LSD-SLAM):
 publishMinSupport: 6         #   at least this many more consistent than failed line-stereo observations of the hypothesis
 publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
