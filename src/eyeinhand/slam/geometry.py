@@ -81,6 +81,13 @@ def inv(t: np.ndarray) -> np.ndarray:
     return out
 
 
+def nearest_rotation(m: np.ndarray) -> np.ndarray:
+    """The rotation matrix nearest to ``m`` in the Frobenius norm (SVD projection onto SO(3))."""
+    u, _, vt = np.linalg.svd(np.asarray(m, float))
+    d = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
+    return u @ d @ vt
+
+
 def quat_to_rot(q) -> np.ndarray:
     """Quaternion (x, y, z, w), any norm -> rotation matrix."""
     x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)

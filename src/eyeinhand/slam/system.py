@@ -26,7 +26,7 @@ from eyeinhand.config import Param, check
 from eyeinhand.errors import ConfigError, InputError
 from eyeinhand.slam.depthmap import DepthMap
 from eyeinhand.slam.frame import Frame, to_grey
-from eyeinhand.slam.geometry import Sim3, inv, se3_log
+from eyeinhand.slam.geometry import Sim3, inv, nearest_rotation, se3_log
 from eyeinhand.slam.tracker import Tracker, TrackingReference, TrackResult
 
 INITIALIZATION_PHASE_COUNT = 5
@@ -242,10 +242,25 @@ class SlamSystem:
         ok &= (u >= 0) & (v >= 0) & (u <= cam.width - 1) & (v <= cam.height - 1)
         return float(np.sum(np.minimum(1.0, lv.points[ok, 2] / zs[ok])) / len(p))
 
-    def _make_keyframe(self, frame: Frame, pose_fk: np.ndarray, residual: float) -> Keyframe:
+    def _make_keyframe(self, frame: Frame, pose_fk: np.ndarray, residual: float,
+                       pose_wc: np.ndarray | None = None) -> Keyframe:
+        """Make ``frame`` the new keyframe. ``pose_wc`` (kinematic mode): the frame's own camera-to-world pose.
+
+        In kinematic mode the new keyframe takes its rigid pose from tf directly. Composing it as
+        ``old @ inv(pose_fk)`` with ``pose_fk`` itself computed from the old keyframe's pose
+        (``inv(pose_wc) @ old``, inverted as a rigid transform) gives R_new = R_old R_old^T R_f: the old
+        rotation's departure from orthonormality doubles with every keyframe, from rounding (1e-16) to
+        O(1) after ~50 keyframes, after which the keyframe positions overflow within a few keyframes.
+        Monocular composition has no such loop (the tracker's pose is independent of the keyframe's
+        rotation), but its rotation is still projected back onto SO(3) so rounding cannot accumulate.
+        """
         old = self.current
         new_depth, mu = old.depth.propagate_to(frame, pose_fk)
-        sim = old.cam_to_world @ Sim3.from_se3(inv(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
+        if pose_wc is not None:
+            sim = Sim3.from_se3(pose_wc, old.cam_to_world.scale / mu)
+        else:
+            sim = old.cam_to_world @ Sim3.from_se3(inv(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
+            sim.rotation = nearest_rotation(sim.rotation)
         kf = Keyframe(self.next_kf_id, frame, new_depth, sim, **self._edge_args())
         self.next_kf_id += 1
         self.constraints.append((old.id, kf.id, float(residual)))
@@ -324,12 +339,14 @@ class SlamSystem:
         pose_fk[:3, 3] /= s.scale
         message = ""
         residual = 0.0
+        refined = False
         if self.p["kinematic_refine"] and kf.depth.valid_s.mean() > 0.01:
             res = self.tracker.track(kf.reference(self.levels), frame, pose_fk)
             delta = se3_log(res.pose_fk @ inv(pose_fk))
             if res.ok and np.linalg.norm(delta[:3]) * s.scale <= self.p["kinematic_refine_max_m"]:
                 pose_fk = res.pose_fk
                 residual = res.residual
+                refined = True
             else:
                 message = "photometric refinement rejected; using the kinematic pose"
         usage = self._usage(pose_fk)
@@ -338,7 +355,12 @@ class SlamSystem:
         make, score = self._kf_score(pose_fk, usage)
         stats = {"usage": usage, "score": score}
         if make:
-            kf = self._make_keyframe(frame, pose_fk, residual)
+            # the new keyframe's pose: tf's (or the refined one, re-orthonormalised), never old @ inv(pose_fk)
+            kf_pose = pose_wc
+            if refined:
+                kf_pose = pose.copy()
+                kf_pose[:3, :3] = nearest_rotation(pose[:3, :3])
+            kf = self._make_keyframe(frame, pose_fk, residual, kf_pose)
         else:
             stats.update(kf.depth.update(frame, pose_fk, residual))
         stats["density"] = kf.depth.density()
