@@ -108,6 +108,7 @@ class LsdSlamNode:
         self._camera = None
         self._last_kf_pub = 0.0
         self._published_final: set[int] = set()
+        self._warned: set[str] = set()  # causes of non-finite output already warned about
         self.frames_processed = 0
         self.pose_pub = rospy.Publisher("~pose", PoseStamped, queue_size=10)
         self.keyframe_pub = rospy.Publisher("~keyframes", KeyframeMsg, queue_size=20)
@@ -181,26 +182,43 @@ class LsdSlamNode:
         self.frames_processed += 1
         if result.message:
             rospy.logwarn_throttle(2.0, f"{self.name}: {result.message}")
-        if result.pose_wc is not None and np.isfinite(result.pose_wc).all():
+        if result.pose_wc is not None and self._finite("pose", result.pose_wc):
             frame = self.p["world_frame"] if self.kinematic else MONOCULAR_FRAME
             self.pose_pub.publish(arrays_to_pose_stamped(result.pose_wc[:3, 3], rot_to_quat(result.pose_wc[:3, :3]),
                                                          frame, msg.header.stamp))
         self._publish_map(result)
 
+    def _finite(self, cause: str, values) -> bool:
+        """True if ``values`` are all finite; else warn once for ``cause`` (the node keeps serving)."""
+        if np.isfinite(values).all():
+            return True
+        if cause not in self._warned:
+            self._warned.add(cause)
+            rospy.logwarn(f"{self.name}: non-finite {cause} not published (further ones are dropped silently)")
+        return False
+
+    def _kf_finite(self, kf) -> bool:
+        # camToWorld goes out as float32: a finite float64 Sim(3) can still overflow there
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = kf.cam_to_world.to_lsd()
+        return self._finite("keyframe camToWorld", values)
+
     def _publish_map(self, result) -> None:
         slam = self.slam
         if result.new_keyframe:
-            # the finished keyframes' final depth maps, once each, then the graph
+            # the finished keyframes' final depth maps, once each, then the graph (finite poses only)
             for kf in slam.keyframes:
                 if kf.final is not None and kf.id not in self._published_final:
-                    self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(kf)))
                     self._published_final.add(kf.id)
-            frames = [(kf.id, kf.cam_to_world) for kf in slam.keyframes]
+                    if self._kf_finite(kf):
+                        self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(kf)))
+            frames = [(kf.id, kf.cam_to_world) for kf in slam.keyframes if self._kf_finite(kf)]
             self.graph_pub.publish(graph_to_msg(messages.make_graph(frames, slam.constraints)))
         now = time.monotonic()
         if result.keyframe is not None and (result.new_keyframe or now - self._last_kf_pub >= 1.0 / self.p[
                 "keyframe_rate_hz"]):
-            self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(result.keyframe)))
+            if self._kf_finite(result.keyframe):
+                self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(result.keyframe)))
             self._last_kf_pub = now
 
     def shutdown(self) -> None:
