@@ -8,10 +8,12 @@ from eyeinhand.slam.bridge import CloudMap
 from eyeinhand.slam.geometry import Sim3, quat_to_rot
 from eyeinhand.slam.messages import (
     POINT_DTYPE,
+    PREFILTERED_ALPHA,
     GraphData,
     ViewerFilter,
     decode_graph,
     decode_points,
+    keyframe_mask,
     keyframe_points,
     make_graph,
     make_keyframe,
@@ -63,6 +65,33 @@ def test_viewer_filter_rejects_noisy_and_unsupported_points():
     assert len(pts) == h * w - 2
     sparse, _ = keyframe_points(data, ViewerFilter(np.inf, np.inf, 0, 4))
     assert len(sparse) == 25
+
+
+LSD_VIEWER = ViewerFilter(1e-3, 1e-1, 7, 1)  # config/slam_bridge.yaml defaults (LSD-SLAM's viewer)
+
+
+def thinned_map(h=10, w=10):
+    """A consistent plane of which a checkerboard is withheld, as the node's publish filter withholds
+    unconfirmed pixels: every kept pixel has at most 4 of its 8 neighbours in the message."""
+    idepth = np.full((h, w), 1.0)
+    var = np.full((h, w), 1e-5)
+    var[4, 4] = 0.5  # too uncertain: the variance tests still apply to prefiltered pixels
+    kept = (np.add.outer(np.arange(h), np.arange(w)) % 2) == 0
+    return np.where(kept, idepth, -1.0), np.where(kept, var, -1.0), kept
+
+
+def test_prefiltered_keyframe_is_not_emptied_by_near_support():
+    idepth, var, kept = thinned_map()
+    pose, intr, grey = Sim3(np.eye(3), np.zeros(3), 1.0), (10, 10, 5, 5), np.zeros(kept.shape, np.uint8)
+    data = make_keyframe(1, 0.0, pose, intr, idepth, var, grey, prefiltered=True)
+    assert (decode_points(data)["color"][:, 3] == PREFILTERED_ALPHA).all()
+    pts, _ = keyframe_points(data, LSD_VIEWER)
+    assert len(pts) == kept.sum() - 1  # all kept pixels but the uncertain one (before the fix: 0)
+    assert keyframe_mask(idepth, var, 1.0, LSD_VIEWER, prefiltered=True).sum() == kept.sum() - 1
+    # LSD-SLAM's semantics for unfiltered messages: the same sparse map loses every point to near support
+    plain = make_keyframe(1, 0.0, pose, intr, idepth, var, grey)
+    assert (decode_points(plain)["color"][:, 3] == 255).all()
+    assert len(keyframe_points(plain, LSD_VIEWER)[0]) == 0
 
 
 def test_graph_round_trip_and_bridge_retransforms_on_update():

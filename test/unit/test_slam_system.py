@@ -108,6 +108,8 @@ def test_publish_filter_setting_per_mode_and_published_arrays(sequence_dir):
         for mode, expected in (("monocular", mono), ("kinematic", kin)):
             slam = SlamSystem(slam_defaults(mode, {"publishFilter": setting}), seq.camera)
             assert (slam.publish_filter != (0, 0.0)) is expected, (setting, mode)
+            slam.process(seq.rgb(0), float(seq.stamps[0]), seq.poses_wc[0])
+            assert slam.current.prefiltered is expected, (setting, mode)  # messages mark their pixels so
     slam = SlamSystem(slam_defaults("kinematic", {"publishFilter": "always", "publishMinSupport": 3}), seq.camera)
     for i in range(8):
         slam.process(seq.rgb(i), float(seq.stamps[i]), seq.poses_wc[i])

@@ -86,7 +86,7 @@ def keyframe_data(kf, is_keyframe: bool = True) -> messages.KeyframeData:
     idepth, var, grey = kf.arrays()
     cam = kf.camera
     return messages.make_keyframe(kf.id, kf.stamp, kf.cam_to_world, (cam.fx, cam.fy, cam.cx, cam.cy), idepth, var,
-                                  grey, is_keyframe)
+                                  grey, is_keyframe, prefiltered=kf.prefiltered)
 
 
 class LsdSlamNode:

@@ -103,7 +103,7 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
     for kf in slam.keyframes:
         idepth, var, _ = kf.arrays()
         densities.append(float(np.mean(idepth > 0)))
-        shown = keyframe_mask(idepth, var, kf.cam_to_world.scale, viewer)
+        shown = keyframe_mask(idepth, var, kf.cam_to_world.scale, viewer, prefiltered=kf.prefiltered)  # as the bridge
         viewer_densities.append(float(np.mean(shown)))
         i = stamp_index.get(round(float(kf.stamp), 6))
         gt_depth = seq.depth_m(i) if i is not None else None

@@ -93,6 +93,11 @@ class Keyframe:
     edge_radius_px: int = 2
     publish_filter: tuple[int, float] = (0, 0.0)  # (min support, max relative std): DepthMap.published_mask
 
+    @property
+    def prefiltered(self) -> bool:
+        """arrays() holds only the pixels the publish filter kept (messages mark them, messages.PREFILTERED_ALPHA)."""
+        return self.publish_filter[0] > 0 or self.publish_filter[1] > 0
+
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(idepth, variance, grey) float32/uint8 at working resolution; invalid idepth = -1."""
         if self.final is not None:
