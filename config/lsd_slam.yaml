@@ -22,7 +22,8 @@ fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off:
 edgeAwareFill: true          # with fillHoles: fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 publishFilter: always        # never | kinematic | always: keyframe messages carry only well-observed pixels (not in LSD-SLAM):
 publishMinSupport: 6         #   at least this many more consistent than failed line-stereo observations of the hypothesis
-publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off)
+publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off); the pixels are
+                             #   marked so slam_bridge skips its near-support test on them (the neighbours it needs are withheld)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 4          # coarsest pyramid level tracked
 trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio

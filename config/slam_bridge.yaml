@@ -3,7 +3,8 @@
 # LSD-SLAM viewer point filter (KeyFrameDisplay)
 scaledDepthVarTH: 0.001      # reject points with idepth_var * depth^4 above this (relative)
 absDepthVarTH: 0.1           # reject points with idepth_var * depth^4 * scale^2 above this (absolute)
-minNearSupport: 7            # of the 8 neighbours, at least this many with consistent inverse depth
+minNearSupport: 7            # of the 8 neighbours, at least this many with consistent inverse depth; not applied to pixels
+                             #   the node's publishFilter kept (marked in the message; their unconfirmed neighbours are left out)
 sparsifyFactor: 1            # keep one point in this many
 
 cloud_frame: base            # frame of /slam_pointcloud

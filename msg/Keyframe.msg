@@ -10,4 +10,5 @@ float32 cy
 uint32 height          # depth map size, px
 uint32 width
 uint8[] pointcloud     # width*height row-major records of 12 bytes:
-                       #   float32 idepth, float32 idepth_var, uint8 color[4]; invalid idepth = -1
+                       #   float32 idepth, float32 idepth_var, uint8 color[4]; invalid idepth = -1;
+                       #   color[3] = 255, or 254 for pixels the node's publish filter kept (messages.PREFILTERED_ALPHA)

@@ -2,7 +2,7 @@
 
 Parameters (defaults and ranges in config/slam_bridge.yaml)
     ~scaledDepthVarTH, ~absDepthVarTH (float), ~minNearSupport (int), ~sparsifyFactor (int): the
-    LSD-SLAM viewer's point filter.
+    LSD-SLAM viewer's point filter (near support not applied to pixels the node's publishFilter kept).
     ~cloud_frame (str): frame of the cloud (base); ~slam_frame (str): frame of the keyframe poses
     (kinematic mode: base); ~camera_frame (str): optical frame of the images.
     ~max_points (int), ~publish_rate_hz (Hz), ~fruit_depth_rate_hz (Hz), ~fruit_depth_min_points (int),
