@@ -22,7 +22,7 @@ scan_angles_deg: [0.0, 10.0, -10.0]  # waypoints around the stem from the fronta
                                      # horizontal plane (paper). The arm gets the camera within harvesting
                                      # distance of a fruit at the paper's reach limit only from within about
                                      # 10 deg of straight on, so wider views find fruit it cannot then reach
-                                     # (with +-35: high occlusion 0 of 30). An entry may also be
+                                     # (a +-35 scan harvested 0 of 30 high-occlusion fruit). An entry may be
                                      # [azimuth, elevation], e.g. [0.0, 25.0] for a view from above.
 move_timeout_s: 40.0
 feature_rate_hz: 20.0                # paper: detection at 20 Hz during the scan

@@ -20,7 +20,7 @@ occlusion varied by shaping the leaves. Here:
   degrees of the straight-on approach (``--views``): the parallax of a small sideways step must clear it.
 
 ``python -m eyeinhand.sim.experiment`` rewrites config/scenes/paper/*.yaml and prints, per scene, the
-checks and the fruit's visible fraction from home and from 45 degrees left and right (rendered).
+checks and the fruit's visible fraction from home and from the scan's side waypoints (rendered).
 ``python -m eyeinhand.sim.experiment --views LOCATION LEVEL`` prints :func:`view_table`: for approach
 directions around the straight-on one, how much of the fruit a camera sees and how near the arm can
 bring the camera (a harvest succeeds only with the camera within 0.105 m of the fruit centre).
