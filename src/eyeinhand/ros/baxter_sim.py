@@ -275,7 +275,7 @@ class BaxterSimNode:
                 t = self.sim.time_s
                 stamp = rospy.Time.from_sec(t)
                 if t + 1e-9 >= due["clock"]:
-                    due["clock"] = t + periods["clock"] - 1e-9
+                    due["clock"] = t + periods["clock"]
                     self.pub_clock.publish(Clock(clock=stamp))
                 with self._lock:
                     self._q_snapshot = self.sim.joint_positions()

@@ -33,7 +33,9 @@ import sys
 import numpy as np
 import yaml
 
-from eyeinhand.config import CONFIG_DIR
+from eyeinhand.arm import poses
+from eyeinhand.config import CONFIG_DIR, load_yaml
+from eyeinhand.harvest import geometry
 from eyeinhand.sim.kinematics import Kinematics, matrix_to_quat, rpy_matrix
 
 FRUIT_RADIUS_M = 1.05
@@ -52,6 +54,12 @@ HIGH_LEAF_BEARING_DEG = 15.5    # ... turned this far from the straight-on ray: 
 def shoulder(kin: Kinematics) -> np.ndarray:
     """Position of the right s1 joint (the shoulder pitch axis) in base."""
     return kin.fk(np.zeros(7), "right_lower_shoulder")[0]
+
+
+def tip_T_camera(kin: Kinematics) -> np.ndarray:
+    """The hand-eye transform: the camera's optical frame in the gripper (right_gripper) frame."""
+    q0 = np.array(UNTUCK)
+    return np.linalg.inv(kin.transform(q0, "right_gripper")) @ kin.transform(q0, "eih_camera_optical")
 
 
 def gripper_quaternion(azimuth: float) -> np.ndarray:
@@ -150,13 +158,7 @@ def main() -> int:
 def scan_views(kin: Kinematics, scene) -> dict:
     """{label: camera pose} of the harvest scan's waypoints for ``scene`` (home from its ``robot_home``,
     angles from config/application_control.yaml), as ScanPlant computes them."""
-    from eyeinhand.arm import poses
-    from eyeinhand.config import load_yaml
-    from eyeinhand.harvest import geometry
-
-    q0 = np.array(UNTUCK)
-    tip_T_cam = np.linalg.inv(kin.transform(q0, "right_gripper")) @ kin.transform(q0, "eih_camera_optical")
-    home = poses.matrix(scene.robot_home[:3], scene.robot_home[3:]) @ tip_T_cam
+    home = poses.matrix(scene.robot_home[:3], scene.robot_home[3:]) @ tip_T_camera(kin)
     stem = np.asarray(scene.plant.position[:2], float)
     angles = load_yaml(CONFIG_DIR / "application_control.yaml")["scan_angles_deg"]
     radius = float(np.linalg.norm(stem - home[:2, 3]))
@@ -186,7 +188,7 @@ def view_table(k: int, level: str, azimuths=(-60, -45, -30, -15, 0, 15, 30, 45),
     kin = Kinematics.from_urdf()
     loc = location(kin, k)
     q0 = np.array(UNTUCK)
-    cam_T_tip = np.linalg.inv(kin.transform(q0, "eih_camera_optical")) @ kin.transform(q0, "right_gripper")
+    cam_T_tip = np.linalg.inv(tip_T_camera(kin))
     sim = Simulator(Scene.load(OUT_DIR / f"loc{k + 1:02d}_{level}.yaml"), {"camera_noise_std": 0.0})
     rows = []
     try:

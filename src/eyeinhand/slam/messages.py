@@ -100,7 +100,7 @@ class ViewerFilter:
 
 
 def keyframe_mask(idepth: np.ndarray, var: np.ndarray, scale: float, flt: ViewerFilter,
-                  prefiltered=None) -> np.ndarray:
+                  prefiltered=False) -> np.ndarray:
     """(H, W) bool: the pixels LSD-SLAM's viewer would draw (see :func:`keyframe_points`).
 
     ``prefiltered`` ((H, W) bool, or a bool for all pixels): pixels the node's publish filter already kept.
@@ -130,7 +130,7 @@ def keyframe_mask(idepth: np.ndarray, var: np.ndarray, scale: float, flt: Viewer
                     continue
                 nd = pad_d[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
                 support += ((nd > 0) & ((nd - d) ** 2 < 2.0 * v)).astype(np.int32)
-        exempt = np.broadcast_to(np.asarray(False if prefiltered is None else prefiltered, bool), (h, w))
+        exempt = np.broadcast_to(np.asarray(prefiltered, bool), (h, w))
         ok &= (support >= flt.min_near_support) | exempt
     if flt.sparsify_factor > 1:
         keep = np.zeros(h * w, bool)
