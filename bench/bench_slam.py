@@ -2,7 +2,9 @@
 """Benchmark of the semi-dense SLAM on a simulated plant scan: rates, ATE and depth errors, both modes.
 
 In one run, on the same frames (a scan exported from the simulator unless --sequence is given):
-  monocular  LSD-SLAM mode at the configured working resolution (config/lsd_slam.yaml, 160x120);
+  monocular  LSD-SLAM mode at the configured working resolution (config/lsd_slam.yaml, 160x120), with
+             the configured start (monocularInit, two_view by default);
+  random     the same with LSD-SLAM's own start from random inverse depth, the monocular baseline;
   kinematic  poses from the ground truth ("the arm's kinematics"), metric depth, same resolution;
   baseline   kinematic mode at 320x240 (LSD-SLAM tracks its 640x480 input down to 320x240), to show
              what the reduced resolution costs and buys.
@@ -13,8 +15,8 @@ new_keyframe_hz = keyframes created per second of scan time.
 
 The last line is one JSON object with flat keys: slam_pose_hz, slam_keyframe_hz, slam_ate_pct_path,
 slam_ate_rmse_m, slam_depth_abs_rel_mono, slam_depth_abs_rel_kinematic (every valid pixel), the
-*_off_edges and *_viewer variants (see eyeinhand.slam.evaluate), densities, and the baseline's numbers
-with the ratio slam_speedup_vs_320x240.
+*_off_edges and *_viewer variants (see eyeinhand.slam.evaluate), densities, the random start's ATE and
+depth (slam_*_random), and the 320x240 baseline's numbers with the ratio slam_speedup_vs_320x240.
 
 Run: scripts/eyeinhand exec python bench/bench_slam.py [--sequence DIR] [--frames N]
 """
@@ -54,6 +56,7 @@ def main(argv: list[str]) -> int:
         kf_cap = float(config.defaults("lsd_slam")["keyframe_rate_hz"])
         runs = {
             "mono": slam_defaults("monocular"),
+            "random": slam_defaults("monocular", {"monocularInit": "random"}),
             "kinematic": slam_defaults("kinematic"),
             "baseline": slam_defaults("kinematic", {"width": 320, "height": 240, "trackingMinLevel": 1}),
         }
@@ -66,8 +69,8 @@ def main(argv: list[str]) -> int:
                   f"depth abs-rel {m['depth_abs_rel']:.3f} (off edges {m['depth_abs_rel_off_edges']:.3f}, "
                   f"viewer-filtered {m['depth_abs_rel_viewer']:.3f} at {100 * m['density_viewer']:.1f} %)  "
                   f"delta<1.25 {m['depth_delta_1_25']:.3f}  density {100 * m['density']:.1f} %  "
-                  f"lost {m['lost_frames']}")
-    mono, kin, base = results["mono"], results["kinematic"], results["baseline"]
+                  f"lost {m['lost_frames']}  initialising {m['init_frames']}")
+    mono, rand, kin, base = results["mono"], results["random"], results["kinematic"], results["baseline"]
     pose_hz = min(mono["fps"], kin["fps"])
     out = {
         "slam_working_resolution": mono["working_resolution"],
@@ -84,6 +87,9 @@ def main(argv: list[str]) -> int:
         "slam_depth_abs_rel_mono_viewer": mono["depth_abs_rel_viewer"],
         "slam_density_mono_viewer": mono["density_viewer"],
         "slam_density_mono": mono["density"],
+        "slam_init_frames_mono": mono["init_frames"],
+        "slam_ate_pct_path_random": rand["ate_pct_path"],
+        "slam_depth_abs_rel_mono_random": rand["depth_abs_rel"],
         "slam_depth_abs_rel_kinematic": kin["depth_abs_rel"],
         "slam_depth_abs_rel_kinematic_off_edges": kin["depth_abs_rel_off_edges"],
         "slam_depth_abs_rel_kinematic_viewer": kin["depth_abs_rel_viewer"],

@@ -31,6 +31,11 @@ trackingEdgeRadius: 1        #   (radius of that window, px): occluding outlines
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
 kinematic_refine_max_m: 0.005  # largest accepted refinement of the camera position, m
 kinematic_initial_depth_m: 0.4 # depth unit of the first kinematic keyframe, m (rescaled at each keyframe)
+monocularInit: two_view      # two_view | random: how a monocular map starts (LSD-SLAM: random inverse depth). two_view
+                             #   solves the first frames' motion from tracked corners (essential matrix, bundle adjustment;
+                             #   eyeinhand.slam.bootstrap) and maps the first keyframe with it; no pose until then
+initMinFlowPx: 20.0          # two_view: solve once the median corner has moved this far, px of the input image
+initMaxFrames: 60            # two_view: frames without a solution before falling back to the random start
 lost_reinit_frames: 10       # consecutive lost frames before the map is re-initialised from the current frame
 seed: 0                      # random-initialisation seed
 

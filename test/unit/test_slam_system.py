@@ -46,15 +46,16 @@ def test_kinematic_mode_gives_metric_depth(sequence_dir):
     assert metrics["ate_rmse_m"] < 1e-9  # the poses are the ground truth
 
 
-def test_monocular_mode_tracks_with_relative_scale(sequence_dir):
-    metrics = run_sequence(Sequence.load(sequence_dir), slam_defaults("monocular"))
-    assert metrics["lost_frames"] == 0
+@pytest.mark.parametrize("start", ["two_view", "random"])
+def test_monocular_mode_tracks_with_relative_scale(sequence_dir, start):
+    metrics = run_sequence(Sequence.load(sequence_dir), slam_defaults("monocular", {"monocularInit": start}))
+    assert metrics["lost_frames"] == 0 and (metrics["init_frames"] > 0) == (start == "two_view")
     assert np.isfinite(metrics["ate_rmse_m"]) and metrics["ate_pct_path"] < 5.0
     assert metrics["depth_abs_rel"] < 0.15 and metrics["density"] > 0.3
 
 
 def test_bad_input_never_crashes_or_gives_nan():
-    slam = SlamSystem(slam_defaults("monocular"), CAMERA)
+    slam = SlamSystem(slam_defaults("monocular", {"monocularInit": "random"}), CAMERA)  # LSD-SLAM's start
     scene = PlaneScene.two_planes(seed=4)
     with pytest.raises(InputError):
         slam.process(np.zeros((120, 160, 3), np.uint8), 0.0)            # resolution change
@@ -76,7 +77,7 @@ def test_bad_input_never_crashes_or_gives_nan():
         assert result.pose_wc is None or np.isfinite(result.pose_wc).all()
         idepth, var, _ = result.keyframe.arrays()
         assert np.isfinite(idepth).all() and np.isfinite(var).all()
-    assert any("re-initialised" in m for m in messages), messages
+    assert any("re-initialising" in m for m in messages), messages
     kin = SlamSystem(slam_defaults("kinematic"), CAMERA)
     with pytest.raises(InputError):
         kin.process(grey, 0.0, None)                                      # tf gap
@@ -92,10 +93,11 @@ def test_bad_parameters_are_config_errors():
 
 
 def test_shifted_windows_setting_per_mode():
+    # the random start (not the two-view one, which waits for parallax) makes the first frame a keyframe
     grey = np.zeros((CAMERA.height, CAMERA.width), np.uint8)
     for setting, mono, kin in (("never", False, False), ("kinematic", False, True), ("always", True, True)):
         for mode, expected in (("monocular", mono), ("kinematic", kin)):
-            slam = SlamSystem(slam_defaults(mode, {"shiftedWindows": setting}), CAMERA)
+            slam = SlamSystem(slam_defaults(mode, {"shiftedWindows": setting, "monocularInit": "random"}), CAMERA)
             slam.process(grey, 0.0, np.eye(4) if mode == "kinematic" else None)
             assert slam.current.depth.shifted_windows is expected, (setting, mode)
     with pytest.raises(ConfigError):
@@ -106,7 +108,7 @@ def test_publish_filter_setting_per_mode_and_published_arrays(sequence_dir):
     seq = Sequence.load(sequence_dir)
     for setting, mono, kin in (("never", False, False), ("kinematic", False, True), ("always", True, True)):
         for mode, expected in (("monocular", mono), ("kinematic", kin)):
-            slam = SlamSystem(slam_defaults(mode, {"publishFilter": setting}), seq.camera)
+            slam = SlamSystem(slam_defaults(mode, {"publishFilter": setting, "monocularInit": "random"}), seq.camera)
             assert (slam.publish_filter != (0, 0.0)) is expected, (setting, mode)
             slam.process(seq.rgb(0), float(seq.stamps[0]), seq.poses_wc[0])
             assert slam.current.prefiltered is expected, (setting, mode)  # messages mark their pixels so

@@ -71,7 +71,7 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
     slam = SlamSystem(params, seq.camera)
     kinematic = slam.kinematic
     n = len(seq.stamps) if max_frames is None else min(max_frames, len(seq.stamps))
-    est, truth, lost, warnings = [], [], 0, []
+    est, truth, lost, initialising, warnings = [], [], 0, 0, []
     busy_s = 0.0
     for i in range(n):
         gt = seq.poses_wc[i]
@@ -83,10 +83,12 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         busy_s += time.perf_counter() - t0
         if on_frame is not None:
             on_frame(result)
-        if result.message:
+        if result.stats.get("initialising"):
+            initialising += 1  # the two-view start is collecting frames: no pose yet, not a tracking loss
+        elif result.message:
             warnings.append(result.message)
         if result.pose_wc is None:
-            lost += 1
+            lost += 0 if result.stats.get("initialising") else 1
         elif gt is not None:
             est.append(result.pose_wc[:3, 3])
             truth.append(gt[:3, 3])
@@ -148,6 +150,7 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         "fps": processed / busy_s if busy_s > 0 else float("nan"),
         "keyframes": len(slam.keyframes),
         "lost_frames": lost,
+        "init_frames": initialising,
         "warnings": len(warnings),
     }
     return out

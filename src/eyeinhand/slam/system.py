@@ -2,10 +2,13 @@
 
 Two modes:
 
-* ``monocular``: LSD-SLAM. The first keyframe starts from random inverse depth; each frame is
-  tracked against the current keyframe (SE(3), :mod:`eyeinhand.slam.tracker`), then refines the
-  keyframe's depth by line stereo (:mod:`eyeinhand.slam.depthmap`). Scale is relative: the first
-  keyframe's mean inverse depth is 1 and every new keyframe's Sim(3) scale carries the drift.
+* ``monocular``: LSD-SLAM. Each frame is tracked against the current keyframe (SE(3),
+  :mod:`eyeinhand.slam.tracker`), then refines the keyframe's depth by line stereo
+  (:mod:`eyeinhand.slam.depthmap`). The first keyframe starts either from random inverse depth, as
+  LSD-SLAM (``monocularInit: random``), or from a two-view geometry of tracked corners over the
+  first frames (``two_view``, :mod:`eyeinhand.slam.bootstrap`; no pose is published until it is
+  solved). Scale is relative: the first keyframe's depth unit is about its median depth, and every
+  new keyframe's Sim(3) scale carries the drift.
 * ``kinematic``: camera poses come from the arm (tf base -> eih_camera_optical), so no tracking is
   needed and depth is metric. Optionally a photometric alignment, seeded by the kinematic pose,
   refines it (``kinematic_refine``). The first keyframe starts empty: its depth comes from the
@@ -24,6 +27,7 @@ import numpy as np
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.config import Param, check
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.slam.bootstrap import TwoViewInitialiser
 from eyeinhand.slam.depthmap import DepthMap
 from eyeinhand.slam.frame import Frame, to_grey
 from eyeinhand.slam.geometry import Sim3, inv, nearest_rotation, se3_log
@@ -64,6 +68,11 @@ SLAM_SPEC = (
     Param("kinematic_refine", bool, "kinematic mode: refine the tf pose by photometric alignment"),
     Param("kinematic_refine_max_m", float, "kinematic mode: largest accepted refinement, m", 0.0, 1.0),
     Param("kinematic_initial_depth_m", float, "kinematic mode: depth unit of the first keyframe, m", 0.01, 10.0),
+    Param("monocularInit", str, "how a monocular map starts: two_view (tracked corners, not in LSD-SLAM) or random "
+          "(LSD-SLAM)", choices=("two_view", "random")),
+    Param("initMinFlowPx", float, "two_view: median corner motion before the geometry is solved, px of the input "
+          "image", 1.0, 1000.0),
+    Param("initMaxFrames", int, "two_view: frames without a solution before the random start is used", 2, 10000),
     Param("lost_reinit_frames", int, "consecutive lost frames before re-initialising the map", 1, 1000),
     Param("seed", int, "random initialisation seed", 0, 2**31 - 1),
 )
@@ -173,19 +182,25 @@ class SlamSystem:
         self.frame_count = 0
         self.lost_count = 0
         self.next_kf_id = 0
+        # monocular two-view start in progress: the initialiser, its buffered frames, the first one's pose
+        self.init: TwoViewInitialiser | None = None
+        self.init_frames: list[Frame] = []
+        self.init_anchor = Sim3(np.eye(3), np.zeros(3), 1.0)
 
     # --- helpers -------------------------------------------------------------------------------------
-    def _frame(self, image: np.ndarray, stamp: float) -> Frame:
+    def _frame(self, image: np.ndarray, stamp: float) -> tuple[Frame, np.ndarray]:
+        """The working-resolution frame and the input-resolution grey image."""
         grey = to_grey(image)
         h, w = grey.shape
         if (w, h) != (self.input_camera.width, self.input_camera.height):
             raise InputError(f"image is {w}x{h} but the camera is calibrated for "
                              f"{self.input_camera.width}x{self.input_camera.height}")
+        small = grey
         if (w, h) != (self.camera.width, self.camera.height):
-            grey = cv2.resize(grey, (self.camera.width, self.camera.height), interpolation=cv2.INTER_AREA)
-        frame = Frame(self.frame_count, stamp, grey, self.camera, self.levels)
+            small = cv2.resize(grey, (self.camera.width, self.camera.height), interpolation=cv2.INTER_AREA)
+        frame = Frame(self.frame_count, stamp, small, self.camera, self.levels)
         self.frame_count += 1
-        return frame
+        return frame, grey
 
     def _new_depth(self, frame: Frame) -> DepthMap:
         return DepthMap(frame, self.p["minUseGrad"], self.p["cameraPixelNoise"], border_px=4,
@@ -198,9 +213,9 @@ class SlamSystem:
         return {"edge_ratio": ratio if ratio > 0 else None, "edge_radius_px": self.p["trackingEdgeRadius"],
                 "publish_filter": self.publish_filter}
 
-    def _start_map(self, frame: Frame, cam_to_world: Sim3) -> Keyframe:
+    def _start_map(self, frame: Frame, cam_to_world: Sim3, random_depth: bool) -> Keyframe:
         depth = self._new_depth(frame)
-        if not self.kinematic:
+        if random_depth:
             depth.initialize_random(self.rng)
         kf = Keyframe(self.next_kf_id, frame, depth, cam_to_world, **self._edge_args())
         self.next_kf_id += 1
@@ -288,21 +303,60 @@ class SlamSystem:
             pose_wc = np.asarray(pose_wc, float)
             if pose_wc.shape != (4, 4) or not np.isfinite(pose_wc).all():
                 raise InputError("camera pose must be a finite 4x4 matrix")
-        frame = self._frame(image, stamp)
-        if self.current is None:
-            if self.kinematic:
-                s0 = self.p["kinematic_initial_depth_m"]
-                kf = self._start_map(frame, Sim3.from_se3(pose_wc, s0))
-            else:
-                kf = self._start_map(frame, Sim3(np.eye(3), np.zeros(3), 1.0))
-            pose = self.frame_pose_wc(kf, np.eye(4))
-            self.last_pose_wc = pose
-            return FrameResult(frame.id, stamp, pose, True, True, kf, "", {"density": kf.depth.density()})
+        frame, grey = self._frame(image, stamp)
         if self.kinematic:
+            if self.current is None:
+                kf = self._start_map(frame, Sim3.from_se3(pose_wc, self.p["kinematic_initial_depth_m"]), False)
+                return self._started(frame, kf, np.eye(4))
             return self._process_kinematic(frame, pose_wc)
-        return self._process_monocular(frame)
+        if self.init is not None:
+            return self._initialise(frame, grey)
+        if self.current is None:
+            return self._restart_monocular(frame, grey, Sim3(np.eye(3), np.zeros(3), 1.0))
+        return self._process_monocular(frame, grey)
 
-    def _process_monocular(self, frame: Frame) -> FrameResult:
+    def _started(self, frame: Frame, kf: Keyframe, pose_fk: np.ndarray, message: str = "") -> FrameResult:
+        """The result of ``frame``, which started the map ``kf`` and lies at ``pose_fk`` from it."""
+        self.pose_fk = pose_fk
+        pose = self.frame_pose_wc(kf, pose_fk)
+        self.last_pose_wc = pose
+        return FrameResult(frame.id, frame.stamp, pose, True, True, kf, message, {"density": kf.depth.density()})
+
+    def _restart_monocular(self, frame: Frame, grey: np.ndarray, anchor: Sim3, message: str = "") -> FrameResult:
+        """Start a monocular map whose first keyframe has camera-to-world ``anchor`` (see monocularInit)."""
+        if self.p["monocularInit"] == "random":
+            return self._started(frame, self._start_map(frame, anchor, True), np.eye(4), message)
+        self.init = TwoViewInitialiser(self.input_camera, self.p["initMinFlowPx"], self.p["initMaxFrames"])
+        self.init_frames = []
+        self.init_anchor = anchor
+        return self._initialise(frame, grey, message)
+
+    def _initialise(self, frame: Frame, grey: np.ndarray, message: str = "") -> FrameResult:
+        """One frame of the two-view start: buffer it; once solved, map the first frame from the buffered ones."""
+        ini = self.init
+        solved = ini.add(grey)
+        if ini.restarted:
+            self.init_frames = []
+        self.init_frames.append(frame)
+        if solved is None:
+            if not ini.exhausted:
+                return FrameResult(frame.id, frame.stamp, None, False, False, None, message or ini.reason,
+                                   {"initialising": True})
+            self.init = None
+            kf = self._start_map(frame, self.init_anchor, True)
+            return self._started(frame, kf, np.eye(4), f"no two-view geometry in {ini.frames} frames ({ini.reason}); "
+                                                "started from random depth")
+        self.init = None
+        frames, self.init_frames = self.init_frames, []
+        kf = self._start_map(frames[0], self.init_anchor, False)
+        for f, pose_fk in zip(frames[1:], solved.poses_fk[1:]):
+            kf.depth.update(f, pose_fk)
+        result = self._started(frame, kf, solved.poses_fk[-1], message)
+        result.stats.update({"init_frames": len(frames), "init_rms_px": solved.rms_px,
+                             "init_parallax_deg": solved.parallax_deg})
+        return result
+
+    def _process_monocular(self, frame: Frame, grey: np.ndarray) -> FrameResult:
         kf = self.current
         ref = kf.reference(self.levels)
         textured = float(np.mean(frame.max_grad >= self.p["minUseGrad"]))
@@ -316,13 +370,13 @@ class SlamSystem:
             self.lost_count += 1
             msg = res.reason or "tracking lost"
             if self.lost_count >= self.p["lost_reinit_frames"] and textured >= MIN_TEXTURED_FRACTION:
-                # re-initialise: a new random map at the last known pose (scale of the old keyframe)
+                # re-initialise: a new map at the last known pose (scale of the old keyframe)
                 last = self.last_pose_wc if self.last_pose_wc is not None else np.eye(4)
-                scale = kf.cam_to_world.scale
-                new = self._start_map(frame, Sim3.from_se3(last, scale))
                 self.lost_count = 0
-                return FrameResult(frame.id, frame.stamp, None, False, True, new,
-                                   f"{msg}; re-initialised the map from this frame")
+                result = self._restart_monocular(frame, grey, Sim3.from_se3(last, kf.cam_to_world.scale),
+                                                 f"{msg}; re-initialising the map from this frame")
+                result.pose_wc, result.tracking_ok = None, False  # the new map's pose is only a guess
+                return result
             return FrameResult(frame.id, frame.stamp, None, False, False, kf, msg)
         self.lost_count = 0
         self.pose_fk = res.pose_fk
@@ -378,3 +432,5 @@ class SlamSystem:
         self.current = None
         self.pose_fk = np.eye(4)
         self.lost_count = 0
+        self.init = None
+        self.init_frames = []

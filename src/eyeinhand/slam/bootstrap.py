@@ -1,0 +1,229 @@
+"""Two-view initialisation of the monocular map (not in LSD-SLAM, which starts from random inverse depth).
+
+LSD-SLAM starts its first keyframe from random inverse depth and lets tracking and mapping converge
+together. On the bench's plant scan that start settles on a structure whose depth is wrong by about
+a fifth after median scaling, and every later keyframe inherits it (docs/results). Here the first
+keyframe's structure and motion come from sparse geometry instead:
+
+1. Shi-Tomasi corners of the first frame are tracked frame to frame by pyramidal Lucas-Kanade, each
+   step checked by tracking back (forward-backward error <= ``FB_MAX_PX``).
+2. Once the median track has moved ``min_flow_px`` from its start: essential matrix (RANSAC) between
+   the first and the newest frame, its decomposition with the cheirality test, and triangulation.
+3. Every buffered frame's pose from PnP on those points, then a bundle adjustment of all the poses
+   and the points' inverse depths (each point stays on its ray in the first frame), Huber loss.
+4. Scale: the median point depth is 1, as LSD-SLAM's first keyframe (mean inverse depth 1).
+
+The SLAM then runs line stereo on the first keyframe from the buffered frames at these poses (as
+kinematic mode does with the arm's poses) and goes on tracking as LSD-SLAM. The geometry is
+rejected if the views look like a pure rotation (median parallax < ``MIN_PARALLAX_DEG``), too few
+tracks are inliers, or the adjusted reprojection error is above ``MAX_RMS_PX``; the initialiser then
+keeps adding frames, up to ``max_frames``.
+
+Poses use the SLAM's convention: ``pose_fk`` maps first-frame (keyframe) coordinates into frame i.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.sparse import lil_matrix
+from scipy.spatial.transform import Rotation
+
+from eyeinhand.camera.model import PinholeCamera
+
+MAX_CORNERS = 600
+CORNER_QUALITY = 0.001        # relative to the strongest corner: low, so the backdrop's soft texture gets corners too
+MIN_TRACKS = 40              # fewer live tracks: start again from the current frame
+FB_MAX_PX = 1.0              # forward-backward KLT consistency, px
+RANSAC_PX = 1.0              # essential-matrix inlier threshold, px
+MIN_INLIER_FRACTION = 0.3
+MIN_PARALLAX_DEG = 1.0       # median angle between a point's two viewing rays
+MAX_RMS_PX = 1.0             # bundle-adjusted reprojection error (of each point's worst observation)
+OUTLIER_PX = 2.0             # points reprojecting worse than this in any frame are dropped and the rest refitted
+KLT = {"winSize": (21, 21), "maxLevel": 3,
+       "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)}
+
+
+@dataclass
+class Initialisation:
+    """A solved start: one pose per buffered frame (first = identity) and the sparse points."""
+
+    poses_fk: list[np.ndarray]   # 4x4, first-frame coordinates -> frame i, median point depth = 1
+    points: np.ndarray           # (N, 3) in the first frame
+    rms_px: float
+    parallax_deg: float
+
+
+def _to_uint8(grey: np.ndarray) -> np.ndarray:
+    return np.clip(grey, 0, 255).astype(np.uint8)
+
+
+def _pose(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(rvec).as_matrix()
+    out[:3, 3] = tvec
+    return out
+
+
+class TwoViewInitialiser:
+    """Collects frames until their KLT tracks give a well-conditioned two-view geometry; see the module docstring.
+
+    ``add`` takes each grey image (any size matching ``camera``) and returns an :class:`Initialisation`
+    once solved, else None; ``reason`` says why not yet.
+    """
+
+    def __init__(self, camera: PinholeCamera, min_flow_px: float = 20.0, max_frames: int = 60):
+        self.camera = camera
+        self.K = np.array([[camera.fx, 0.0, camera.cx], [0.0, camera.fy, camera.cy], [0.0, 0.0, 1.0]])
+        self.min_flow_px = float(min_flow_px)
+        self.max_frames = int(max_frames)
+        self.tracks: np.ndarray | None = None   # (frames, N, 2), NaN where lost
+        self.prev: np.ndarray | None = None
+        self.reason = ""
+        self.restarted = False                  # the last add() started the tracks again
+
+    @property
+    def frames(self) -> int:
+        return 0 if self.tracks is None else len(self.tracks)
+
+    @property
+    def exhausted(self) -> bool:
+        return self.frames >= self.max_frames
+
+    def _start(self, img: np.ndarray) -> None:
+        corners = cv2.goodFeaturesToTrack(img, MAX_CORNERS, CORNER_QUALITY, 8, blockSize=7)
+        pts = np.zeros((0, 2), np.float32) if corners is None else corners.reshape(-1, 2)
+        self.tracks = pts[None].astype(np.float64)
+        self.prev = img
+        self.restarted = True
+        self.reason = f"initialising: {len(pts)} corners in the first frame"
+
+    def add(self, grey: np.ndarray) -> Initialisation | None:
+        img = _to_uint8(grey)
+        self.restarted = False
+        if self.tracks is None or self.tracks.shape[1] < MIN_TRACKS:
+            self._start(img)
+            return None
+        last = self.tracks[-1]
+        alive = np.isfinite(last[:, 0])
+        new = np.full_like(last, np.nan)
+        p0 = last[alive].astype(np.float32).reshape(-1, 1, 2)
+        p1, st1, _ = cv2.calcOpticalFlowPyrLK(self.prev, img, p0, None, **KLT)
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(img, self.prev, p1, None, **KLT)
+        ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((back - p0).reshape(-1, 2), axis=1) <= FB_MAX_PX)
+        h, w = img.shape
+        q = p1.reshape(-1, 2)
+        ok &= (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] <= w - 1) & (q[:, 1] <= h - 1)
+        idx = np.flatnonzero(alive)[ok]
+        new[idx] = q[ok]
+        self.tracks = np.concatenate([self.tracks, new[None]])
+        self.prev = img
+        live = np.isfinite(new[:, 0])
+        if live.sum() < MIN_TRACKS:
+            self._start(img)
+            self.reason = f"initialising: tracks lost ({int(live.sum())} left), started again"
+            return None
+        # keep only the tracks alive in the newest frame (a point needs its first and newest observation)
+        self.tracks = self.tracks[:, live]
+        flow = float(np.median(np.linalg.norm(self.tracks[-1] - self.tracks[0], axis=1)))
+        if flow < self.min_flow_px:
+            self.reason = f"initialising: median flow {flow:.1f} of {self.min_flow_px:.0f} px"
+            return None
+        return self._solve()
+
+    # --- geometry ------------------------------------------------------------------------------------
+    def _rays(self, px: np.ndarray) -> np.ndarray:
+        c = self.camera
+        return np.column_stack([(px[:, 0] - c.cx) / c.fx, (px[:, 1] - c.cy) / c.fy, np.ones(len(px))])
+
+    def _solve(self) -> Initialisation | None:
+        a, b = self.tracks[0], self.tracks[-1]
+        E, mask = cv2.findEssentialMat(a, b, self.K, cv2.RANSAC, 0.999, RANSAC_PX)
+        if E is None or E.shape != (3, 3):
+            self.reason = "initialising: no essential matrix"
+            return None
+        # distanceThresh: points up to 1e4 baselines away count (the default 50 drops the backdrop)
+        n_in, R, t, mask, _ = cv2.recoverPose(E, a, b, self.K, distanceThresh=1e4, mask=mask.copy())
+        inl = mask.ravel() > 0
+        if n_in < MIN_TRACKS or n_in < MIN_INLIER_FRACTION * len(a):
+            self.reason = f"initialising: {n_in} of {len(a)} tracks fit the two-view geometry"
+            return None
+        P0 = self.K @ np.hstack([np.eye(3), np.zeros((3, 1))])
+        P1 = self.K @ np.hstack([R, t])
+        X = cv2.triangulatePoints(P0, P1, a[inl].T, b[inl].T)
+        X = (X[:3] / X[3]).T
+        r0 = X / np.linalg.norm(X, axis=1, keepdims=True)
+        c1 = -R.T @ t.ravel()
+        r1 = X - c1
+        r1 /= np.linalg.norm(r1, axis=1, keepdims=True)
+        parallax = float(np.degrees(np.median(np.arccos(np.clip(np.sum(r0 * r1, axis=1), -1.0, 1.0)))))
+        if parallax < MIN_PARALLAX_DEG:
+            self.reason = f"initialising: median parallax {parallax:.2f} of {MIN_PARALLAX_DEG} deg"
+            return None
+        front = X[:, 2] > 0
+        obs = self.tracks[:, inl][:, front]
+        X = X[front]
+        rho0 = 1.0 / X[:, 2]
+        poses = [np.eye(4)]
+        for i in range(1, len(obs)):
+            seen = np.isfinite(obs[i, :, 0])
+            okp, rv, tv = cv2.solvePnP(X[seen], obs[i, seen], self.K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+            if not okp:
+                self.reason = f"initialising: PnP failed on buffered frame {i}"
+                return None
+            poses.append(_pose(rv.ravel(), tv.ravel()))
+        poses, rho, err = self._adjust(obs, poses, rho0)
+        keep = err <= OUTLIER_PX  # tracks that slid along an occluding outline: refit without them
+        if MIN_TRACKS <= keep.sum() < len(keep):
+            obs = obs[:, keep]
+            poses, rho, err = self._adjust(obs, poses, rho[keep])
+        rms = float(np.sqrt(np.mean(err**2)))
+        if not np.isfinite(rms) or rms > MAX_RMS_PX or np.any(rho <= 0):
+            self.reason = f"initialising: bundle adjustment left {rms:.2f} px"
+            return None
+        scale = float(np.median(1.0 / rho))
+        for p in poses:
+            p[:3, 3] /= scale
+        points = self._rays(obs[0]) / (rho * scale)[:, None]
+        return Initialisation(poses, points, rms, parallax)
+
+    def _adjust(self, obs: np.ndarray, poses: list[np.ndarray], rho: np.ndarray):
+        """Bundle adjustment: poses of frames 1.. (rotation vector, translation) and inverse depths on first-frame rays.
+
+        Returns the poses, the inverse depths and each point's largest reprojection error, px.
+        """
+        n_f, n_p = len(poses) - 1, obs.shape[1]
+        rays = self._rays(obs[0])
+        fi, pj = np.nonzero(np.isfinite(obs[1:, :, 0]))
+        uv = obs[1:][fi, pj]
+        c = self.camera
+        x0 = np.concatenate([np.concatenate([Rotation.from_matrix(p[:3, :3]).as_rotvec(), p[:3, 3]]) for p in poses[1:]]
+                            + [rho])
+
+        def residuals(x):
+            pose = x[:6 * n_f].reshape(n_f, 6)
+            inv_d = x[6 * n_f:]
+            R = Rotation.from_rotvec(pose[fi, :3])
+            p = R.apply(rays[pj]) + pose[fi, 3:] * inv_d[pj, None]  # R X + t, scaled by rho (same projection)
+            z = p[:, 2]
+            z = np.where(np.abs(z) < 1e-9, 1e-9, z)
+            return np.column_stack([c.fx * p[:, 0] / z + c.cx - uv[:, 0],
+                                    c.fy * p[:, 1] / z + c.cy - uv[:, 1]]).ravel()
+
+        sparsity = lil_matrix((2 * len(fi), len(x0)), dtype=int)
+        rows = np.arange(len(fi))
+        for k in range(6):
+            sparsity[2 * rows, 6 * fi + k] = 1
+            sparsity[2 * rows + 1, 6 * fi + k] = 1
+        sparsity[2 * rows, 6 * n_f + pj] = 1
+        sparsity[2 * rows + 1, 6 * n_f + pj] = 1
+        sol = least_squares(residuals, x0, jac_sparsity=sparsity, loss="huber", f_scale=1.0, x_scale="jac",
+                            method="trf", max_nfev=50)
+        r = np.linalg.norm(residuals(sol.x).reshape(-1, 2), axis=1)
+        worst = np.zeros(n_p)
+        np.maximum.at(worst, pj, r)
+        pose = sol.x[:6 * n_f].reshape(n_f, 6)
+        out = [np.eye(4)] + [_pose(p[:3], p[3:]) for p in pose]
+        return out, sol.x[6 * n_f:], worst
