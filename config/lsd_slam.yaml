@@ -25,7 +25,8 @@ publishMinSupport: 6         #   at least this many more consistent than failed 
 publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off); the pixels are
                              #   marked so slam_bridge skips its near-support test on them (the neighbours it needs are withheld)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
-trackingMaxLevel: 4          # coarsest pyramid level tracked
+trackingMaxLevel: 2          # coarsest pyramid level tracked: 40x30 px at 160x120, as LSD-SLAM's level 4 at 640x480. At
+                             #   level 4 (10x8 px) the bench scan's frame 113 aligned into a wrong minimum (a 34 mm jump)
 trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio
 trackingEdgeRadius: 1        #   (radius of that window, px): occluding outlines bias the pose (ratio 0 = off, as LSD-SLAM)
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
@@ -34,7 +35,7 @@ kinematic_initial_depth_m: 0.4 # depth unit of the first kinematic keyframe, m (
 monocularInit: two_view      # two_view | random: how a monocular map starts (LSD-SLAM: random inverse depth). two_view
                              #   solves the first frames' motion from tracked corners (essential matrix, bundle adjustment;
                              #   eyeinhand.slam.bootstrap) and maps the first keyframe with it; no pose until then
-initMinFlowPx: 20.0          # two_view: solve once the median corner has moved this far, px of the input image
+initMinFlowPx: 30.0          # two_view: solve once the median corner has moved this far, px of the input image
 initMaxFrames: 60            # two_view: frames without a solution before falling back to the random start
 lost_reinit_frames: 10       # consecutive lost frames before the map is re-initialised from the current frame
 seed: 0                      # random-initialisation seed

@@ -31,6 +31,8 @@ ROWS = [  # (bench.json key, label, format)
     ("slam.keyframe_hz", "SLAM keyframe rate, Hz", "{:.1f}"),
     ("slam.ate_pct_path", "SLAM monocular ATE, % of path", "{:.2f}"),
     ("slam.depth_abs_rel_mono", "SLAM monocular depth abs-rel (median-scaled)", "{:.3f}"),
+    ("slam.ate_pct_path_random", "SLAM monocular ATE, LSD-SLAM's random start, % of path", "{:.2f}"),
+    ("slam.depth_abs_rel_mono_random", "SLAM monocular depth abs-rel, LSD-SLAM's random start", "{:.3f}"),
     ("slam.depth_abs_rel_kinematic", "SLAM kinematic depth abs-rel (metric)", "{:.3f}"),
 ]
 

@@ -73,7 +73,8 @@ def sim(opts: Options) -> SectionResult:
 
 def slam(opts: Options) -> SectionResult:
     keys = {f"slam.{k}": f"slam_{k}" for k in (
-        "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic")}
+        "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic",
+        "ate_pct_path_random", "depth_abs_rel_mono_random")}
     return _micro("slam", keys, opts)
 
 

@@ -10,7 +10,7 @@ Parameters (defaults and ranges in config/lsd_slam.yaml)
     keyframe-message variants (see config/lsd_slam.yaml).
     ~kinematic_refine (bool), ~kinematic_refine_max_m (m), ~kinematic_initial_depth_m (m).
     ~monocularInit (two_view | random), ~initMinFlowPx (px), ~initMaxFrames (int): how a monocular map
-    starts (two_view publishes no pose until its corner geometry is solved, typically 0.3-0.5 s).
+    starts (two_view publishes no pose until its corner geometry is solved: 0.55-0.6 s on the bench scans).
     ~lost_reinit_frames (int), ~seed (int).
     ~world_frame (str): pose frame in kinematic mode (base); ~camera_frame (str): eih_camera_optical.
     ~tf_timeout_s (s), ~keyframe_rate_hz (Hz), ~process_rate_hz (Hz).

@@ -11,6 +11,10 @@ keyframe's structure and motion come from sparse geometry instead:
    the first and the newest frame, its decomposition with the cheirality test, and triangulation.
 3. Every buffered frame's pose from PnP on those points, then a bundle adjustment of all the poses
    and the points' inverse depths (each point stays on its ray in the first frame), Huber loss.
+   Points reprojecting far worse than the median one are dropped and the rest refitted: most corners
+   of a plant lie on leaf outlines, and a corner where two outlines cross slides as the view moves.
+   Without this step the rotation of the solved pose was off by 0.2-0.25 degrees on the bench scan,
+   with it by 0.003-0.03 degrees.
 4. Scale: the median point depth is 1, as LSD-SLAM's first keyframe (mean inverse depth 1).
 
 The SLAM then runs line stereo on the first keyframe from the buffered frames at these poses (as
@@ -41,7 +45,12 @@ RANSAC_PX = 1.0              # essential-matrix inlier threshold, px
 MIN_INLIER_FRACTION = 0.3
 MIN_PARALLAX_DEG = 1.0       # median angle between a point's two viewing rays
 MAX_RMS_PX = 1.0             # bundle-adjusted reprojection error (of each point's worst observation)
-OUTLIER_PX = 2.0             # points reprojecting worse than this in any frame are dropped and the rest refitted
+# points whose worst reprojection error exceeds max(OUTLIER_MIN_PX, OUTLIER_MEDIANS x the median point's) are
+# dropped and the rest refitted, up to OUTLIER_ROUNDS times (a track sliding along an occluding outline
+# drifts slowly, so a fixed pixel threshold keeps it for short baselines)
+OUTLIER_MIN_PX = 0.3
+OUTLIER_MEDIANS = 3.0
+OUTLIER_ROUNDS = 3
 KLT = {"winSize": (21, 21), "maxLevel": 3,
        "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)}
 
@@ -74,7 +83,7 @@ class TwoViewInitialiser:
     once solved, else None; ``reason`` says why not yet.
     """
 
-    def __init__(self, camera: PinholeCamera, min_flow_px: float = 20.0, max_frames: int = 60):
+    def __init__(self, camera: PinholeCamera, min_flow_px: float = 30.0, max_frames: int = 60):
         self.camera = camera
         self.K = np.array([[camera.fx, 0.0, camera.cx], [0.0, camera.fy, camera.cy], [0.0, 0.0, 1.0]])
         self.min_flow_px = float(min_flow_px)
@@ -175,8 +184,10 @@ class TwoViewInitialiser:
                 return None
             poses.append(_pose(rv.ravel(), tv.ravel()))
         poses, rho, err = self._adjust(obs, poses, rho0)
-        keep = err <= OUTLIER_PX  # tracks that slid along an occluding outline: refit without them
-        if MIN_TRACKS <= keep.sum() < len(keep):
+        for _ in range(OUTLIER_ROUNDS):  # tracks that slid along an occluding outline: refit without them
+            keep = err <= max(OUTLIER_MIN_PX, OUTLIER_MEDIANS * float(np.median(err)))
+            if keep.all() or keep.sum() < MIN_TRACKS:
+                break
             obs = obs[:, keep]
             poses, rho, err = self._adjust(obs, poses, rho[keep])
         rms = float(np.sqrt(np.mean(err**2)))
