@@ -137,6 +137,9 @@ def test_update_re_runs_one_section_and_keeps_the_rest_of_the_stored_run(tmp_pat
     assert data["detection_ms"] == 1.0 and data["harvest"]["success_rate"] == 1.0
     assert data["meta"]["date"] == "2026-01-01 00:00:00"
     assert data["meta"]["run"].startswith("full (seeds 1); detection re-run on ")
+    assert cli.run(parser.parse_args(["--update", "--only", "detection", "--out", str(tmp_path)])) == 0
+    run = json.loads((tmp_path / "bench.json").read_text())["meta"]["run"]
+    assert run.count("re-run") == 1 and run.startswith("full (seeds 1); detection re-run on ")  # the latest only
 
 
 def test_displacement_spreads_the_push_sizes_over_scenes_with_one_push_per_scene(tmp_path, monkeypatch):

@@ -74,13 +74,19 @@ def run(args: argparse.Namespace) -> int:
             previous, previous_label, date = stored
             fresh = {r.name: r for r in results}
             results = [fresh.pop(r.name, r) for r in previous] + list(fresh.values())
-            label = f"{previous_label}; {', '.join(names)} re-run on {time.strftime('%Y-%m-%d %H:%M:%S')}"
+            label = relabel(previous_label, names, time.strftime('%Y-%m-%d %H:%M:%S'))
     data = report.write(results, out_dir, label, date)
     print(f"bench: wrote {out_dir / 'report.md'} and {out_dir / 'bench.json'}"
           + (f" from {report.RESULTS_FILE}" if args.rewrite else ""))
     if args.json:
         print(json.dumps(data, sort_keys=True))
     return 1 if any(r.error for r in results) and not args.rewrite else 0
+
+
+def relabel(label: str, names: list[str], when: str) -> str:
+    """A run's label after ``names`` were re-run at ``when``: an earlier re-run note of the same sections goes."""
+    note = f"{', '.join(names)} re-run on "
+    return "; ".join([part for part in label.split("; ") if not part.startswith(note)] + [note + when])
 
 
 def run_sections(args: argparse.Namespace, out_dir: Path) -> tuple[list, list[str], str]:
