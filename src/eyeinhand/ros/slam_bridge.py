@@ -7,7 +7,7 @@ Parameters (defaults and ranges in config/slam_bridge.yaml)
     (kinematic mode: base); ~camera_frame (str): optical frame of the images.
     ~max_points (int), ~publish_rate_hz (Hz), ~fruit_depth_rate_hz (Hz), ~fruit_depth_min_points (int),
     ~metric (bool): keyframes are metric (kinematic mode); required for fruit_depth. ~tf_timeout_s (s).
-    ~ee_frame (str), ~path_max_points (int), ~path_min_step_m (m): the end-effector path marker.
+    ~ee_frame (str), ~path_max_points (int), ~path_min_step_m (m): the end-effector path marker (metric only).
 
 Subscribes
     lsd_slam/keyframes (eyeinhand/Keyframe), lsd_slam/graph (eyeinhand/KeyframeGraph),
@@ -165,7 +165,12 @@ class SlamBridgeNode:
         self._published_version = version
 
     def _publish_markers(self) -> None:
-        """The end-effector path (LINE_STRIP) and the servo target (the fruit from fruit_depth), in cloud_frame."""
+        """The end-effector path (LINE_STRIP) and the servo target (the fruit from fruit_depth), in cloud_frame.
+
+        Metric maps only: a monocular map's frame has no transform to the robot.
+        """
+        if not self.p["metric"]:
+            return
         ee = self._lookup(self.p["cloud_frame"], self.p["ee_frame"], rospy.Time(0))
         if ee is not None and (not self._path or np.linalg.norm(ee[:3, 3] - self._path[-1]) >= self.p[
                 "path_min_step_m"]):
