@@ -87,3 +87,28 @@ def test_falls_back_to_random_start_after_max_frames():
     last = results[3]
     assert last.pose_wc is not None and last.new_keyframe and "random depth" in last.message
     assert slam.process(grey, 1.0).tracking_ok
+
+
+def test_lost_tracking_starts_a_new_two_view_map_at_the_last_pose():
+    slam = SlamSystem(slam_defaults("monocular", {"initMinFlowPx": 10.0}), CAMERA)
+    i = 0
+    while slam.current is None:                                 # the first map
+        slam.process(SCENE.render(CAMERA, scan(i))[0], 0.05 * i)
+        i += 1
+    last = slam.process(SCENE.render(CAMERA, scan(i))[0], 0.05 * i)
+    assert last.tracking_ok
+    scale = slam.current.cam_to_world.scale
+    other = PlaneScene.fronto_parallel(seed=9)
+    messages = []
+    for k in range(slam.p["lost_reinit_frames"]):               # another scene: lost, then a new start
+        result = slam.process(other.render(CAMERA, np.eye(4))[0], 10.0 + 0.05 * k)
+        assert result.pose_wc is None
+        messages.append(result.message)
+    assert "re-initialising" in messages[-1] and slam.init is not None
+    for k in range(1, 40):                                      # the new scene, moving: a new map
+        result = slam.process(other.render(CAMERA, scan(k))[0], 11.0 + 0.05 * k)
+        if result.pose_wc is not None:
+            break
+    assert result.tracking_ok and result.new_keyframe and np.isfinite(result.pose_wc).all()
+    anchor = slam.current.cam_to_world                          # anchored where tracking was last known
+    assert np.allclose(anchor.translation, last.pose_wc[:3, 3]) and np.isclose(anchor.scale, scale)
