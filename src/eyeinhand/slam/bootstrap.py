@@ -31,8 +31,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
 from scipy.spatial.transform import Rotation
 
 from eyeinhand.camera.model import PinholeCamera
@@ -51,6 +49,8 @@ MAX_RMS_PX = 1.0             # bundle-adjusted reprojection error (of each point
 OUTLIER_MIN_PX = 0.3
 OUTLIER_MEDIANS = 3.0
 OUTLIER_ROUNDS = 3
+HUBER_PX = 1.0               # bundle adjustment: Huber threshold, px
+BA_ITERATIONS = 30
 KLT = {"winSize": (21, 21), "maxLevel": 3,
        "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)}
 
@@ -201,40 +201,93 @@ class TwoViewInitialiser:
         return Initialisation(poses, points, rms, parallax)
 
     def _adjust(self, obs: np.ndarray, poses: list[np.ndarray], rho: np.ndarray):
-        """Bundle adjustment: poses of frames 1.. (rotation vector, translation) and inverse depths on first-frame rays.
+        """Bundle adjustment of the poses of frames 1.. and the points' inverse depths on their first-frame rays.
 
+        Levenberg-Marquardt with Huber weights (``HUBER_PX``). A point is X = ray / rho in the first
+        frame; its image in frame i is the projection of q = rho (R_i X + t_i) = R_i ray + rho t_i. Pose
+        updates multiply on the left, T_i <- exp(omega, v) T_i, so dq = omega x q + rho v. Each point has
+        one parameter, so the inverse depths are eliminated by a diagonal Schur complement and only a
+        6(n-1)-square system is solved. The scale is left free (the damping keeps the system regular);
+        the caller fixes it.
         Returns the poses, the inverse depths and each point's largest reprojection error, px.
         """
         n_f, n_p = len(poses) - 1, obs.shape[1]
+        c = self.camera
         rays = self._rays(obs[0])
         fi, pj = np.nonzero(np.isfinite(obs[1:, :, 0]))
         uv = obs[1:][fi, pj]
-        c = self.camera
-        x0 = np.concatenate([np.concatenate([Rotation.from_matrix(p[:3, :3]).as_rotvec(), p[:3, 3]]) for p in poses[1:]]
-                            + [rho])
+        rot = np.stack([p[:3, :3] for p in poses[1:]])
+        trans = np.stack([p[:3, 3] for p in poses[1:]])
+        rho = rho.astype(float).copy()
 
-        def residuals(x):
-            pose = x[:6 * n_f].reshape(n_f, 6)
-            inv_d = x[6 * n_f:]
-            R = Rotation.from_rotvec(pose[fi, :3])
-            p = R.apply(rays[pj]) + pose[fi, 3:] * inv_d[pj, None]  # R X + t, scaled by rho (same projection)
-            z = p[:, 2]
-            z = np.where(np.abs(z) < 1e-9, 1e-9, z)
-            return np.column_stack([c.fx * p[:, 0] / z + c.cx - uv[:, 0],
-                                    c.fy * p[:, 1] / z + c.cy - uv[:, 1]]).ravel()
+        def evaluate(rot, trans, rho):
+            q = np.einsum("nij,nj->ni", rot[fi], rays[pj]) + trans[fi] * rho[pj, None]
+            z = np.where(np.abs(q[:, 2]) < 1e-9, 1e-9, q[:, 2])
+            r = np.column_stack([c.fx * q[:, 0] / z + c.cx, c.fy * q[:, 1] / z + c.cy]) - uv
+            n = np.linalg.norm(r, axis=1)
+            cost = np.where(n <= HUBER_PX, 0.5 * n**2, HUBER_PX * (n - 0.5 * HUBER_PX)).sum()
+            return q, r, n, float(cost)
 
-        sparsity = lil_matrix((2 * len(fi), len(x0)), dtype=int)
-        rows = np.arange(len(fi))
-        for k in range(6):
-            sparsity[2 * rows, 6 * fi + k] = 1
-            sparsity[2 * rows + 1, 6 * fi + k] = 1
-        sparsity[2 * rows, 6 * n_f + pj] = 1
-        sparsity[2 * rows + 1, 6 * n_f + pj] = 1
-        sol = least_squares(residuals, x0, jac_sparsity=sparsity, loss="huber", f_scale=1.0, x_scale="jac",
-                            method="trf", max_nfev=50)
-        r = np.linalg.norm(residuals(sol.x).reshape(-1, 2), axis=1)
+        q, r, n, cost = evaluate(rot, trans, rho)
+        lam = 1e-3
+        for _ in range(BA_ITERATIONS):
+            w = np.where(n <= HUBER_PX, 1.0, HUBER_PX / np.maximum(n, 1e-12))
+            z = q[:, 2]
+            jq = np.zeros((len(q), 2, 3))                       # d(pixel)/dq
+            jq[:, 0, 0] = c.fx / z
+            jq[:, 0, 2] = -c.fx * q[:, 0] / z**2
+            jq[:, 1, 1] = c.fy / z
+            jq[:, 1, 2] = -c.fy * q[:, 1] / z**2
+            skew = np.zeros((len(q), 3, 3))                     # dq/domega = -[q]x
+            skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = q[:, 2], -q[:, 1], q[:, 0]
+            skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = -q[:, 2], q[:, 1], -q[:, 0]
+            j_pose = np.concatenate([jq @ skew, jq * rho[pj, None, None]], axis=2)  # (N, 2, 6)
+            j_rho = np.einsum("nij,nj->ni", jq, trans[fi])                         # (N, 2)
+            wj = w[:, None, None] * j_pose
+            h_pp = np.zeros((n_f, 6, 6))
+            np.add.at(h_pp, fi, np.einsum("nki,nkj->nij", wj, j_pose))
+            b_p = np.zeros((n_f, 6))
+            np.add.at(b_p, fi, np.einsum("nki,nk->ni", wj, r))
+            h_ll = np.bincount(pj, w * np.sum(j_rho**2, axis=1), n_p)
+            b_l = np.bincount(pj, w * np.sum(j_rho * r, axis=1), n_p)
+            h_pl = np.zeros((n_f, n_p, 6))
+            h_pl[fi, pj] = np.einsum("nki,nk->ni", wj, j_rho)   # one observation per (frame, point)
+            h_pl = h_pl.transpose(0, 2, 1).reshape(6 * n_f, n_p)
+            big = np.zeros((6 * n_f, 6 * n_f))
+            for k in range(n_f):
+                big[6 * k:6 * k + 6, 6 * k:6 * k + 6] = h_pp[k]
+            while True:
+                h_ll_d = h_ll * (1.0 + lam) + 1e-12
+                schur = big + lam * np.diag(np.diag(big)) - (h_pl / h_ll_d) @ h_pl.T
+                try:
+                    d_pose = np.linalg.solve(schur + 1e-12 * np.eye(6 * n_f),
+                                             -b_p.ravel() + (h_pl / h_ll_d) @ b_l)
+                except np.linalg.LinAlgError:
+                    d_pose = None
+                if d_pose is not None:
+                    d_rho = (-b_l - h_pl.T @ d_pose) / h_ll_d
+                    step = d_pose.reshape(n_f, 6)
+                    exp_w = Rotation.from_rotvec(step[:, :3]).as_matrix()
+                    new_rot = exp_w @ rot
+                    new_trans = np.einsum("nij,nj->ni", exp_w, trans) + step[:, 3:]
+                    new = evaluate(new_rot, new_trans, rho + d_rho)
+                    if new[3] < cost:
+                        break
+                lam *= 4.0
+                if lam > 1e8:
+                    break
+            if d_pose is None or new[3] >= cost:
+                break
+            decrease = (cost - new[3]) / max(cost, 1e-12)
+            rot, trans, rho = new_rot, new_trans, rho + d_rho
+            q, r, n, cost = new
+            lam = max(lam / 3.0, 1e-7)
+            if decrease < 1e-7:
+                break
         worst = np.zeros(n_p)
-        np.maximum.at(worst, pj, r)
-        pose = sol.x[:6 * n_f].reshape(n_f, 6)
-        out = [np.eye(4)] + [_pose(p[:3], p[3:]) for p in pose]
-        return out, sol.x[6 * n_f:], worst
+        np.maximum.at(worst, pj, n)
+        out = [np.eye(4)]
+        for k in range(n_f):
+            out.append(np.eye(4))
+            out[-1][:3, :3], out[-1][:3, 3] = rot[k], trans[k]
+        return out, rho, worst
