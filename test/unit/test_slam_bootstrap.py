@@ -62,7 +62,7 @@ def test_slam_waits_then_starts_and_survives_textureless_frames():
     flat = np.full((240, 320), 90, np.uint8)
     for i in range(3):                                          # nothing to track: still initialising
         result = slam.process(flat, 0.05 * i)
-        assert result.pose_wc is None and result.stats.get("initialising") and result.message
+        assert result.pose_wc is None and result.stats.get("initialising") and result.info and not result.message
     started = None
     for i in range(40):
         grey, _ = SCENE.render(CAMERA, scan(i))
@@ -70,7 +70,7 @@ def test_slam_waits_then_starts_and_survives_textureless_frames():
         if result.pose_wc is not None:
             started = i
             break
-        assert result.keyframe is None and "initialising" in result.message
+        assert result.keyframe is None and "initialising" in result.info and not result.message
     assert started is not None and result.new_keyframe and result.tracking_ok
     assert result.stats["init_frames"] == started + 1 and np.isfinite(result.pose_wc).all()
     depth = result.keyframe.depth                               # mapped from the buffered frames, not random:

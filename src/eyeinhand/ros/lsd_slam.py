@@ -182,9 +182,10 @@ class LsdSlamNode:
             rospy.logwarn_throttle(5.0, f"{self.name}: image rejected: {err}")
             return
         self.frames_processed += 1
-        if result.message:  # the two-view start's progress is news, not a fault
-            log = rospy.loginfo_throttle if result.stats.get("initialising") else rospy.logwarn_throttle
-            log(2.0, f"{self.name}: {result.message}")
+        if result.message:
+            rospy.logwarn_throttle(2.0, f"{self.name}: {result.message}")
+        if result.info:
+            rospy.loginfo_throttle(2.0, f"{self.name}: {result.info}")
         if result.pose_wc is not None and self._finite("pose", result.pose_wc):
             frame = self.p["world_frame"] if self.kinematic else MONOCULAR_FRAME
             self.pose_pub.publish(arrays_to_pose_stamped(result.pose_wc[:3, 3], rot_to_quat(result.pose_wc[:3, :3]),

@@ -83,12 +83,12 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         busy_s += time.perf_counter() - t0
         if on_frame is not None:
             on_frame(result)
+        if result.message:
+            warnings.append(result.message)
         if result.stats.get("initialising"):
             initialising += 1  # the two-view start is collecting frames: no pose yet, not a tracking loss
-        elif result.message:
-            warnings.append(result.message)
-        if result.pose_wc is None:
-            lost += 0 if result.stats.get("initialising") else 1
+        elif result.pose_wc is None:
+            lost += 1
         elif gt is not None:
             est.append(result.pose_wc[:3, 3])
             truth.append(gt[:3, 3])

@@ -157,6 +157,7 @@ class FrameResult:
     keyframe: Keyframe | None         # the current keyframe (its depth was just updated)
     message: str = ""                 # a warning for the caller's log, empty if all is well
     stats: dict = field(default_factory=dict)
+    info: str = ""                    # progress news for the caller's log (the two-view start's), not a fault
 
 
 class SlamSystem:
@@ -340,8 +341,8 @@ class SlamSystem:
         self.init_frames.append(frame)
         if solved is None:
             if not ini.exhausted:
-                return FrameResult(frame.id, frame.stamp, None, False, False, None, message or ini.reason,
-                                   {"initialising": True})
+                return FrameResult(frame.id, frame.stamp, None, False, False, None, message, {"initialising": True},
+                                   ini.reason)
             self.init = None
             kf = self._start_map(frame, self.init_anchor, True)
             return self._started(frame, kf, np.eye(4), f"no two-view geometry in {ini.frames} frames ({ini.reason}); "
