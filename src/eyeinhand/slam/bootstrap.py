@@ -11,10 +11,12 @@ keyframe's structure and motion come from sparse geometry instead:
    the first and the newest frame, its decomposition with the cheirality test, and triangulation.
 3. Every buffered frame's pose from PnP on those points, then a bundle adjustment of all the poses
    and the points' inverse depths (each point stays on its ray in the first frame), Huber loss.
-   Points reprojecting far worse than the median one are dropped and the rest refitted: most corners
-   of a plant lie on leaf outlines, and a corner where two outlines cross slides as the view moves.
-   Without this step the rotation of the solved pose was off by 0.2-0.25 degrees on the bench scan,
-   with it by 0.003-0.03 degrees.
+   Points reprojecting far worse than the median one are dropped and the rest refitted: many corners
+   of a plant lie on leaf outlines (38% of the bench scan's first-frame corners are within 4 px of a
+   depth edge, 82% with OpenCV's usual quality level 0.01, hence ``CORNER_QUALITY``), and a corner
+   where two outlines at different depths cross slides as the view moves. Without this step the
+   solved rotation was off by 0.2-0.25 degrees on the bench scan, with it by 0.003-0.03 degrees
+   (three scans).
 4. Scale: the median point depth is 1, as LSD-SLAM's first keyframe (mean inverse depth 1).
 
 The SLAM then runs line stereo on the first keyframe from the buffered frames at these poses (as
