@@ -2,7 +2,8 @@
   <!-- Semi-dense SLAM on the rectified hand camera (paper 2.1.6, 4.3): lsd_slam + slam_bridge, optionally rviz.
          roslaunch eyeinhand slam.launch mode:=kinematic rviz:=true
        kinematic: poses from tf base -> eih_camera_optical, metric depth, fruit_depth for the servo node;
-       monocular: LSD-SLAM's relative scale (the cloud is then in lsd_slam_world, not base).
+       monocular: LSD-SLAM's relative scale (the cloud is then in lsd_slam_world, not base); with the default
+         monocularInit two_view, poses start once the camera has moved enough for a two-view geometry.
        Parameters: config/lsd_slam.yaml, config/slam_bridge.yaml. -->
   <arg name="mode" default="kinematic" doc="kinematic | monocular" />
   <arg name="image" default="camera/image_rect_color" doc="rectified RGB image topic" />
