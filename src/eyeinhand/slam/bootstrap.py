@@ -15,8 +15,8 @@ keyframe's structure and motion come from sparse geometry instead:
    of a plant lie on leaf outlines (38% of the bench scan's first-frame corners are within 4 px of a
    depth edge, 82% with OpenCV's usual quality level 0.01, hence ``CORNER_QUALITY``), and a corner
    where two outlines at different depths cross slides as the view moves. Without this step the
-   solved rotation was off by 0.2-0.25 degrees on the bench scan, with it by 0.003-0.03 degrees
-   (three scans).
+   solved rotation was off by 0.26 degrees on the bench scan after 20 px of flow (0.06 after 30 px);
+   with it by 0.003-0.03 degrees on three scans.
 4. Scale: the median point depth is 1, as LSD-SLAM's first keyframe (mean inverse depth 1).
 
 The SLAM then runs line stereo on the first keyframe from the buffered frames at these poses (as
