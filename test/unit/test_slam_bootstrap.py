@@ -49,12 +49,20 @@ def test_recovers_known_motion_and_structure():
     assert solved.rms_px < 0.5 and solved.parallax_deg > 1.0
 
 
-def test_pure_rotation_is_never_accepted():
+def test_pure_rotation_is_never_accepted_and_retries_only_as_the_flow_grows():
     ini = TwoViewInitialiser(CAMERA, min_flow_px=5.0, max_frames=15)
+    flows, solve = [], ini._solve
+
+    def counted():  # the median flow at each solve
+        flows.append(float(np.median(np.linalg.norm(ini.tracks[-1] - ini.tracks[0], axis=1))))
+        return solve()
+
+    ini._solve = counted
     poses = [se3_exp(np.array([0.0, 0.0, 0.0, 0.0, 0.004 * i, 0.0])) for i in range(15)]  # pan, no translation
     _, solved = run(ini, poses)
     assert solved is None and ini.exhausted
     assert "parallax" in ini.reason or "fit" in ini.reason or "bundle" in ini.reason
+    assert len(flows) >= 2 and all(b >= 1.2 * a for a, b in zip(flows, flows[1:])), flows
 
 
 def test_slam_waits_then_starts_and_survives_textureless_frames():

@@ -51,6 +51,7 @@ MAX_RMS_PX = 1.0             # bundle-adjusted reprojection error (of each point
 OUTLIER_MIN_PX = 0.3
 OUTLIER_MEDIANS = 3.0
 OUTLIER_ROUNDS = 3
+RETRY_FLOW_GAIN = 1.2        # after a failed solve, the next waits until the median flow has grown by this factor
 HUBER_PX = 1.0               # bundle adjustment: Huber threshold, px
 BA_ITERATIONS = 30
 KLT = {"winSize": (21, 21), "maxLevel": 3,
@@ -94,6 +95,7 @@ class TwoViewInitialiser:
         self.prev: np.ndarray | None = None
         self.reason = ""
         self.restarted = False                  # the last add() started the tracks again
+        self.retry_flow_px = 0.0                # median flow the next solve waits for after a failed one
 
     @property
     def frames(self) -> int:
@@ -109,6 +111,7 @@ class TwoViewInitialiser:
         self.tracks = pts[None].astype(np.float64)
         self.prev = img
         self.restarted = True
+        self.retry_flow_px = 0.0
         self.reason = f"initialising: {len(pts)} corners in the first frame"
 
     def add(self, grey: np.ndarray) -> Initialisation | None:
@@ -142,7 +145,13 @@ class TwoViewInitialiser:
         if flow < self.min_flow_px:
             self.reason = f"initialising: median flow {flow:.1f} of {self.min_flow_px:.0f} px"
             return None
-        return self._solve()
+        if flow < self.retry_flow_px:  # a solve costs ~0.1 s: no retry until the views have changed enough
+            return None
+        solved = self._solve()
+        if solved is None:
+            self.retry_flow_px = RETRY_FLOW_GAIN * flow
+            self.reason += f"; next try at {self.retry_flow_px:.0f} px of flow"
+        return solved
 
     # --- geometry ------------------------------------------------------------------------------------
     def _rays(self, px: np.ndarray) -> np.ndarray:
