@@ -15,7 +15,9 @@ depthSmoothingFactor: 1.0    # regularisation distance-weight factor
 shiftedWindows: kinematic    # never | kinematic | always: line stereo also tries the 5-sample descriptors ending at the pixel
                              #   (-4..0, 0..4); one replaces the centred match where both pass and it halves the SSD (less edge
                              #   fattening; not in LSD-SLAM). Kinematic only: on the bench scan it cut kinematic depth error
-                             #   0.078 -> 0.061 but raised the monocular ATE (median of 6 runs 1.5 -> 2.9 %)
+                             #   0.078 -> 0.061 but raised the monocular ATE (random start, median of 6 runs 1.5 -> 2.9 %).
+                             #   With the two-view start, on 6 scans: depth abs-rel lower on 5, ATE higher on 4 (0.21-0.23 ->
+                             #   0.24-0.30 %)
 propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyframe is kept if its grey differs by less than
                              #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
 fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines
