@@ -48,7 +48,7 @@ from eyeinhand.sim.scene import Scene
 SPEC = [
     Param("scene", str, "scene YAML path; empty = config/scenes/default.yaml"),
     Param("real_time_factor", float, "sim time per wall time; 0 = as fast as possible", 0.0, 100.0),
-    Param("step_s", float, "simulation step and /clock period, s", 0.0005, 0.05),
+    Param("step_s", float, "simulation step, s", 0.0005, 0.05),
     Param("renderer", str, "camera renderer", choices=("auto", "egl", "tiny")),
     Param("clock_rate_hz", float, "/clock rate, Hz (sim time; at most one message per step)", 1.0, 1000.0),
     Param("joint_state_rate_hz", float, "joint_states and endpoint_state rate, Hz (sim time)", 1.0, 1000.0),

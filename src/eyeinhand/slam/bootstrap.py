@@ -91,7 +91,7 @@ class TwoViewInitialiser:
         self.K = np.array([[camera.fx, 0.0, camera.cx], [0.0, camera.fy, camera.cy], [0.0, 0.0, 1.0]])
         self.min_flow_px = float(min_flow_px)
         self.max_frames = int(max_frames)
-        self.tracks: np.ndarray | None = None   # (frames, N, 2), NaN where lost
+        self.tracks: np.ndarray | None = None   # (frames, N, 2): the corners tracked through every frame so far
         self.prev: np.ndarray | None = None
         self.reason = ""
         self.restarted = False                  # the last add() started the tracks again
@@ -120,27 +120,20 @@ class TwoViewInitialiser:
         if self.tracks is None or self.tracks.shape[1] < MIN_TRACKS:
             self._start(img)
             return None
-        last = self.tracks[-1]
-        alive = np.isfinite(last[:, 0])
-        new = np.full_like(last, np.nan)
-        p0 = last[alive].astype(np.float32).reshape(-1, 1, 2)
+        p0 = self.tracks[-1].astype(np.float32).reshape(-1, 1, 2)
         p1, st1, _ = cv2.calcOpticalFlowPyrLK(self.prev, img, p0, None, **KLT)
         back, st2, _ = cv2.calcOpticalFlowPyrLK(img, self.prev, p1, None, **KLT)
         ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (np.linalg.norm((back - p0).reshape(-1, 2), axis=1) <= FB_MAX_PX)
         h, w = img.shape
         q = p1.reshape(-1, 2)
         ok &= (q[:, 0] >= 0) & (q[:, 1] >= 0) & (q[:, 0] <= w - 1) & (q[:, 1] <= h - 1)
-        idx = np.flatnonzero(alive)[ok]
-        new[idx] = q[ok]
-        self.tracks = np.concatenate([self.tracks, new[None]])
-        self.prev = img
-        live = np.isfinite(new[:, 0])
-        if live.sum() < MIN_TRACKS:
+        if ok.sum() < MIN_TRACKS:
             self._start(img)
-            self.reason = f"initialising: tracks lost ({int(live.sum())} left), started again"
+            self.reason = f"initialising: tracks lost ({int(ok.sum())} left), started again"
             return None
-        # keep only the tracks alive in the newest frame (a point needs its first and newest observation)
-        self.tracks = self.tracks[:, live]
+        # a lost track is dropped from every frame: each point keeps one observation per buffered frame
+        self.tracks = np.concatenate([self.tracks[:, ok], q[ok][None].astype(np.float64)])
+        self.prev = img
         flow = float(np.median(np.linalg.norm(self.tracks[-1] - self.tracks[0], axis=1)))
         if flow < self.min_flow_px:
             self.reason = f"initialising: median flow {flow:.1f} of {self.min_flow_px:.0f} px"
@@ -183,13 +176,12 @@ class TwoViewInitialiser:
             self.reason = f"initialising: median parallax {parallax:.2f} of {MIN_PARALLAX_DEG} deg"
             return None
         front = X[:, 2] > 0
-        obs = self.tracks[:, inl][:, front]
-        X = X[front]
+        obs = np.ascontiguousarray(self.tracks[:, inl][:, front])  # solvePnP takes C-ordered rows only
+        X = np.ascontiguousarray(X[front])
         rho0 = 1.0 / X[:, 2]
         poses = [np.eye(4)]
         for i in range(1, len(obs)):
-            seen = np.isfinite(obs[i, :, 0])
-            okp, rv, tv = cv2.solvePnP(X[seen], obs[i, seen], self.K, None, flags=cv2.SOLVEPNP_ITERATIVE)
+            okp, rv, tv = cv2.solvePnP(X, obs[i], self.K, None, flags=cv2.SOLVEPNP_ITERATIVE)
             if not okp:
                 self.reason = f"initialising: PnP failed on buffered frame {i}"
                 return None
@@ -225,7 +217,7 @@ class TwoViewInitialiser:
         n_f, n_p = len(poses) - 1, obs.shape[1]
         c = self.camera
         rays = self._rays(obs[0])
-        fi, pj = np.nonzero(np.isfinite(obs[1:, :, 0]))
+        fi, pj = (a.ravel() for a in np.indices((n_f, n_p)))  # every point is seen in every frame
         uv = obs[1:][fi, pj]
         rot = np.stack([p[:3, :3] for p in poses[1:]])
         trans = np.stack([p[:3, 3] for p in poses[1:]])
