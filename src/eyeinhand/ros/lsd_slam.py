@@ -23,7 +23,8 @@ Publishes
     ~pose (geometry_msgs/PoseStamped): camera-to-world of every tracked frame (kinematic: in
     world_frame; monocular: in the first keyframe's frame, named ``lsd_slam_world``).
     ~keyframes (eyeinhand/Keyframe, LSD layout): the current keyframe after depth updates (at most
-    keyframe_rate_hz) and each keyframe once more when it is finished.
+    keyframe_rate_hz in ROS time, so sim time under /use_sim_time) and each keyframe once more when it
+    is finished.
     ~graph (eyeinhand/KeyframeGraph, LSD layout): all keyframe poses and constraints, on each new keyframe.
 
 Bad input (no camera_info yet, a resolution change, tf gaps, lost tracking, textureless views) is
@@ -31,8 +32,8 @@ logged as one throttled line; the frame is skipped or the map re-initialised, an
 """
 from __future__ import annotations
 
+import math
 import threading
-import time
 
 import numpy as np
 import rospy
@@ -108,7 +109,7 @@ class LsdSlamNode:
         self._image: Image | None = None
         self._info: CameraInfo | None = None
         self._camera = None
-        self._last_kf_pub = 0.0
+        self._last_kf_pub = -math.inf  # ROS time of the last ~keyframes message, s
         self._published_final: set[int] = set()
         self._warned: set[str] = set()  # causes of non-finite output already warned about
         self.frames_processed = 0
@@ -218,7 +219,11 @@ class LsdSlamNode:
                         self.keyframe_pub.publish(keyframe_to_msg(keyframe_data(kf)))
             frames = [(kf.id, kf.cam_to_world) for kf in slam.keyframes if self._kf_finite(kf)]
             self.graph_pub.publish(graph_to_msg(messages.make_graph(frames, slam.constraints)))
-        now = time.monotonic()
+        # the cap holds in ROS time (sim time under /use_sim_time), whatever the real-time factor;
+        # a clock that jumps back (a bag played again) starts the interval afresh
+        now = rospy.get_time()
+        if now < self._last_kf_pub:
+            self._last_kf_pub = now - 1.0 / self.p["keyframe_rate_hz"]
         if result.keyframe is not None and (result.new_keyframe or now - self._last_kf_pub >= 1.0 / self.p[
                 "keyframe_rate_hz"]):
             if self._kf_finite(result.keyframe):
