@@ -78,6 +78,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_harvest
     test/integration/slam_scan_player
     test/integration/test_slam
+    test/integration/test_camera_calibration
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   add_rostest(test/integration/interfaces.test)
@@ -94,4 +95,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/slam.test)
   add_rostest(test/integration/slam_monocular.test)
   add_rostest(test/integration/slam_sim_time.test)
+  add_rostest(test/integration/camera_calibration.test)
 endif()

@@ -40,4 +40,5 @@
 
   <test_depend>rostest</test_depend>
   <test_depend>rosbag</test_depend>  <!-- perception_acquisition.test writes its bag with rosbag -->
+  <test_depend>camera_calibration</test_depend>  <!-- camera_calibration.test: the calibrator library commits -->
 </package>

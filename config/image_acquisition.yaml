@@ -3,8 +3,9 @@
 source: sim                 # where images come from: sim | opencv | bag | folder
 rate_hz: 20.0               # maximum publishing rate, Hz (paper: 20); [0.1, 200]
 frame_id: eih_camera_optical  # frame_id of every published header (REP 103 optical frame)
-# Calibration (camera_info YAML, ROS camera_calibration format) and colour gains. A relative path is
-# relative to the package root; package://eyeinhand/... is accepted too.
+# Calibration (camera_info YAML, ROS camera_calibration format: K, D, R, P) and colour gains. A relative
+# path is relative to the package root; package://eyeinhand/... is accepted too. camera/set_camera_info
+# (the calibrator's COMMIT) writes camera_info_file; while it does not exist, camera_info is uncalibrated.
 camera_info_file: config/camera/eih_camera.yaml
 gains_file: config/camera/gains.yaml
 rectify: true               # false: image_rect_color = image with gains, no undistortion

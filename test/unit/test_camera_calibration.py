@@ -39,6 +39,51 @@ def test_camera_info_round_trip(tmp_path):
     assert load_camera_info(tmp_path / "c.yaml") == DISTORTED
 
 
+# what camera_calibration writes for a mono camera: P = getOptimalNewCameraMatrix(K, D, alpha 0), not [K | 0]
+CALIBRATOR_P = (480.0, 0.0, 318.5, 0.0, 0.0, 482.0, 241.5, 0.0, 0.0, 0.0, 1.0, 0.0)
+WITH_P = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0, (-0.25, 0.08, 0.0005, -0.0003, 0.0), "eih",
+                       (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), CALIBRATOR_P)
+
+
+def test_camera_info_keeps_r_and_p(tmp_path):
+    save_camera_info(WITH_P, tmp_path / "c.yaml")
+    back = load_camera_info(tmp_path / "c.yaml")
+    assert back == WITH_P and back.P.ravel().tolist() == list(CALIBRATOR_P)
+    rotated = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0, rectification=(0.0, -1.0, 0.0, 1.0, 0.0, 0.0,
+                                                                                  0.0, 0.0, 1.0))
+    save_camera_info(rotated, tmp_path / "r.yaml")
+    assert load_camera_info(tmp_path / "r.yaml").R.tolist() == [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    # identity R and P = [K | 0] are the same camera whether written out or left empty
+    plain = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0)
+    assert PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0, rectification=tuple(np.eye(3).ravel()),
+                         projection=tuple(plain.P.ravel())) == plain
+    with pytest.raises(ConfigError, match="R needs 9"):
+        PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0, rectification=(1.0, 0.0))
+
+
+def test_rectified_camera_is_p():
+    ideal = WITH_P.rectified()
+    assert (ideal.fx, ideal.fy, ideal.cx, ideal.cy) == (480.0, 482.0, 318.5, 241.5)
+    assert not np.any(ideal.D) and not ideal.projection and Rectifier(WITH_P).rectified_camera == ideal
+    # at half resolution P scales like K
+    half = WITH_P.scaled(320, 240)
+    assert half.rectified().fx == 240.0 and half.rectified().cx == (318.5 + 0.5) / 2 - 0.5
+
+
+def test_rectification_maps_to_p():
+    """A point seen through the lens lands where P projects it after rectification (as image_proc's maps)."""
+    rectifier = Rectifier(WITH_P)
+    ideal_camera = rectifier.rectified_camera
+    point = np.array([[0.08, -0.05, 0.5]])
+    raw_px, _ = cv2.projectPoints(point, np.zeros(3), np.zeros(3), WITH_P.K, WITH_P.D)
+    image = np.zeros((480, 640, 3), np.uint8)
+    cv2.circle(image, tuple(int(round(v)) for v in raw_px.ravel()), 5, (255, 255, 255), -1)
+    found = dot_centres(rectifier.rectify(image))
+    assert len(found) == 1
+    expected = ideal_camera.project(point)[0]
+    assert np.linalg.norm(found[0] - expected) < 0.7  # the dot was drawn at the rounded raw pixel
+
+
 def test_bad_camera_info_file(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("image_width: 640\n")

@@ -99,6 +99,22 @@ def test_camera_info_round_trip():
     assert back.name == "eih_camera_optical"  # the model is named after the message's frame
 
 
+def test_camera_info_r_and_p_published_unchanged():
+    p = [480.0, 0.0, 318.5, 0.0, 0.0, 482.0, 241.5, 0.0, 0.0, 0.0, 1.0, 0.0]
+    r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg = CameraInfo(width=640, height=480, K=[517, 0, 320, 0, 517, 240, 0, 0, 1], D=[-0.2, 0.05, 0, 0, 0], R=r, P=p,
+                     distortion_model="plumb_bob")
+    camera = conv.camera_info_to_model(msg)
+    again = conv.model_to_camera_info(camera)
+    assert list(again.P) == p and list(again.R) == r and list(again.K) == list(msg.K)
+    assert camera.rectified().fx == 480.0 and camera.rectified().cy == 241.5
+    # a driver that fills only K (R and P all zero): P = [K | 0]
+    bare = conv.camera_info_to_model(CameraInfo(width=640, height=480, K=[517, 0, 320, 0, 517, 240, 0, 0, 1]))
+    assert bare.rectified().fx == 517.0 and list(conv.model_to_camera_info(bare).P)[:3] == [517.0, 0.0, 320.0]
+    eight = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0, (0.1,) * 8)
+    assert conv.model_to_camera_info(eight).distortion_model == "rational_polynomial"
+
+
 def test_uncalibrated_or_invalid_camera_info():
     with pytest.raises(InputError, match="uncalibrated"):
         conv.camera_info_to_model(CameraInfo(width=640, height=480))

@@ -16,10 +16,18 @@ import yaml
 from eyeinhand.config import load_yaml
 from eyeinhand.errors import ConfigError, InputError
 
+IDENTITY_R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
 
 @dataclass(frozen=True)
 class PinholeCamera:
-    """Intrinsics of one camera at one resolution. Distortion D is OpenCV's plumb_bob (k1 k2 p1 p2 k3)."""
+    """One camera at one resolution, as a ROS camera_info describes it.
+
+    K (fx, fy, cx, cy) and the distortion D (OpenCV's plumb_bob, k1 k2 p1 p2 k3) are the raw image's;
+    ``rectification`` is R (3x3, row-major) and ``projection`` P (3x4, row-major), the rectified
+    image's projection. Left empty, R is the identity and P = [K | 0], as for a single camera calibrated
+    without a new camera matrix; a camera_calibration YAML gives both, and they are kept as given.
+    """
 
     width: int
     height: int
@@ -29,9 +37,11 @@ class PinholeCamera:
     cy: float
     distortion: tuple[float, ...] = field(default=(0.0, 0.0, 0.0, 0.0, 0.0))
     name: str = "camera"
+    rectification: tuple[float, ...] = ()
+    projection: tuple[float, ...] = ()
 
     def __post_init__(self):
-        values = (self.fx, self.fy, self.cx, self.cy, *self.distortion)
+        values = (self.fx, self.fy, self.cx, self.cy, *self.distortion, *self.rectification, *self.projection)
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"camera {self.name!r}: intrinsics must be finite, got {values}")
         if self.width <= 0 or self.height <= 0:
@@ -39,6 +49,18 @@ class PinholeCamera:
         if self.fx <= 0 or self.fy <= 0:
             raise ConfigError(f"camera {self.name!r}: focal lengths must be > 0 px (uncalibrated?), "
                               f"got fx={self.fx}, fy={self.fy}")
+        if len(self.rectification) not in (0, 9) or len(self.projection) not in (0, 12):
+            raise ConfigError(f"camera {self.name!r}: R needs 9 numbers and P 12, got {len(self.rectification)} "
+                              f"and {len(self.projection)}")
+        if self.projection and (self.projection[0] <= 0 or self.projection[5] <= 0):
+            raise ConfigError(f"camera {self.name!r}: the projection's focal lengths must be > 0 px, got "
+                              f"P[0]={self.projection[0]}, P[5]={self.projection[5]}")
+        # one form for "not given": R = I and P = [K | 0] are stored as empty, so equal cameras compare equal
+        if self.rectification and tuple(map(float, self.rectification)) == IDENTITY_R:
+            object.__setattr__(self, "rectification", ())
+        if self.projection and tuple(map(float, self.projection)) == tuple(np.hstack(
+                [self.K, np.zeros((3, 1))]).ravel()):
+            object.__setattr__(self, "projection", ())
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802  (the usual name of the camera matrix)
@@ -47,6 +69,30 @@ class PinholeCamera:
     @property
     def D(self) -> np.ndarray:  # noqa: N802
         return np.asarray(self.distortion, dtype=float)
+
+    @property
+    def distortion_model(self) -> str:
+        """camera_info's name of D's model: OpenCV's 5 (plumb_bob) or 8 (rational_polynomial) coefficients."""
+        return "rational_polynomial" if len(self.distortion) == 8 else "plumb_bob"
+
+    @property
+    def R(self) -> np.ndarray:  # noqa: N802
+        return np.asarray(self.rectification or IDENTITY_R, dtype=float).reshape(3, 3)
+
+    @property
+    def P(self) -> np.ndarray:  # noqa: N802
+        if self.projection:
+            return np.asarray(self.projection, dtype=float).reshape(3, 4)
+        return np.hstack([self.K, np.zeros((3, 1))])
+
+    def rectified(self) -> PinholeCamera:
+        """The ideal pinhole camera of the rectified image: K = P's left 3x3, no distortion, R = I.
+
+        Nodes that work on ``image_rect_color`` take their intrinsics from this, as ROS consumers of a
+        rectified image take theirs from P."""
+        p = self.P
+        return PinholeCamera(self.width, self.height, float(p[0, 0]), float(p[1, 1]), float(p[0, 2]), float(p[1, 2]),
+                             (0.0,) * 5, self.name)
 
     def to_normalized(self, u, v):
         """Pixel (u, v) -> normalised image coordinates (x, y), paper eq. (8)-(9)."""
@@ -65,22 +111,27 @@ class PinholeCamera:
     def scaled(self, width: int, height: int) -> PinholeCamera:
         """The same lens at another resolution (pixel centres kept consistent)."""
         sx, sy = width / self.width, height / self.height
+        projection = ()
+        if self.projection:  # P's pixel rows map like K's: u' = sx (u + 0.5) - 0.5
+            p = self.P.copy()
+            p[0] = sx * p[0] + (0.5 * sx - 0.5) * p[2]
+            p[1] = sy * p[1] + (0.5 * sy - 0.5) * p[2]
+            projection = tuple(float(v) for v in p.ravel())
         return PinholeCamera(width, height, self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5,
-                             (self.cy + 0.5) * sy - 0.5, self.distortion, self.name)
+                             (self.cy + 0.5) * sy - 0.5, self.distortion, self.name, self.rectification, projection)
 
     # --- the ROS camera_calibration / camera_info_manager YAML format ----------------------------
     def to_yaml_dict(self) -> dict:
-        k = self.K
-        p = np.hstack([k, np.zeros((3, 1))])
+        k, p = self.K, self.P
         return {
             "image_width": self.width,
             "image_height": self.height,
             "camera_name": self.name,
             "camera_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in k.ravel()]},
-            "distortion_model": "plumb_bob",
+            "distortion_model": self.distortion_model,
             "distortion_coefficients": {"rows": 1, "cols": len(self.distortion),
                                         "data": [float(v) for v in self.distortion]},
-            "rectification_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in np.eye(3).ravel()]},
+            "rectification_matrix": {"rows": 3, "cols": 3, "data": [float(v) for v in self.R.ravel()]},
             "projection_matrix": {"rows": 3, "cols": 4, "data": [float(v) for v in p.ravel()]},
         }
 
@@ -103,7 +154,23 @@ class PinholeCamera:
             d = tuple(float(v) for v in dist.get("data", []) or [0.0] * 5)
         except (TypeError, ValueError):
             raise ConfigError(f"{source}: distortion_coefficients.data must be numbers") from None
-        return cls(width, height, k[0], k[4], k[2], k[5], d, str(data.get("camera_name", "camera")))
+        r = _matrix_field(data, "rectification_matrix", 9, source)
+        p = _matrix_field(data, "projection_matrix", 12, source)
+        return cls(width, height, k[0], k[4], k[2], k[5], d, str(data.get("camera_name", "camera")), r, p)
+
+
+def _matrix_field(data: dict, key: str, size: int, source: str) -> tuple[float, ...]:
+    """The ``data`` list of an optional matrix field of a camera_info YAML (empty when absent)."""
+    entry = data.get(key)
+    if entry is None:
+        return ()
+    try:
+        values = tuple(float(v) for v in entry["data"])
+    except (KeyError, TypeError, ValueError):
+        raise ConfigError(f"{source}: {key}.data must be a list of numbers") from None
+    if len(values) != size:
+        raise ConfigError(f"{source}: {key}.data must have {size} numbers, got {len(values)}")
+    return values
 
 
 def check_image_size(camera: PinholeCamera, width: int, height: int) -> None:

@@ -8,23 +8,23 @@ from eyeinhand.camera.model import PinholeCamera, check_image_size
 
 
 class Rectifier:
-    """Undistorts images of ``camera`` to an ideal pinhole camera with the same K.
+    """Undistorts images of ``camera`` to the ideal pinhole camera its camera_info's R and P describe.
 
-    The maps (cv2.initUndistortRectifyMap, fixed-point CV_16SC2) are computed once in the
-    constructor; :meth:`rectify` is one ``cv2.remap`` (bilinear, black outside the sensor). With zero
-    distortion it returns the image unchanged. The rectified image's intrinsics are ``camera.K``,
-    with no distortion (:attr:`rectified_camera`), which is what a camera_info's P says.
+    The maps (cv2.initUndistortRectifyMap with K, D, R and P's left 3x3, as image_proc does;
+    fixed-point CV_16SC2) are computed once in the constructor; :meth:`rectify` is one ``cv2.remap``
+    (bilinear, black outside the sensor). With zero distortion, R = I and P = [K | 0] it returns the
+    image unchanged. The rectified image's intrinsics are :attr:`rectified_camera`
+    (``camera.rectified()``).
     """
 
     def __init__(self, camera: PinholeCamera):
         self.camera = camera
-        self.identity = not np.any(camera.D)
-        self.rectified_camera = PinholeCamera(camera.width, camera.height, camera.fx, camera.fy, camera.cx,
-                                              camera.cy, (0.0,) * 5, camera.name)
+        self.rectified_camera = camera.rectified()
+        self.identity = not np.any(camera.D) and not camera.rectification and not camera.projection
         if self.identity:
             self._maps = None
         else:
-            self._maps = cv2.initUndistortRectifyMap(camera.K, camera.D, np.eye(3), camera.K,
+            self._maps = cv2.initUndistortRectifyMap(camera.K, camera.D, camera.R, self.rectified_camera.K,
                                                      (camera.width, camera.height), cv2.CV_16SC2)
 
     def rectify(self, image: np.ndarray) -> np.ndarray:
@@ -42,6 +42,7 @@ class Rectifier:
             return ideal
         v, u = np.mgrid[0:camera.height, 0:camera.width].astype(np.float32)
         pixels = np.stack([u.ravel(), v.ravel()], axis=1).reshape(-1, 1, 2)
-        ideal_px = cv2.undistortPoints(pixels, camera.K, camera.D, P=camera.K).reshape(camera.height, camera.width, 2)
+        ideal_px = cv2.undistortPoints(pixels, camera.K, camera.D, R=camera.R,
+                                       P=self.rectified_camera.K).reshape(camera.height, camera.width, 2)
         return cv2.remap(ideal, ideal_px[..., 0].astype(np.float32), ideal_px[..., 1].astype(np.float32),
                          cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)

@@ -136,7 +136,7 @@ class RosPorts(HarvestPorts):
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
-            camera = conversions.camera_info_to_model(msg)
+            camera = conversions.camera_info_to_model(msg).rectified()
         except InputError as err:
             rospy.logwarn_throttle(10.0, "%s: camera_info ignored: %s", rospy.get_name(), err)
             return

@@ -80,22 +80,25 @@ def array_to_image(array: np.ndarray, encoding: str, header=None) -> Image:
 
 
 def camera_info_to_model(msg: CameraInfo) -> PinholeCamera:
-    """sensor_msgs/CameraInfo -> PinholeCamera; raises InputError if it is uncalibrated (K[0] == 0)."""
+    """sensor_msgs/CameraInfo -> PinholeCamera (K, D, R, P as sent); InputError if uncalibrated (K[0] == 0).
+
+    A P of zeros (a driver that fills only K) counts as P = [K | 0]. Nodes that work on the rectified
+    image take ``.rectified()`` of the result."""
     if len(msg.K) != 9 or msg.K[0] == 0.0:
         raise InputError("camera_info is uncalibrated (K[0] == 0)")
     try:
         return PinholeCamera(msg.width, msg.height, msg.K[0], msg.K[4], msg.K[2], msg.K[5],
-                             tuple(msg.D) if len(msg.D) else (0.0,) * 5, msg.header.frame_id or "camera")
+                             tuple(msg.D) if len(msg.D) else (0.0,) * 5, msg.header.frame_id or "camera",
+                             tuple(msg.R) if any(msg.R) else (), tuple(msg.P) if any(msg.P) else ())
     except Exception as err:  # ConfigError from the model's checks
         raise InputError(f"invalid camera_info: {err}") from None
 
 
 def model_to_camera_info(camera: PinholeCamera, header=None) -> CameraInfo:
-    """PinholeCamera -> sensor_msgs/CameraInfo (plumb_bob, identity rectification)."""
-    k = camera.K
-    msg = CameraInfo(width=camera.width, height=camera.height, distortion_model="plumb_bob",
-                     D=list(camera.distortion), K=list(k.ravel()), R=list(np.eye(3).ravel()),
-                     P=list(np.hstack([k, np.zeros((3, 1))]).ravel()))
+    """PinholeCamera -> sensor_msgs/CameraInfo (K, D, R and P as the model holds them)."""
+    msg = CameraInfo(width=camera.width, height=camera.height, distortion_model=camera.distortion_model,
+                     D=list(camera.distortion), K=list(camera.K.ravel()), R=list(camera.R.ravel()),
+                     P=list(camera.P.ravel()))
     if header is not None:
         msg.header = header
     return msg

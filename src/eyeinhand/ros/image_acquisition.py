@@ -12,18 +12,24 @@ Subscribes (source sim only)
 Publishes (one header per frame, shared by all three, frame_id = ~frame_id)
     camera/image_raw (sensor_msgs/Image, rgb8): the frame as grabbed.
     camera/image_rect_color (sensor_msgs/Image, rgb8): colour gains applied, then rectified.
-    camera/camera_info (sensor_msgs/CameraInfo): the calibration (K, D of the raw image; P = [K | 0]
-    is the rectified image's projection).
+    camera/camera_info (sensor_msgs/CameraInfo): the calibration as its YAML gives it: K and D of the
+    raw image, R and P of the rectified one (P = [K | 0] when the YAML has none). Without a calibration
+    file it is uncalibrated (K = 0, as camera_info_manager publishes) and image_rect_color is not
+    undistorted, until set_camera_info stores one.
 
 Services
     ~request_image_rgb, ~request_image_gray (eyeinhand/RequestImage): the latest rectified image as
     rgb8 / mono8, or ``error`` when there is none yet.
+    camera/set_camera_info (sensor_msgs/SetCameraInfo): what camera_calibration's COMMIT calls: the
+    calibration is checked (calibrated K, finite values, the image size the camera delivers), written to
+    ~camera_info_file and used from the next frame on; a bad one is refused with the reason.
 
 A source that cannot be opened or stops delivering is reported and retried with exponential
 back-off; bad frames (wrong size, undecodable file, unsupported encoding) are logged and skipped.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 from pathlib import Path
 
@@ -31,15 +37,16 @@ import cv2
 import genpy
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.srv import SetCameraInfo, SetCameraInfoResponse
 
 from eyeinhand import config
 from eyeinhand.camera import sources
 from eyeinhand.camera.gains import load_gains
-from eyeinhand.camera.model import check_image_size, load_camera_info
+from eyeinhand.camera.model import check_image_size, load_camera_info, save_camera_info
 from eyeinhand.camera.rectify import Rectifier
 from eyeinhand.config import Param
 from eyeinhand.errors import ConfigError, InputError
-from eyeinhand.ros.conversions import array_to_image, image_to_rgb, model_to_camera_info
+from eyeinhand.ros.conversions import array_to_image, camera_info_to_model, image_to_rgb, model_to_camera_info
 from eyeinhand.ros.params import read_private
 from eyeinhand.srv import RequestImage, RequestImageResponse
 
@@ -50,7 +57,7 @@ SPEC = (
     Param("source", str, "image source", choices=SOURCES),
     Param("rate_hz", float, "maximum publishing rate, Hz", 0.1, 200.0),
     Param("frame_id", str, "frame_id of the published headers (optical frame)"),
-    Param("camera_info_file", str, "camera_info YAML of the calibration"),
+    Param("camera_info_file", str, "camera_info YAML of the calibration (read at start, written by set_camera_info)"),
     Param("gains_file", str, "colour gains YAML"),
     Param("rectify", bool, "undistort with the calibration"),
     Param("retry_initial_s", float, "first reconnection delay, s", 0.001, 60.0),
@@ -134,15 +141,23 @@ class ImageAcquisitionNode:
         if params["retry_initial_s"] > params["retry_max_s"]:
             raise ConfigError(f"{rospy.get_name()}: retry_initial_s must not exceed retry_max_s")
         self.params = params
-        self.camera = load_camera_info(resolve_path(params["camera_info_file"]))
+        self._calibration_lock = threading.Lock()  # camera and rectifier change together (set_camera_info)
+        self.camera_info_path = resolve_path(params["camera_info_file"])
+        self.camera = None  # PinholeCamera of the calibration; None: uncalibrated
+        self.rectifier = None
+        if self.camera_info_path.exists():
+            self._use_calibration(load_camera_info(self.camera_info_path))
+        else:
+            rospy.logwarn("%s: no calibration file %s: camera_info is uncalibrated until set_camera_info stores one",
+                          rospy.get_name(), self.camera_info_path)
         self.gains = load_gains(resolve_path(params["gains_file"]))
-        self.rectifier = Rectifier(self.camera) if params["rectify"] else None
         self.frame_id = params["frame_id"]
         self.period_s = 1.0 / params["rate_hz"]
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._latest_rect: Image | None = None
         self._latest_rgb = None
+        self._latest_size: tuple[int, int] | None = None  # (width, height) of the last frame, px
         source = self._make_source(params)
         self.paced = params["source"] in ("bag", "folder")  # file sources are paced by us, devices by themselves
         self.source = sources.RetryingSource(source, sources.Backoff(params["retry_initial_s"], params["retry_max_s"]),
@@ -152,10 +167,17 @@ class ImageAcquisitionNode:
         self.info_pub = rospy.Publisher("camera/camera_info", CameraInfo, queue_size=2)
         self.rgb_service = rospy.Service("~request_image_rgb", RequestImage, self._on_request_rgb)
         self.gray_service = rospy.Service("~request_image_gray", RequestImage, self._on_request_gray)
+        self.set_info_service = rospy.Service("camera/set_camera_info", SetCameraInfo, self._on_set_camera_info)
         self._thread = threading.Thread(target=self._grab_loop, name="image_acquisition_grab", daemon=True)
         self._thread.start()
-        rospy.loginfo("%s: source %s, %dx%d, %.1f Hz, rectify %s", rospy.get_name(), source.name,
-                      self.camera.width, self.camera.height, params["rate_hz"], params["rectify"])
+        size = f"{self.camera.width}x{self.camera.height}" if self.camera else "uncalibrated"
+        rospy.loginfo("%s: source %s, %s, %.1f Hz, rectify %s", rospy.get_name(), source.name, size,
+                      params["rate_hz"], params["rectify"])
+
+    def _use_calibration(self, camera) -> None:
+        rectifier = Rectifier(camera) if self.params["rectify"] else None
+        with self._calibration_lock:
+            self.camera, self.rectifier = camera, rectifier
 
     def _make_source(self, p: dict):
         kind = p["source"]
@@ -204,10 +226,13 @@ class ImageAcquisitionNode:
     def publish(self, frame: sources.Frame) -> None:
         """Gains, rectification and the three messages of one frame (InputError if it does not fit)."""
         rgb = frame.rgb
-        check_image_size(self.camera, rgb.shape[1], rgb.shape[0])
+        with self._calibration_lock:
+            camera, rectifier = self.camera, self.rectifier
+        if camera is not None:
+            check_image_size(camera, rgb.shape[1], rgb.shape[0])
         rect = self.gains.apply(rgb)
-        if self.rectifier is not None:
-            rect = self.rectifier.rectify(rect)
+        if rectifier is not None:
+            rect = rectifier.rectify(rect)
         header = rospy.Header(frame_id=self.frame_id)
         stamp = frame.stamp
         if isinstance(stamp, genpy.Time):  # a ROS stamp (sim source): copied; deserialised ones are genpy.Time
@@ -220,9 +245,35 @@ class ImageAcquisitionNode:
         rect_msg = array_to_image(rect, "rgb8", header)
         with self._lock:
             self._latest_rect, self._latest_rgb = rect_msg, rect
+            self._latest_size = (rgb.shape[1], rgb.shape[0])
         self.raw_pub.publish(raw_msg)
         self.rect_pub.publish(rect_msg)
-        self.info_pub.publish(model_to_camera_info(self.camera, header))
+        if camera is not None:
+            info = model_to_camera_info(camera, header)
+        else:
+            info = CameraInfo(header=header, width=rgb.shape[1], height=rgb.shape[0], distortion_model="plumb_bob")
+        self.info_pub.publish(info)
+
+    def _on_set_camera_info(self, request) -> SetCameraInfoResponse:
+        """camera_calibration's COMMIT: check, write ~camera_info_file, use it; a bad one is refused."""
+        name = rospy.get_name()
+        try:
+            camera = camera_info_to_model(request.camera_info)
+            with self._lock:
+                size = self._latest_size
+            expected = size or ((self.camera.width, self.camera.height) if self.camera else None)
+            if expected is not None and (camera.width, camera.height) != expected:
+                raise InputError(f"calibration is for {camera.width}x{camera.height} but the camera delivers "
+                                 f"{expected[0]}x{expected[1]}")
+            camera = dataclasses.replace(camera, name=self.camera.name if self.camera else self.frame_id)
+            save_camera_info(camera, self.camera_info_path)
+        except (InputError, ConfigError) as err:
+            rospy.logwarn("%s: set_camera_info refused: %s", name, err)
+            return SetCameraInfoResponse(success=False, status_message=str(err))
+        self._use_calibration(camera)
+        rospy.loginfo("%s: new calibration (fx %.2f, fy %.2f, cx %.2f, cy %.2f px) written to %s", name, camera.fx,
+                      camera.fy, camera.cx, camera.cy, self.camera_info_path)
+        return SetCameraInfoResponse(success=True, status_message=f"written to {self.camera_info_path}")
 
     # --- services ----------------------------------------------------------------------------------------
     def _latest(self):

@@ -151,7 +151,7 @@ class LsdSlamNode:
             rospy.logwarn_throttle(5.0, f"{self.name}: no camera_info received yet; images are skipped")
             return False
         try:
-            camera = camera_info_to_model(info)
+            camera = camera_info_to_model(info).rectified()
         except InputError as err:
             rospy.logwarn_throttle(5.0, f"{self.name}: camera_info rejected: {err}")
             return False

@@ -207,7 +207,7 @@ class SlamBridgeNode:
         if msg is None or info is None or empty:
             return
         try:
-            camera = camera_info_to_model(info)
+            camera = camera_info_to_model(info).rectified()
             rgb = image_to_rgb(msg)
             if (rgb.shape[1], rgb.shape[0]) != (camera.width, camera.height):
                 raise InputError(f"image is {rgb.shape[1]}x{rgb.shape[0]}, camera_info {camera.width}x{camera.height}")

@@ -124,7 +124,7 @@ class VisualServoControlNode:
     # --- callbacks: store the latest message only --------------------------------------------------
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
-            camera = camera_info_to_model(msg)
+            camera = camera_info_to_model(msg).rectified()
         except InputError as err:
             with self._lock:
                 self._camera, self._law, self._camera_problem = None, None, f"{err}: refusing to servo"
