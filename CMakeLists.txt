@@ -50,7 +50,9 @@ catkin_install_python(PROGRAMS
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# share/eyeinhand holds what the code finds through eyeinhand.config.PACKAGE_ROOT (config/, urdf/)
+# and what roslaunch finds with $(find eyeinhand); package.xml, msg/, srv/ and action/ come with catkin
+install(DIRECTORY config launch urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # --- visual servo: eyeinhand._visp, a pybind11 module around Debian's ViSP 3.5 (vpServo) -------------
 find_package(VISP REQUIRED COMPONENTS visp_core visp_vs visp_visual_features)
@@ -80,6 +82,10 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_slam
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
+  # the .test files and their data, at the same place under share/ so that $(find eyeinhand)/test/...
+  # resolves there too: `rostest eyeinhand NAME.test` runs from an install space
+  install(DIRECTORY test/integration/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/test/integration
+    FILES_MATCHING PATTERN "*.test" PATTERN "*.yaml")
   add_rostest(test/integration/interfaces.test)
   add_rostest(test/integration/sim.test)
   add_rostest(test/integration/perception_acquisition.test)

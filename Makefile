@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test bench lint unit integration clean rviz-snapshot
+.PHONY: setup demo test bench lint unit integration install-check clean rviz-snapshot
 
 setup:
 	@bash tools/setup.sh
@@ -11,11 +11,13 @@ setup:
 demo: setup
 	$(EIH) demo
 
-# Lint, then ROS-free unit tests (plain pytest, no master), then rostest integration tests.
+# Lint, then ROS-free unit tests (plain pytest, no master), then rostest integration tests, then the
+# install space on its own (install-check).
 test: setup
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory unit
 	@$(MAKE) --no-print-directory integration
+	@$(MAKE) --no-print-directory install-check
 
 # The quantitative study: report.md, plots, bench.json, results.json and the trial bags in bench/out/;
 # all but the bags are copied to docs/results/ (tracked) and the README's results table is
@@ -34,6 +36,12 @@ unit:
 
 integration:
 	$(EIH) exec bash tools/rostests.sh
+
+# catkin_make install into build/install, then the demo cycle and one rostest with only that install
+# space sourced (env -i): tools/install_check.sh, which runs tools/setup.sh itself. INSTALL_TEST=NAME.test
+# picks the rostest.
+install-check:
+	bash tools/install_check.sh $(INSTALL_TEST)
 
 # One simulated harvest cycle with SLAM and rviz under Xvfb -> $(RVIZ_PNG), checked for robot and cloud pixels.
 RVIZ_PNG ?= out/rviz_snapshot.png

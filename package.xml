@@ -25,19 +25,32 @@
   <depend>visp</depend>
   <build_depend>pybind11-dev</build_depend>
 
+  <!-- the ROS layer (src/eyeinhand/ros/, scripts/) and the launch files -->
   <exec_depend>rospy</exec_depend>
+  <exec_depend>roslaunch</exec_depend>  <!-- eyeinhand demo/harvest run harvest_sim.launch -->
+  <exec_depend>rosgraph</exec_depend>  <!-- eyeinhand harvest waits on the master -->
+  <exec_depend>rosgraph_msgs</exec_depend>  <!-- baxter_sim publishes /clock -->
+  <exec_depend>genpy</exec_depend>  <!-- image_acquisition: ROS stamps -->
   <exec_depend>actionlib</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
-  <exec_depend>cv_bridge</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rosbag</exec_depend>  <!-- eyeinhand harvest record -->
   <exec_depend>topic_tools</exec_depend>  <!-- throttles the recorded camera images -->
   <exec_depend>rviz</exec_depend>  <!-- slam.launch rviz:=true, make rviz-snapshot -->
+
+  <!-- Python packages of the core (requirements.txt pins the versions make setup installs) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>  <!-- eyeinhand bench: the report's plots -->
+  <exec_depend>python3-pybullet-pip</exec_depend>  <!-- the simulator; pip only -->
+  <exec_depend>python3-rosbags-pip</exec_depend>  <!-- bag reading without ROS (camera bag source, score); pip only -->
 
   <test_depend>rostest</test_depend>
   <test_depend>rosbag</test_depend>  <!-- perception_acquisition.test writes its bag with rosbag -->
+  <test_depend>rosnode</test_depend>  <!-- test_harvest checks the nodes that are up -->
+  <test_depend>python3-pytest</test_depend>  <!-- test/unit -->
 </package>

@@ -1,9 +1,9 @@
 # Run every rostest in test/integration (each .test sets its own time-limit); fail if any fails.
 # Usage (inside the environment): bash tools/rostests.sh [NAME.test ...]
+# rostest finds each .test through the sourced space (devel or install), not through the working folder.
 set -u
-cd "$(dirname "$0")/.."
 tests=("$@")
-((${#tests[@]})) || mapfile -t tests < <(cd test/integration && ls -1 ./*.test | sed 's|^\./||')
+((${#tests[@]})) || mapfile -t tests < <(cd "$(dirname "$0")/../test/integration" && ls -1 ./*.test | sed 's|^\./||')
 failed=()
 for t in "${tests[@]}"; do
   printf '== rostest %s\n' "$t"

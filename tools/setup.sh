@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # make setup: install what is missing, then build. Idempotent; a second run with nothing missing
-# touches no package registry.
+# touches no package registry. Usage: bash tools/setup.sh [TARGET...]: extra catkin_make targets,
+# e.g. `install` (tools/install_check.sh) for the install space build/install.
 #   1. Debian packages from tools/apt-packages.txt (apt-get update first, only when one is missing)
 #   2. .venv from /usr/bin/python3 --system-site-packages, pip-installed from requirements.txt
 #      (only when requirements.txt changed since the last install)
@@ -53,11 +54,11 @@ for link in "$pkg_src"/*; do   # entries removed from the repository
   [[ -e $link ]] || rm -f "$link"
 done
 ln -sfn "$root/interfaces/baxter_core_msgs" $ws/src/baxter_core_msgs
-say "building the catkin workspace in $ws/"
+say "building the catkin workspace in $ws/${*:+ (and: $*)}"
 log=$ws/build.log
 if ! PATH="$root/.venv/bin:$PATH" catkin_make -C $ws \
       -DPYTHON_EXECUTABLE="$root/.venv/bin/python" -DCATKIN_ENABLE_TESTING=ON \
-      -DCMAKE_BUILD_TYPE=Release > "$log" 2>&1; then
+      -DCMAKE_BUILD_TYPE=Release "$@" > "$log" 2>&1; then
   tail -n 40 "$log" >&2
   say "catkin build failed; the full log is $log" >&2
   exit 1

@@ -18,7 +18,28 @@ import yaml
 
 from eyeinhand.errors import ConfigError
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+
+def package_root(module: Path) -> Path:
+    """The folder holding package.xml, config/, urdf/ and launch/, found from ``module`` (config.py).
+
+    Source tree and catkin devel space (whose ``eyeinhand`` package runs the source files): the tree,
+    two folders above ``src/eyeinhand/config.py``. Install space: ``<prefix>/share/eyeinhand``, the
+    first one above the installed module (``<prefix>/lib/python3/dist-packages/eyeinhand/config.py``).
+    No ROS and no environment variable needed. If neither matches, the source-tree guess stands and
+    the first file read names the missing path.
+    """
+    here = module.resolve()
+    tree = here.parents[2]
+    if (tree / "package.xml").is_file() and (tree / "src" / "eyeinhand").is_dir():
+        return tree
+    for prefix in here.parents[1:]:
+        share = prefix / "share" / "eyeinhand"
+        if (share / "package.xml").is_file():
+            return share
+    return tree
+
+
+PACKAGE_ROOT = package_root(Path(__file__))
 CONFIG_DIR = PACKAGE_ROOT / "config"
 
 

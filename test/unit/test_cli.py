@@ -52,11 +52,27 @@ def test_exec_of_a_missing_program_is_one_line(tmp_path):
 
 
 def test_before_setup_it_says_to_run_make_setup(tmp_path):
-    # a checkout without .venv and build/: copy just the script
+    # a checkout without .venv and build/: copy just the script and package.xml
     (tmp_path / "scripts").mkdir()
     shutil.copy(ROOT / "scripts" / "eyeinhand", tmp_path / "scripts" / "eyeinhand")
+    shutil.copy(ROOT / "package.xml", tmp_path / "package.xml")
     env = {k: v for k, v in os.environ.items() if k != "EYEINHAND_ENV"}
     proc = subprocess.run([sys.executable, str(tmp_path / "scripts" / "eyeinhand"), "demo"],
                           env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "make setup" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_an_installed_copy_runs_in_the_sourced_space(tmp_path):
+    # catkin_install_python puts it in <prefix>/lib/eyeinhand/: no package.xml above, no venv to enter
+    installed = tmp_path / "lib" / "eyeinhand" / "eyeinhand"
+    installed.parent.mkdir(parents=True)
+    shutil.copy(ROOT / "scripts" / "eyeinhand", installed)
+    env = {k: v for k, v in os.environ.items() if k != "EYEINHAND_ENV"}
+    proc = subprocess.run([sys.executable, str(installed), "--help"], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0 and "subcommands:" in proc.stdout
+    env.pop("PYTHONPATH", None)  # not sourced: eyeinhand is not importable
+    proc = subprocess.run([sys.executable, str(installed), "--help"], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 1 and "source the setup.bash" in proc.stderr and "Traceback" not in proc.stderr

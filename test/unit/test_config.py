@@ -1,7 +1,10 @@
 """Parameter checking: every error names the parameter and the allowed range."""
+from pathlib import Path
+
 import pytest
 
-from eyeinhand.config import Param, check, load_yaml
+from eyeinhand import config as config_module
+from eyeinhand.config import CONFIG_DIR, PACKAGE_ROOT, Param, check, load_yaml, package_root
 from eyeinhand.errors import ConfigError
 
 SPEC = [
@@ -53,3 +56,35 @@ def test_load_yaml_errors_are_one_line(tmp_path):
     (tmp_path / "list.yaml").write_text("- 1\n")
     with pytest.raises(ConfigError, match="expected a mapping"):
         load_yaml(tmp_path / "list.yaml")
+
+
+def _layout(root, files):
+    for name in files:
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text("")
+
+
+def test_package_root_is_the_source_tree_here():
+    assert (PACKAGE_ROOT / "package.xml").is_file() and (CONFIG_DIR / "application_control.yaml").is_file()
+    assert package_root(Path(config_module.__file__)) == PACKAGE_ROOT
+
+
+def test_package_root_of_an_install_space_is_its_share_folder(tmp_path):
+    module = "install/lib/python3/dist-packages/eyeinhand/config.py"
+    _layout(tmp_path, [module, "install/share/eyeinhand/package.xml"])
+    assert package_root(tmp_path / module) == (tmp_path / "install/share/eyeinhand").resolve()
+
+
+def test_package_root_prefers_the_source_layout(tmp_path):
+    # a source tree that also holds an install space (catkin_make's build/install): each finds its own
+    _layout(tmp_path, ["package.xml", "src/eyeinhand/config.py",
+                       "build/install/lib/python3/dist-packages/eyeinhand/config.py",
+                       "build/install/share/eyeinhand/package.xml"])
+    assert package_root(tmp_path / "src/eyeinhand/config.py") == tmp_path.resolve()
+    installed = tmp_path / "build/install/lib/python3/dist-packages/eyeinhand/config.py"
+    assert package_root(installed) == (tmp_path / "build/install/share/eyeinhand").resolve()
+
+
+def test_package_root_without_either_layout_is_the_source_guess(tmp_path):
+    _layout(tmp_path, ["a/b/eyeinhand/config.py"])
+    assert package_root(tmp_path / "a/b/eyeinhand/config.py") == (tmp_path / "a").resolve()
