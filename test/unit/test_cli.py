@@ -52,12 +52,12 @@ def test_exec_of_a_missing_program_is_one_line(tmp_path):
 
 
 def test_before_setup_it_says_to_run_make_setup(tmp_path):
-    # a checkout without .venv and build/: copy just the script and package.xml
+    # a checkout without .venv and build/: copy just the script and package.xml (--help: harmless if it ran)
     (tmp_path / "scripts").mkdir()
     shutil.copy(ROOT / "scripts" / "eyeinhand", tmp_path / "scripts" / "eyeinhand")
     shutil.copy(ROOT / "package.xml", tmp_path / "package.xml")
     env = {k: v for k, v in os.environ.items() if k != "EYEINHAND_ENV"}
-    proc = subprocess.run([sys.executable, str(tmp_path / "scripts" / "eyeinhand"), "demo"],
+    proc = subprocess.run([sys.executable, str(tmp_path / "scripts" / "eyeinhand"), "--help"],
                           env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "make setup" in proc.stderr and "Traceback" not in proc.stderr
