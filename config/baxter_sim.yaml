@@ -1,5 +1,6 @@
 # baxter_sim: the pybullet Baxter shim (node baxter_sim and eyeinhand.sim.Simulator).
-# Every key is documented in eyeinhand/sim/simulator.py (SPEC) with its unit and range.
+# Every key is declared with its unit and range in eyeinhand/sim/simulator.py (SPEC; the robot keys in
+# eyeinhand/sim/commands.py).
 
 # --- scene and pacing ---
 scene: ""                       # scene YAML; "" = config/scenes/default.yaml; relative paths: from the package root
@@ -8,17 +9,15 @@ step_s: 0.005                   # simulation step, s
 renderer: auto                  # auto (EGL if it loads, else tiny), egl, tiny
 
 # --- publishing (sim-time rates) ---
-clock_rate_hz: 100.0            # /clock: every other step. Every node receives it; at 200 Hz (every step) one
-                                # harvest cycle cost 55.4 CPU-s and ran at 0.70 x real time, at 100 Hz 52.0 and
-                                # 0.80 x (one trial each, loc03_medium seed 1); no node loop runs above 50 Hz
+clock_rate_hz: 100.0            # /clock, Hz: every other step (every node receives it; none loops above 50 Hz)
 joint_state_rate_hz: 100.0      # /robot/joint_states and /robot/limb/right/endpoint_state
 robot_state_rate_hz: 20.0       # /robot/state
 ground_truth_rate_hz: 5.0       # /sim/ground_truth (evaluation only)
 
 # --- robot ---
 start_enabled: true             # the real robot boots disabled; publish true on /robot/set_super_enable to enable
-command_timeout_s: 0.2          # no joint_command for this long -> leave the mode and hold (Baxter: 0.2 s)
-speed_ratio: 0.3                # POSITION mode speed as a fraction of the joint velocity limits (Baxter default)
+command_timeout_s: 0.2          # s, 0.01-10: no joint_command for this long -> leave the mode and hold (Baxter: 0.2 s)
+speed_ratio: 0.3                # 0-1: POSITION mode speed as a fraction of the joint velocity limits (Baxter default)
 position_gain: 10.0             # motor position servo gain, 1/s (deceleration near the target)
 series_elastic: true            # spring/damper between motor and link (Baxter's SEAs)
 # per joint, order right_s0 s1 e0 e1 w0 w1 w2: spring (1/s^2 = omega_n^2) and damper (1/s = 2 zeta omega_n)

@@ -49,7 +49,7 @@ def test_camera_geometry_matches_the_pinhole_model(sim):
     rgb, depth = sim.render_from(side)
     assert rgb.shape == (480, 640, 3) and rgb.dtype == np.uint8
     assert depth.shape == (480, 640) and depth.dtype == np.float32
-    seg = sim._last_seg[1] == sim.fruit_bodies[0]
+    seg = sim._last_seg[1] == sim.world.fruit_bodies[0]
     rows, cols = np.nonzero(seg)
     cam = sim.camera
     u, v = cam.project((np.linalg.inv(side) @ np.append(FRUIT, 1.0))[:3])[0]
@@ -66,8 +66,8 @@ def test_colours_suit_the_papers_cielab_detector(sim):
     seg = sim._last_seg[1]
     a = lab_a_reference(rgb)
     selected = (a >= 25) & (a <= 70)
-    fruit = seg == sim.fruit_bodies[0]
-    leaves = np.isin(seg, sim.leaf_bodies)
+    fruit = seg == sim.world.fruit_bodies[0]
+    leaves = np.isin(seg, sim.world.leaf_bodies)
     assert fruit.sum() > 500 and leaves.sum() > 500
     assert selected[fruit].mean() > 0.95
     assert selected[leaves].mean() < 0.01
@@ -94,13 +94,15 @@ def test_position_command_moves_and_bad_commands_change_nothing(sim):
     for names, values, words in [
         (["right_s0"], [float("nan")], "non-finite"),
         (["right_s0", "right_s1"], [0.1], "2 joint names but 1"),
-        (["torso_t9"], [0.1], "no right-arm joint"),
+        (["torso_t9"], [0.1], "not on this arm: 'torso_t9'"),
+        (["right_s0", "left_s0"], [0.3, 0.0], "not on this arm: 'left_s0'"),
+        (["right_s0", "right_e1", "right_s0"], [0.3, 0.5, 0.4], "more than once: right_s0"),
         ([], [], "empty"),
     ]:
         with pytest.raises(InputError, match=words):
             sim.command("position", names, values)
-    warnings = sim.command("position", ["right_s0", "left_s0", "right_e1"], [0.3, 0.0, 9.0])
-    assert any("left_s0" in w for w in warnings) and any("right_e1" in w and "clamped" in w for w in warnings)
+    notices = sim.command("position", ["right_s0", "right_e1"], [0.3, 9.0])
+    assert [n.cause for n in notices] == ["right_e1 target clamped"] and "9.0000 rad clamped" in notices[0].text
     for _ in range(30):  # keep commanding at 10 Hz, as Baxter requires
         sim.command("position", ["right_s0", "right_e1"], [0.3, 9.0])
         sim.step(0.1)
@@ -182,7 +184,7 @@ def test_principal_point_is_where_camera_info_says():
         centres = []
         for view in (pose, pose @ roll):
             s.render_from(view)
-            rows, cols = np.nonzero(s._last_seg[1] == s.fruit_bodies[0])
+            rows, cols = np.nonzero(s._last_seg[1] == s.world.fruit_bodies[0])
             centres.append((cols.mean(), rows.mean()))
         assert abs(centres[0][0] - s.camera.cx) < 0.05   # left-right symmetric fruit
         assert abs(centres[1][1] - s.camera.cy) < 0.05   # the same symmetry, now along the image rows

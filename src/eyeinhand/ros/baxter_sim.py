@@ -21,8 +21,10 @@ Publishes:
 
 Subscribes:
     ``/robot/limb/right/joint_command`` (baxter_core_msgs/JointCommand, POSITION_MODE, VELOCITY_MODE;
-    RAW_POSITION_MODE is treated as POSITION_MODE), ``/robot/limb/right/set_speed_ratio`` and
-    ``/robot/limb/right/joint_command_timeout`` (std_msgs/Float64), ``/robot/set_super_enable``
+    RAW_POSITION_MODE is treated as POSITION_MODE, TORQUE_MODE is not simulated),
+    ``/robot/limb/right/set_speed_ratio`` (std_msgs/Float64, clipped to [0, 1] as on Baxter) and
+    ``/robot/limb/right/joint_command_timeout`` (std_msgs/Float64, s, within the range of
+    ``command_timeout_s``), ``/robot/set_super_enable``
     (std_msgs/Bool), ``/robot/set_super_stop`` and ``/robot/set_super_reset`` (std_msgs/Empty),
     ``~state_topic`` (eyeinhand/State), ``/sim/push_fruit`` (geometry_msgs/Vector3: move the target fruit by
     this offset in base, m).
@@ -30,8 +32,13 @@ Subscribes:
 Services:
     ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
 
-Bad input (NaN, unknown joints, length mismatch, out-of-limit targets, bad quaternions, unknown frames)
-is rejected or clamped with a throttled warning naming the problem; the arm never jumps.
+Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
+cause (one line per kind of problem per 2 s wall); a rejected command or value changes nothing and the
+arm never jumps (:mod:`eyeinhand.sim.commands`): a JointCommand with an unknown mode, a names/values
+length mismatch, a non-finite value, a duplicate joint or a joint that is not on the right arm is
+ignored whole; out-of-limit targets and velocities are clamped; a non-finite speed ratio and a command
+timeout outside its range are ignored. The links never turn faster than Baxter's velocity limits,
+whatever arrives (:mod:`eyeinhand.sim.joints`). IK: bad quaternions and unknown frames give RESULT_INVALID.
 """
 from __future__ import annotations
 
@@ -54,6 +61,7 @@ from eyeinhand.errors import ConfigError, InputError
 from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
 from eyeinhand.ros.params import read_private
+from eyeinhand.sim.commands import Notice, Rejected
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
 from eyeinhand.sim.kinematics import RESULT_INVALID, matrix_to_quat
 from eyeinhand.sim.scene import Scene
@@ -88,6 +96,8 @@ class BaxterSimNode:
             raise self._build_error
         self._lock = threading.Lock()
         self._pending_command = None
+        self._pending_speed_ratio = None
+        self._pending_timeout = None
         self._pending_enable = None
         self._pending_states: list[str] = []
         self._pending_pushes: list[np.ndarray] = []
@@ -121,12 +131,16 @@ class BaxterSimNode:
         self._go.set()
 
     # --- helpers ----------------------------------------------------------------------------------
-    def _warn(self, key: str, text: str, period_s: float = 2.0) -> None:
-        """One warning per problem kind per ``period_s`` of wall time."""
+    def _warn(self, cause: str, text: str, period_s: float = 2.0) -> None:
+        """One warning per cause (kind of problem) per ``period_s`` of wall time."""
         now = time.monotonic()
-        if now - self._warned.get(key, -math.inf) >= period_s:
-            self._warned[key] = now
+        if now - self._warned.get(cause, -math.inf) >= period_s:
+            self._warned[cause] = now
             rospy.logwarn("baxter_sim: %s", text)
+
+    def _report(self, topic: str, notices: list[Notice]) -> None:
+        for notice in notices:
+            self._warn(f"{topic} {notice.cause}", f"{topic}: {notice.text}")
 
     # --- callbacks: store under the lock, the loop applies ------------------------------------------
     def _on_command(self, msg: JointCommand) -> None:
@@ -134,18 +148,12 @@ class BaxterSimNode:
             self._pending_command = msg
 
     def _on_speed_ratio(self, msg: Float64) -> None:
-        if not math.isfinite(msg.data):
-            self._warn("speed_ratio", f"ignored non-finite speed ratio {msg.data}")
-            return
         with self._lock:
-            self.sim.set_speed_ratio(msg.data)
+            self._pending_speed_ratio = msg.data
 
     def _on_timeout(self, msg: Float64) -> None:
-        if not math.isfinite(msg.data) or msg.data <= 0:
-            self._warn("timeout", f"ignored joint_command_timeout {msg.data} (must be > 0 s)")
-            return
         with self._lock:
-            self.sim.params["command_timeout_s"] = float(msg.data)
+            self._pending_timeout = msg.data
 
     def _on_enable(self, msg: Bool) -> None:
         with self._lock:
@@ -219,6 +227,8 @@ class BaxterSimNode:
     def _apply_pending(self) -> None:
         with self._lock:
             cmd, self._pending_command = self._pending_command, None
+            ratio, self._pending_speed_ratio = self._pending_speed_ratio, None
+            timeout, self._pending_timeout = self._pending_timeout, None
             enable, self._pending_enable = self._pending_enable, None
             states, self._pending_states = self._pending_states, []
             pushes, self._pending_pushes = self._pending_pushes, []
@@ -229,16 +239,22 @@ class BaxterSimNode:
             self.sim.notify_state(name)
         for offset in pushes:
             self.sim.push_fruit(self.sim.scene.target_index, offset)
+        for topic, value, apply in (("set_speed_ratio", ratio, self.sim.set_speed_ratio),
+                                    ("joint_command_timeout", timeout, self.sim.set_command_timeout)):
+            if value is not None:
+                try:
+                    self._report(topic, apply(value) or [])
+                except Rejected as err:
+                    self._warn(f"{topic} {err.cause}", f"{topic}: {err}")
         if cmd is not None:
-            mode = MODES.get(cmd.mode)
             try:
+                mode = MODES.get(cmd.mode)
                 if mode is None:
-                    raise InputError(f"unsupported joint command mode {cmd.mode} (POSITION_MODE=1, VELOCITY_MODE=2)")
-                for text in self.sim.command(mode, cmd.names, cmd.command):
-                    self._warn("command " + text.split()[0], "joint_command: " + text)
-            except InputError as err:
-                kind = "".join(c for c in str(err) if not c.isdigit())[:40]  # throttle per kind of problem
-                self._warn("command_reject " + kind, f"joint_command rejected: {err}")
+                    raise Rejected("mode", f"unsupported mode {cmd.mode} (POSITION_MODE=1, VELOCITY_MODE=2, "
+                                           "RAW_POSITION_MODE=4; TORQUE_MODE=3 is not simulated)")
+                self._report("joint_command", self.sim.command(mode, cmd.names, cmd.command))
+            except Rejected as err:
+                self._warn(f"joint_command {err.cause}", f"joint_command rejected: {err}")
 
     def _run(self) -> None:
         """Thread body: build the simulator, wait for the ROS interface, then loop."""

@@ -1,7 +1,7 @@
 """Geometry of the artificial sweet-pepper plant (numpy only): leaf blades, lobed peppers, wires.
 
 Every function returns plain arrays in the ``base`` frame, so the geometry can be checked without a
-renderer; :mod:`eyeinhand.sim.simulator` turns them into pybullet bodies.
+renderer; :mod:`eyeinhand.sim.world` turns them into pybullet bodies.
 
 * :func:`leaf_blade` - a thin curved surface (ovate outline, droop along the midrib, curl across),
   double-sided so it renders from both faces.
