@@ -11,6 +11,9 @@ Each joint has a *motor* angle ``theta`` and a *link* angle ``q`` (the one repor
   ``q_ddot = k * (theta - q) + d * (theta_dot - q_dot)`` (per unit inertia, so ``k = omega_n^2`` in
   1/s^2 and ``d = 2 zeta omega_n`` in 1/s). A fast move reaches the target with a large link velocity
   and rings about it; a slow move arrives with little and does not overshoot (Barth et al. 2016, sec. 5).
+* The link never turns faster than the joint's velocity limit, whatever the motor does (Baxter's joint
+  controllers cap the joint speed): the spring's pull beyond the limit is lost, as in a saturating
+  velocity loop. A step at speed ratio 1 reaches the limit, then overshoots and rings at most that fast.
 """
 from __future__ import annotations
 
@@ -89,7 +92,8 @@ class JointDynamics:
             self.theta = theta
             if self.series_elastic:
                 acc = self.stiffness * (self.theta - self.q) + self.damping * (self.theta_dot - self.q_dot)
-                self.q_dot = self.q_dot + acc * h          # semi-implicit Euler: stable for k h^2 << 1
+                self.q_dot = np.clip(self.q_dot + acc * h,   # semi-implicit Euler: stable for k h^2 << 1
+                                     -self.velocity_limits, self.velocity_limits)
                 self.q = self.q + self.q_dot * h
                 if np.all(np.abs(self.theta - self.q) < 1e-9) and np.all(np.abs(self.q_dot) < 1e-9) \
                         and not self.theta_dot.any():
