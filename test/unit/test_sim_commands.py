@@ -95,9 +95,11 @@ def test_disabled_arm_rejects_commands(arm):
 
 
 def test_out_of_limit_values_are_clamped_with_a_notice(arm):
-    notices = arm.command("position", ["right_s0", "right_e1"], [0.2, 4.0], 0.0)
-    assert [n.cause for n in notices] == ["right_e1 target clamped"]
-    assert arm.joints.target[3] == UPPER[3] and arm.joints.target[0] == 0.2
-    notices = arm.command("velocity", ["right_w1"], [-9.0], 0.0)
-    assert [n.cause for n in notices] == ["right_w1 velocity clamped"] and "-9.000" in notices[0].text
-    assert arm.joints.velocity_command[5] == -LIMITS[5]
+    notices = arm.command("position", ["right_s0", "right_e1", "right_w0"], [0.2, 4.0, -3.5], 0.0)
+    assert [n.cause for n in notices] == ["target clamped"]
+    assert "right_e1 4.0000 to [-3.0000, 3.0000], right_w0 -3.5000 to [-3.0000, 3.0000]" in notices[0].text
+    assert arm.joints.target[3] == UPPER[3] and arm.joints.target[4] == LOWER[4] and arm.joints.target[0] == 0.2
+    notices = arm.command("velocity", ["right_w1", "right_w2"], [-9.0, 1.0], 0.0)
+    assert [n.cause for n in notices] == ["velocity clamped"] and "right_w1 -9.000 to +-4.00" in notices[0].text
+    assert arm.joints.velocity_command[5] == -LIMITS[5] and arm.joints.velocity_command[6] == 1.0
+    assert arm.command("velocity", ["right_w1"], [3.9], 0.0) == []

@@ -102,7 +102,7 @@ def test_position_command_moves_and_bad_commands_change_nothing(sim):
         with pytest.raises(InputError, match=words):
             sim.command("position", names, values)
     notices = sim.command("position", ["right_s0", "right_e1"], [0.3, 9.0])
-    assert [n.cause for n in notices] == ["right_e1 target clamped"] and "9.0000 rad clamped" in notices[0].text
+    assert [n.cause for n in notices] == ["target clamped"] and "right_e1 9.0000 to" in notices[0].text
     for _ in range(30):  # keep commanding at 10 Hz, as Baxter requires
         sim.command("position", ["right_s0", "right_e1"], [0.3, 9.0])
         sim.step(0.1)

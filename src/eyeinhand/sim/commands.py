@@ -127,8 +127,8 @@ class BaxterArm:
 
         Raises :class:`Rejected`, and changes nothing, for a command that cannot be used: unknown mode,
         robot disabled, names/values length mismatch, empty, a non-finite value, a duplicate joint or a
-        joint that is not on this arm. Returns a Notice per target clamped to a joint limit or
-        velocity clamped to the velocity limit."""
+        joint that is not on this arm. Returns a Notice naming the targets clamped to the joint
+        limits or the velocities clamped to the velocity limits, if any."""
         if mode not in ("position", "velocity"):
             raise Rejected("mode", f"unsupported command mode {mode!r} (POSITION_MODE or VELOCITY_MODE)")
         if not self.enabled:
@@ -150,27 +150,29 @@ class BaxterArm:
             raise Rejected("unknown joint", f"joint(s) not on this arm: {', '.join(map(repr, unknown))} "
                                             f"(known: {', '.join(self.names)})")
         pairs = [(self.names.index(n), x) for n, x in zip(names, numbers)]
-        notices = []
+        clamped = []
         if mode == "position":
             lo, hi = self.lower, self.upper
             target = self.joints.target.copy() if not self.holding and self.joints.mode == "position" \
                 else self.joints.theta.copy()
             for i, v in pairs:
                 if not lo[i] <= v <= hi[i]:
-                    notices.append(Notice(f"{self.names[i]} target clamped",
-                                          f"{self.names[i]} target {v:.4f} rad clamped to [{lo[i]:.4f}, {hi[i]:.4f}]"))
+                    clamped.append(f"{self.names[i]} {v:.4f} to [{lo[i]:.4f}, {hi[i]:.4f}]")
                 target[i] = np.clip(v, lo[i], hi[i])
             self.joints.set_position_target(target, self.speed_ratio)
+            notices = [Notice("target clamped", "target(s) clamped to the joint limits, rad: "
+                              + ", ".join(clamped))] if clamped else []
         else:
             vmax = self.velocity_limits
             vel = self.joints.velocity_command.copy() if self.joints.mode == "velocity" and not self.holding \
                 else np.zeros(len(self.names))
             for i, v in pairs:
                 if abs(v) > vmax[i]:
-                    notices.append(Notice(f"{self.names[i]} velocity clamped",
-                                          f"{self.names[i]} velocity {v:.3f} rad/s clamped to +-{vmax[i]:.2f}"))
+                    clamped.append(f"{self.names[i]} {v:.3f} to +-{vmax[i]:.2f}")
                 vel[i] = np.clip(v, -vmax[i], vmax[i])
             self.joints.set_velocity(vel)
+            notices = [Notice("velocity clamped", "velocity(ies) clamped to the velocity limits, rad/s: "
+                              + ", ".join(clamped))] if clamped else []
         self.last_command_time_s = time_s
         self.holding = False
         return notices
