@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from eyeinhand.arm import poses, servo, trajectory
 from eyeinhand.errors import InputError
+from eyeinhand.geometry import pose_matrix
 
 LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
 
@@ -50,18 +51,10 @@ def test_limit_step_keeps_direction_and_bound():
     np.testing.assert_allclose(trajectory.limit_step(q, small, LIMITS, 0.05), small)
 
 
-def test_twist_exp_pure_rotation_and_pure_translation():
-    rot = poses.twist_exp([0, 0, 0, 0, 0, 0.5], 2.0)
-    np.testing.assert_allclose(rot[:3, 3], 0.0, atol=1e-12)
-    np.testing.assert_allclose(rot[:3, :3], Rotation.from_rotvec([0, 0, 1.0]).as_matrix(), atol=1e-12)
-    tr = poses.twist_exp([0.1, 0.0, 0.03, 0, 0, 0], 0.5)
-    np.testing.assert_allclose(tr[:3, 3], [0.05, 0.0, 0.015])
-
-
 def test_camera_forward_twist_moves_the_gripper_along_the_optical_axis():
     # gripper facing +x in base (tool z along base x), camera 5 cm above with a -90 deg yaw (2015 code)
-    base_T_ee = poses.matrix([0.7, -0.9, 0.45], [0.0, 0.7071068, 0.0, 0.7071068])
-    ee_T_cam = poses.matrix([0.0, 0.05, 0.0], Rotation.from_euler("z", -np.pi / 2).as_quat())
+    base_T_ee = pose_matrix([0.7, -0.9, 0.45], [0.0, 0.7071068, 0.0, 0.7071068])
+    ee_T_cam = pose_matrix([0.0, 0.05, 0.0], Rotation.from_euler("z", -np.pi / 2).as_quat())
     new = servo.camera_twist_to_ee_pose(base_T_ee, ee_T_cam, [0, 0, 0.03, 0, 0, 0], 1.0)
     np.testing.assert_allclose(new[:3, 3] - base_T_ee[:3, 3], [0.03, 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(new[:3, :3], base_T_ee[:3, :3], atol=1e-12)
@@ -84,17 +77,18 @@ def test_saturate_twist():
         servo.saturate_twist([np.nan] * 6, 0.1, 0.5)
 
 
-def test_clamp_lead_and_pose_round_trip():
-    measured = poses.matrix([0, 0, 0], [0, 0, 0, 1])
-    goal = poses.matrix([0.2, 0, 0], [0, 0, 0, 1])
+def test_clamp_lead():
+    measured = pose_matrix([0, 0, 0], [0, 0, 0, 1])
+    goal = pose_matrix([0.2, 0, 0], [0, 0, 0, 1])
     np.testing.assert_allclose(servo.clamp_lead(goal, measured, 0.05)[:3, 3], [0.05, 0, 0])
-    p, q = poses.from_matrix(poses.matrix([1, 2, 3], [0.0, 0.7071068, 0.0, 0.7071068]))
-    np.testing.assert_allclose(p, [1, 2, 3])
-    np.testing.assert_allclose(q, [0.0, 0.7071068, 0.0, 0.7071068], atol=1e-6)
-    with pytest.raises(InputError, match="not normalised"):
-        poses.check_quaternion([0, 0, 0, 2])
-    with pytest.raises(InputError, match="finite"):
-        poses.check_quaternion([0, 0, np.inf, 1])
+
+
+def test_pose_distances():
+    a = pose_matrix([0, 0, 0], [0, 0, 0, 1])
+    b = pose_matrix([0.3, 0.4, 0], [0, 0, np.sin(0.2), np.cos(0.2)])
+    assert np.isclose(poses.position_distance(a, b), 0.5)
+    assert np.isclose(poses.position_distance([0, 0, 0], [0, 0, 2]), 2.0)
+    assert np.isclose(poses.angle_distance(a, b), 0.4) and np.isclose(poses.angle_distance(b, a), 0.4)
 
 
 def test_look_rotation_is_a_rotation_with_z_forward_and_y_down():

@@ -1,13 +1,16 @@
-"""eyeinhand.ros.conversions: images, camera_info and poses, with validation (no master needed)."""
+"""eyeinhand.ros.conversions: images, camera_info, poses and tf transforms, with validation (no master needed)."""
 import cv2
 import numpy as np
 import pytest
-from geometry_msgs.msg import Pose
+import rospy
+import tf2_ros
+from geometry_msgs.msg import Pose, Quaternion, Transform, Vector3
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import Header
 
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.errors import InputError
+from eyeinhand.geometry import pose_from_matrix, pose_matrix
 from eyeinhand.ros import conversions as conv
 
 RNG = np.random.default_rng(0)
@@ -115,3 +118,54 @@ def test_pose_round_trip():
     assert np.array_equal(p, position) and np.array_equal(q, quaternion)
     stamped = conv.arrays_to_pose_stamped(position, quaternion, "base", None)
     assert stamped.header.frame_id == "base" and stamped.pose.position.z == 0.45
+
+
+def test_pose_to_matrix_checks_and_names_the_pose():
+    quaternion = np.array([0.0, np.sqrt(0.5), 0.0, np.sqrt(0.5)])
+    pose = conv.arrays_to_pose([0.7, -0.9, 0.45], quaternion)
+    np.testing.assert_allclose(conv.pose_to_matrix(pose), pose_matrix([0.7, -0.9, 0.45], quaternion), atol=1e-15)
+    with pytest.raises(InputError, match="goal orientation is not normalised"):
+        conv.pose_to_matrix(conv.arrays_to_pose([0, 0, 0], [0.0, 0.9, 0.0, 0.9]), "goal")
+    with pytest.raises(InputError, match="goal position must be 3 finite numbers"):
+        conv.pose_to_matrix(conv.arrays_to_pose([0, np.nan, 0], [0, 0, 0, 1]), "goal")
+    transform = pose_matrix([0.1, 0.2, 0.3], [0.0, 0.0, -np.sqrt(0.5), -np.sqrt(0.5)])  # w < 0 on the way in
+    stamped = conv.matrix_to_pose_stamped(transform, "base", rospy.Time(3))
+    assert stamped.header.frame_id == "base" and stamped.header.stamp == rospy.Time(3)
+    assert stamped.pose.orientation.w > 0  # the same rotation with w >= 0
+    np.testing.assert_allclose(conv.pose_to_matrix(stamped.pose), transform, atol=1e-15)
+
+
+def test_transform_to_matrix_from_transform_and_transform_stamped():
+    position = np.array([0.05, -0.01, 0.12])
+    quaternion = np.array([-0.5, 0.5, -0.5, 0.5])  # optical frame: z forward along the parent's x
+    stamped = conv.arrays_to_transform_stamped(position, quaternion, "right_gripper", "eih_camera_optical",
+                                               rospy.Time(2))
+    assert (stamped.header.frame_id, stamped.child_frame_id, stamped.header.stamp) == \
+        ("right_gripper", "eih_camera_optical", rospy.Time(2))
+    matrix = conv.transform_to_matrix(stamped)
+    np.testing.assert_allclose(matrix[:3, 3], position)
+    np.testing.assert_allclose(matrix[:3, 2], [1.0, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(matrix[:3, 0], [0.0, -1.0, 0.0], atol=1e-15)
+    bare = Transform(translation=Vector3(*position), rotation=Quaternion(*quaternion))
+    np.testing.assert_array_equal(conv.transform_to_matrix(bare), matrix)
+    p, q = conv.transform_to_arrays(bare)
+    assert np.array_equal(p, position) and np.array_equal(q, quaternion)
+    p, q = pose_from_matrix(matrix)
+    np.testing.assert_allclose(np.concatenate([p, q]), np.concatenate([position, quaternion]), atol=1e-12)
+    with pytest.raises(InputError, match="quaternion"):
+        conv.transform_to_matrix(Transform(translation=Vector3(0, 0, 0), rotation=Quaternion(0, 0, 0, 0)))
+
+
+def test_tf_errors_cover_every_failed_lookup():
+    buffer = tf2_ros.Buffer(debug=False)  # no frame-graph service: no master needed
+    with pytest.raises(conv.TF_ERRORS):
+        buffer.lookup_transform("base", "eih_camera_optical", rospy.Time(0))  # no such frames
+    stamped = conv.arrays_to_transform_stamped([0, 0, 1], [0, 0, 0, 1], "base", "camera", rospy.Time(10))
+    buffer.set_transform(stamped, "test")
+    with pytest.raises(conv.TF_ERRORS):
+        buffer.lookup_transform("base", "camera", rospy.Time(50))  # extrapolation into the future
+    np.testing.assert_allclose(conv.transform_to_matrix(buffer.lookup_transform("base", "camera", rospy.Time(10))),
+                               pose_matrix([0, 0, 1], [0, 0, 0, 1]))
+    for error in (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
+                  tf2_ros.TimeoutException):
+        assert issubclass(error, conv.TF_ERRORS)

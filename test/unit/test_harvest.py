@@ -14,6 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from eyeinhand.arm import poses
+from eyeinhand.geometry import invert, pose_matrix
 from eyeinhand.harvest import settings
 from eyeinhand.harvest.machine import build_machine
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
@@ -74,7 +75,7 @@ class FakeMove(MoveHandle):
 class FakeWorld(HarvestPorts):
     def __init__(self, fruit=(1.10, -0.50, 0.20), radius=0.045, reach_x=1.06):
         self.t = 0.0
-        self.pose = poses.matrix([0.55, -0.6, 0.1], [0.0, 0.7071068, 0.0, 0.7071068])
+        self.pose = pose_matrix([0.55, -0.6, 0.1], [0.0, 0.7071068, 0.0, 0.7071068])
         self.fruit = np.array(fruit, float)
         self.radius = radius
         self.reach_x = reach_x
@@ -136,7 +137,7 @@ class FakeWorld(HarvestPorts):
 
     def _render(self) -> Features:
         cam = self.pose @ self.tip_T_cam
-        p = poses.invert(cam) @ np.append(self.fruit, 1.0)
+        p = invert(cam) @ np.append(self.fruit, 1.0)
         d = float(np.linalg.norm(p[:3]))
         if p[2] <= self.radius or self.hidden(self) or d <= self.radius:
             return Features(self.t, False, image_width=W, image_height=H)
@@ -216,7 +217,7 @@ class FakeWorld(HarvestPorts):
     # --- measures -------------------------------------------------------------------------------
     def lateral_error_m(self):
         cam = self.pose @ self.tip_T_cam
-        p = poses.invert(cam) @ np.append(self.fruit, 1.0)
+        p = invert(cam) @ np.append(self.fruit, 1.0)
         return float(math.hypot(p[0], p[1]))
 
     def stop_distance_m(self):
@@ -556,11 +557,11 @@ def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
     world.reachable = reachable
     views = []
     for name, area in (("big", 9000), ("small", 3000)):
-        rel = poses.invert(cams[name]) @ np.append(world.fruit, 1.0)
+        rel = invert(cams[name]) @ np.append(world.fruit, 1.0)
         d = float(np.linalg.norm(rel[:3]))
         r_px = FX * world.radius / math.sqrt(d * d - world.radius ** 2)
         views.append((area, FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY,
-                      cams[name] @ poses.invert(tip_T_cam), r_px))
+                      cams[name] @ invert(tip_T_cam), r_px))
     area, start_tip = ScanPlant(world, cfg).choose_view(views, tip_T_cam)
     start = start_tip @ tip_T_cam
     # both reachable: the level view wins over the larger tilted one

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyeinhand.arm import poses
 from eyeinhand.eval.scoring import StateEvent, TruthSample, final_errors, score_cycle
+from eyeinhand.geometry import pose_matrix
 
 # camera looking along base +x (optical z = base x, x = -y, y = -z)
 CAM_ROT = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -69,5 +69,5 @@ def test_error_path_and_unfinished_cycles():
 
 
 def test_pose_helpers_used_by_scoring_agree():
-    cam = poses.matrix([1, 2, 3], [0, 0, 0, 1])
+    cam = pose_matrix([1, 2, 3], [0, 0, 0, 1])
     assert np.isclose(final_errors(cam, [1, 2, 3.5], 0.045, 500, 500)["stop_distance_m"], 0.455)

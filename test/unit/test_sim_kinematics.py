@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
+from eyeinhand.geometry import quat_to_matrix
 from eyeinhand.sim.description import URDF_PATH, generate
-from eyeinhand.sim.kinematics import RESULT_INVALID, SEED_CURRENT, SEED_USER, Kinematics, quat_to_matrix
+from eyeinhand.sim.kinematics import RESULT_INVALID, SEED_CURRENT, SEED_USER, Kinematics
 
 # Pose of a link in `base` (position m, quaternion xyzw) for Baxter's named configurations, from
 # Rethink's baxter.urdf (baxter_common 1.2.0), as tabled in the reference material's FK test vectors.

@@ -2,9 +2,9 @@
 import numpy as np
 
 from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.geometry import invert, se3_exp
 from eyeinhand.slam.bootstrap import TwoViewInitialiser
 from eyeinhand.slam.evaluate import slam_defaults
-from eyeinhand.slam.geometry import inv, se3_exp
 from eyeinhand.slam.synthetic import PlaneScene
 from eyeinhand.slam.system import SlamSystem
 
@@ -32,7 +32,7 @@ def test_recovers_known_motion_and_structure():
     n, solved = run(ini, poses)
     assert solved is not None, ini.reason
     assert len(solved.poses_fk) == n + 1 and np.allclose(solved.poses_fk[0], np.eye(4))
-    truth = [inv(p) @ poses[0] for p in poses[:n + 1]]          # first frame -> frame i
+    truth = [invert(p) @ poses[0] for p in poses[:n + 1]]          # first frame -> frame i
     scale = np.linalg.norm(truth[-1][:3, 3]) / np.linalg.norm(solved.poses_fk[-1][:3, 3])
     for est, gt in zip(solved.poses_fk[1:], truth[1:]):
         d_rot = est[:3, :3] @ gt[:3, :3].T

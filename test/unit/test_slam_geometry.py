@@ -1,22 +1,13 @@
-"""SE(3)/Sim(3) maths and the Umeyama alignment used by the SLAM evaluation."""
+"""Sim(3) maths, LSD-SLAM's camToWorld layout and the Umeyama alignment used by the SLAM evaluation."""
 import numpy as np
 import pytest
 
-from eyeinhand.slam.geometry import Sim3, inv, quat_to_rot, rot_to_quat, se3_exp, se3_log, umeyama
+from eyeinhand.geometry import quat_to_matrix, so3_exp
+from eyeinhand.slam.geometry import Sim3, umeyama
 
 
-def test_se3_exp_log_round_trip():
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        xi = rng.normal(size=6) * np.array([0.3, 0.3, 0.3, 1.0, 1.0, 1.0])
-        assert np.allclose(se3_log(se3_exp(xi)), xi, atol=1e-9)
-        t = se3_exp(xi)
-        assert np.allclose(inv(t) @ t, np.eye(4), atol=1e-12)
-
-
-def test_quaternion_round_trip_and_lsd_layout_carries_scale():
-    r = se3_exp(np.array([0, 0, 0, 0.3, -1.2, 0.7]))[:3, :3]
-    assert np.allclose(quat_to_rot(rot_to_quat(r)), r, atol=1e-12)
+def test_lsd_layout_carries_scale():
+    r = so3_exp(np.array([0.3, -1.2, 0.7]))
     sim = Sim3(r, np.array([0.1, -0.2, 0.3]), 2.5)
     lsd = sim.to_lsd()
     assert lsd.shape == (7,) and np.isclose(np.linalg.norm(lsd[:4]), 2.5, rtol=1e-6)
@@ -25,8 +16,8 @@ def test_quaternion_round_trip_and_lsd_layout_carries_scale():
 
 
 def test_sim3_compose_and_inverse():
-    a = Sim3(quat_to_rot([0.1, 0.2, 0.3, 0.9]), np.array([1.0, 2.0, 3.0]), 0.5)
-    b = Sim3(quat_to_rot([-0.3, 0.1, 0.0, 0.8]), np.array([-1.0, 0.5, 0.2]), 3.0)
+    a = Sim3(quat_to_matrix([0.1, 0.2, 0.3, 0.9]), np.array([1.0, 2.0, 3.0]), 0.5)
+    b = Sim3(quat_to_matrix([-0.3, 0.1, 0.0, 0.8]), np.array([-1.0, 0.5, 0.2]), 3.0)
     x = np.random.default_rng(0).normal(size=(5, 3))
     assert np.allclose((a @ b).apply(x), a.apply(b.apply(x)))
     assert np.allclose(a.inverse().apply(a.apply(x)), x)
@@ -36,7 +27,7 @@ def test_sim3_compose_and_inverse():
 def test_umeyama_recovers_a_known_similarity(scale):
     rng = np.random.default_rng(3)
     source = rng.normal(size=(50, 3))
-    truth = Sim3(quat_to_rot(rng.normal(size=4)), rng.normal(size=3), scale)
+    truth = Sim3(quat_to_matrix(rng.normal(size=4)), rng.normal(size=3), scale)
     target = truth.apply(source) + rng.normal(scale=1e-4, size=source.shape)
     est = umeyama(source, target)
     assert np.isclose(est.scale, scale, rtol=1e-3)
@@ -47,7 +38,7 @@ def test_umeyama_recovers_a_known_similarity(scale):
 def test_umeyama_without_scale_and_reflection_guard():
     rng = np.random.default_rng(4)
     source = rng.normal(size=(30, 3))
-    r = quat_to_rot([0.2, -0.4, 0.1, 0.9])
+    r = quat_to_matrix([0.2, -0.4, 0.1, 0.9])
     est = umeyama(source, source @ r.T + 1.0, with_scale=False)
     assert est.scale == 1.0 and np.isclose(np.linalg.det(est.rotation), 1.0)
     assert np.allclose(est.rotation, r, atol=1e-9)

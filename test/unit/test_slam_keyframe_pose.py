@@ -7,8 +7,8 @@ i.e. R_new = R_old R_old^T R_f: rounding in R_old's orthonormality doubled with 
 import numpy as np
 
 from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.geometry import se3_exp
 from eyeinhand.slam.evaluate import slam_defaults
-from eyeinhand.slam.geometry import nearest_rotation, se3_exp, so3_exp
 from eyeinhand.slam.synthetic import PlaneScene
 from eyeinhand.slam.system import SlamSystem
 
@@ -36,12 +36,3 @@ def test_kinematic_keyframe_poses_stay_exact_over_many_keyframes():
         assert np.isfinite(res.pose_wc).all() and np.allclose(res.pose_wc, pose, atol=1e-9), f"frame {i}"
         assert np.isfinite(kf.to_lsd()).all()
     assert n_keyframes >= 70
-
-
-def test_nearest_rotation():
-    r = so3_exp(np.array([0.3, -0.2, 1.1]))
-    assert np.allclose(nearest_rotation(r), r, atol=1e-14)
-    bent = r @ (np.eye(3) + 1e-3 * np.array([[1.0, 0.5, 0.0], [0.5, -2.0, 0.1], [0.0, 0.1, 0.3]]))
-    fixed = nearest_rotation(bent)
-    assert np.allclose(fixed @ fixed.T, np.eye(3), atol=1e-14) and np.linalg.det(fixed) > 0
-    assert np.abs(fixed - r).max() < 3e-3

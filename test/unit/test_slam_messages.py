@@ -4,8 +4,9 @@ import pytest
 
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.errors import InputError
+from eyeinhand.geometry import quat_to_matrix
 from eyeinhand.slam.bridge import CloudMap
-from eyeinhand.slam.geometry import Sim3, quat_to_rot
+from eyeinhand.slam.geometry import Sim3
 from eyeinhand.slam.messages import (
     POINT_DTYPE,
     PREFILTERED_ALPHA,
@@ -34,7 +35,7 @@ def sample(h=12, w=16, seed=0):
 
 def test_keyframe_layout_round_trip():
     idepth, var, grey = sample()
-    pose = Sim3(quat_to_rot([0.1, 0.2, 0.3, 0.9]), np.array([0.5, -0.2, 1.0]), 1.7)
+    pose = Sim3(quat_to_matrix([0.1, 0.2, 0.3, 0.9]), np.array([0.5, -0.2, 1.0]), 1.7)
     data = make_keyframe(7, 12.5, pose, (20.0, 21.0, 7.5, 5.5), idepth, var, grey)
     assert len(data.pointcloud) == 12 * 16 * 12 and POINT_DTYPE.itemsize == 12
     raw = np.frombuffer(data.pointcloud, "<f4").reshape(-1, 3)
@@ -95,7 +96,7 @@ def test_prefiltered_keyframe_is_not_emptied_by_near_support():
 
 
 def test_graph_round_trip_and_bridge_retransforms_on_update():
-    frames = [(0, Sim3(np.eye(3), np.zeros(3), 1.0)), (3, Sim3(quat_to_rot([0, 0, 0.2, 1]), np.ones(3), 2.0))]
+    frames = [(0, Sim3(np.eye(3), np.zeros(3), 1.0)), (3, Sim3(quat_to_matrix([0, 0, 0.2, 1]), np.ones(3), 2.0))]
     graph = make_graph(frames, [(0, 3, 0.25)])
     poses, constraints = decode_graph(graph)
     assert set(poses) == {0, 3} and np.isclose(np.linalg.norm(poses[3][:4]), 2.0, rtol=1e-6)

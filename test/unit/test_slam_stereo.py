@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.geometry import invert, se3_exp
 from eyeinhand.slam.depthmap import DepthMap
 from eyeinhand.slam.frame import Frame
-from eyeinhand.slam.geometry import inv, se3_exp
 from eyeinhand.slam.synthetic import PlaneScene
 
 CAMERA = PinholeCamera(640, 480, 517.0, 517.0, 320.0, 240.0).scaled(160, 120)
@@ -18,7 +18,7 @@ def frame_at(scene, pose, i):
 
 
 def pose_fk(pose_wk, pose_wf):
-    t = inv(pose_wf) @ pose_wk
+    t = invert(pose_wf) @ pose_wk
     t[:3, 3] /= UNIT_M
     return t
 
@@ -85,7 +85,7 @@ def test_existing_hypothesis_far_from_the_mean_depth_is_observed_again(unit_m):
     dm = DepthMap(kf, min_use_grad=9.0, pixel_noise=5.0)
     ys, xs = np.nonzero(dm.usable & (truth > 0))
     d = unit_m / truth[ys, xs]
-    t = inv(moved)
+    t = invert(moved)
     t[:3, 3] /= unit_m
     res = dm.line_stereo(other, t, ys, xs, 0.97 * d, d, 1.03 * d)
     assert res.ok.mean() > 0.5
@@ -104,7 +104,7 @@ def test_random_start_far_from_the_truth_is_searched_over_the_full_range():
     for i in range(1, 6):
         pose = se3_exp(np.array([0.005 * i, 0.001 * i, 0.0, 0.0, 0.0, 0.0]))
         frame, _ = frame_at(scene, pose, i)
-        t = inv(pose)
+        t = invert(pose)
         t[:3, 3] /= unit_m
         dm.update(frame, t)
     confirmed = dm.valid_s & ~dm.unobserved

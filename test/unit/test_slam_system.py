@@ -7,8 +7,8 @@ import pytest
 from eyeinhand import cli
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import se3_exp
 from eyeinhand.slam.evaluate import run_sequence, slam_defaults
-from eyeinhand.slam.geometry import se3_exp
 from eyeinhand.slam.sequence import Sequence, SequenceWriter
 from eyeinhand.slam.synthetic import PlaneScene
 from eyeinhand.slam.system import SlamSystem

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.geometry import se3_exp, se3_log
 from eyeinhand.slam.frame import Frame
-from eyeinhand.slam.geometry import se3_exp, se3_log
 from eyeinhand.slam.synthetic import PlaneScene
 from eyeinhand.slam.tracker import Tracker, TrackingReference, depth_edges
 

@@ -1,54 +1,9 @@
-"""Rigid transforms as 4x4 matrices, poses as (position (3,), quaternion xyzw (4,)), REP 103 units."""
+"""What the arm needs beyond :mod:`eyeinhand.geometry`: distances between poses, a look-at rotation."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from eyeinhand.errors import InputError
-
-
-def check_quaternion(quaternion, what: str = "quaternion") -> np.ndarray:
-    """Return ``quaternion`` (x, y, z, w) normalised; InputError if not finite, zero or far from unit."""
-    q = np.asarray(quaternion, dtype=float).reshape(-1)
-    if q.shape != (4,) or not np.isfinite(q).all():
-        raise InputError(f"{what} must be 4 finite numbers (x, y, z, w), got {list(q)}")
-    norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > 1e-3:
-        raise InputError(f"{what} is not normalised (|q| = {norm:.4f})")
-    return q / norm
-
-
-def check_position(position, what: str = "position") -> np.ndarray:
-    p = np.asarray(position, dtype=float).reshape(-1)
-    if p.shape != (3,) or not np.isfinite(p).all():
-        raise InputError(f"{what} must be 3 finite numbers, got {list(p)}")
-    return p
-
-
-def matrix(position, quaternion) -> np.ndarray:
-    """(position, quaternion xyzw) -> 4x4 homogeneous transform."""
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_quat(np.asarray(quaternion, float)).as_matrix()
-    out[:3, 3] = np.asarray(position, float)
-    return out
-
-
-def from_matrix(transform: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """4x4 homogeneous transform -> (position, quaternion xyzw with w >= 0)."""
-    q = Rotation.from_matrix(np.asarray(transform)[:3, :3]).as_quat()
-    if q[3] < 0:
-        q = -q
-    return np.array(transform[:3, 3], dtype=float), q
-
-
-def invert(transform: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    rot = transform[:3, :3]
-    out[:3, :3] = rot.T
-    out[:3, 3] = -rot.T @ transform[:3, 3]
-    return out
+from eyeinhand.geometry import so3_log
 
 
 def position_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -60,29 +15,7 @@ def position_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 def angle_distance(a: np.ndarray, b: np.ndarray) -> float:
     """Rotation angle between the orientations of two transforms, rad."""
-    rel = a[:3, :3].T @ b[:3, :3]
-    return float(math.acos(max(-1.0, min(1.0, (np.trace(rel) - 1.0) / 2.0))))
-
-
-def twist_exp(twist, dt_s: float) -> np.ndarray:
-    """Transform of a constant body twist (vx, vy, vz, wx, wy, wz) applied for ``dt_s`` seconds.
-
-    Exact SE(3) exponential, so a pure rotation about the camera axis does not translate the camera.
-    """
-    xi = np.asarray(twist, dtype=float).reshape(6) * dt_s
-    v, w = xi[:3], xi[3:]
-    theta = float(np.linalg.norm(w))
-    out = np.eye(4)
-    if theta < 1e-9:
-        out[:3, 3] = v
-        return out
-    k = w / theta
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    rot = np.eye(3) + math.sin(theta) * kx + (1 - math.cos(theta)) * kx @ kx
-    left_jacobian = (np.eye(3) + (1 - math.cos(theta)) / theta * kx + (theta - math.sin(theta)) / theta * kx @ kx)
-    out[:3, :3] = rot
-    out[:3, 3] = left_jacobian @ v
-    return out
+    return float(np.linalg.norm(so3_log(a[:3, :3].T @ b[:3, :3])))
 
 
 def look_rotation(forward, up_hint=(0.0, 0.0, 1.0)) -> np.ndarray:

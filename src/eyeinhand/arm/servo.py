@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyeinhand.arm import poses
 from eyeinhand.errors import InputError
+from eyeinhand.geometry import invert, se3_exp
 
 
 def saturate_twist(twist, max_linear_mps: float, max_angular_radps: float) -> np.ndarray:
@@ -31,8 +31,8 @@ def camera_twist_to_ee_pose(base_T_ee: np.ndarray, ee_T_cam: np.ndarray, twist_c
     is the hand-eye transform (camera pose in the end-effector frame).
     """
     base_T_cam = base_T_ee @ ee_T_cam
-    new_cam = base_T_cam @ poses.twist_exp(twist_cam, dt_s)
-    return new_cam @ poses.invert(ee_T_cam)
+    new_cam = base_T_cam @ se3_exp(np.asarray(twist_cam, dtype=float) * dt_s)
+    return new_cam @ invert(ee_T_cam)
 
 
 def clamp_lead(goal: np.ndarray, measured: np.ndarray, max_lead_m: float) -> np.ndarray:

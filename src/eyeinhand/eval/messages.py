@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyeinhand.arm import poses
 from eyeinhand.eval.scoring import FeatureSample, StateEvent, TruthSample
+from eyeinhand.geometry import pose_matrix
 
 STATE_TOPIC = "/application_control_node/current_state"
 TRUTH_TOPIC = "/sim/ground_truth"
@@ -29,7 +29,7 @@ def state_event(msg) -> StateEvent:
 def truth_sample(msg) -> TruthSample:
     """eyeinhand/SimGroundTruth -> TruthSample."""
     c, p, q = msg.fruit_centre, msg.camera_pose.position, msg.camera_pose.orientation
-    pose = poses.matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
+    pose = pose_matrix([p.x, p.y, p.z], [q.x, q.y, q.z, q.w])
     return TruthSample(stamp_s(msg.header), np.array([c.x, c.y, c.z]), float(msg.fruit_radius), pose,
                        bool(msg.stem_contact), float(msg.visible_fraction))
 

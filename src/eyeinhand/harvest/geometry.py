@@ -15,6 +15,7 @@ import numpy as np
 
 from eyeinhand.arm import poses
 from eyeinhand.errors import ConfigError
+from eyeinhand.geometry import invert, rigid
 
 
 def camera_looking_at(camera_position, target) -> np.ndarray:
@@ -23,15 +24,12 @@ def camera_looking_at(camera_position, target) -> np.ndarray:
     forward = np.asarray(target, float) - position
     if np.linalg.norm(forward) < 1e-6:
         raise ConfigError("camera position and target coincide")
-    out = np.eye(4)
-    out[:3, :3] = poses.look_rotation(forward)
-    out[:3, 3] = position
-    return out
+    return rigid(poses.look_rotation(forward), position)
 
 
 def tip_for_camera(base_T_cam: np.ndarray, tip_T_cam: np.ndarray) -> np.ndarray:
     """The end-effector pose that puts the camera at ``base_T_cam``."""
-    return base_T_cam @ poses.invert(tip_T_cam)
+    return base_T_cam @ invert(tip_T_cam)
 
 
 def scan_camera_poses(plant_xy: Sequence[float], height_m: float, approach_origin_xy: Sequence[float],

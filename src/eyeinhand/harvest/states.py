@@ -16,8 +16,9 @@ import math
 
 import numpy as np
 
-from eyeinhand.arm import poses, servo
+from eyeinhand.arm import servo
 from eyeinhand.fsm import State
+from eyeinhand.geometry import check_quaternion, pose_matrix
 from eyeinhand.harvest import geometry
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOutcome
 
@@ -128,7 +129,7 @@ class HarvestState(State):
             values = [float(v) for v in cfg["home_pose"]]
             if len(values) != 7:
                 raise HarvestFault(f"home_pose needs 7 numbers [x y z qx qy qz qw], got {len(values)}")
-            return poses.matrix(values[:3], poses.check_quaternion(values[3:], "home_pose orientation")) \
+            return pose_matrix(values[:3], check_quaternion(values[3:], "home_pose orientation")) \
                 @ self.ports.hand_eye()
         return geometry.scan_camera_poses(cfg["plant_position_m"][:2], cfg["scan_height_m"],
                                           cfg["approach_origin_m"][:2], cfg["home_distance_m"], [0.0])[0]

@@ -44,7 +44,6 @@ from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import String
 from std_srvs.srv import Trigger, TriggerResponse
 
-from eyeinhand.arm import poses
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
 from eyeinhand.harvest import settings
@@ -65,8 +64,7 @@ class RosMove(MoveHandle):
 
     def __init__(self, client: actionlib.SimpleActionClient, target: np.ndarray, frame: str):
         self.client = client
-        p, q = poses.from_matrix(target)
-        goal = MoveArmGoal(goal_pose=conversions.arrays_to_pose_stamped(p, q, frame, rospy.Time.now()))
+        goal = MoveArmGoal(goal_pose=conversions.matrix_to_pose_stamped(target, frame, rospy.Time.now()))
         self._done = threading.Event()
         self._result = None
         self._state = None
@@ -153,8 +151,7 @@ class RosPorts(HarvestPorts):
 
     def _on_endpoint(self, msg: EndpointState) -> None:
         try:
-            p, q = conversions.pose_to_arrays(msg.pose)
-            pose = poses.matrix(poses.check_position(p), poses.check_quaternion(q))
+            pose = conversions.pose_to_matrix(msg.pose, "endpoint")
         except InputError:
             return
         stamp = msg.header.stamp.to_sec() if msg.header.stamp else rospy.get_time()
@@ -230,11 +227,9 @@ class RosPorts(HarvestPorts):
             try:
                 tf = self.tf_buffer.lookup_transform(self.tip_frame, self.camera_frame, rospy.Time(0),
                                                      rospy.Duration(0.2))
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
-                    tf2_ros.TimeoutException) as err:
+            except conversions.TF_ERRORS as err:
                 raise HarvestFault(f"hand-eye transform {self.tip_frame} -> {self.camera_frame} ({err})") from None
-            t, r = tf.transform.translation, tf.transform.rotation
-            self._hand_eye = poses.matrix([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
+            self._hand_eye = conversions.transform_to_matrix(tf)
         return self._hand_eye
 
     def endpoint(self) -> np.ndarray | None:
@@ -255,9 +250,8 @@ class RosPorts(HarvestPorts):
         return RosMove(self.move_client, base_T_tip, self.base_frame)
 
     def reachable(self, base_T_tip: np.ndarray) -> bool:
-        p, q = poses.from_matrix(base_T_tip)
         req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)
-        req.pose_stamp.append(conversions.arrays_to_pose_stamped(p, q, self.base_frame, rospy.Time.now()))
+        req.pose_stamp.append(conversions.matrix_to_pose_stamped(base_T_tip, self.base_frame, rospy.Time.now()))
         try:
             resp = self.ik_service(req)
         except (rospy.ServiceException, rospy.ROSException) as err:
@@ -268,8 +262,7 @@ class RosPorts(HarvestPorts):
         return bool(resp.joints) and result != 0 and bool(resp.joints[0].position)
 
     def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
-        p, q = poses.from_matrix(base_T_tip)
-        self.goal_pub.publish(conversions.arrays_to_pose_stamped(p, q, self.base_frame, rospy.Time.now()))
+        self.goal_pub.publish(conversions.matrix_to_pose_stamped(base_T_tip, self.base_frame, rospy.Time.now()))
 
     def servo_status(self) -> str:
         with self._lock:

@@ -51,11 +51,12 @@ from std_msgs.msg import Bool, Empty, Float64, Header
 
 from eyeinhand.config import PACKAGE_ROOT, Param
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import matrix_to_quat
 from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
 from eyeinhand.ros.params import read_private
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
-from eyeinhand.sim.kinematics import RESULT_INVALID, matrix_to_quat
+from eyeinhand.sim.kinematics import RESULT_INVALID
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
 

@@ -1,4 +1,4 @@
-"""The one place where ROS messages become numpy/core objects and back.
+"""The one place where ROS messages become numpy/core objects and back, and the tf errors a lookup raises.
 
 Every converter validates what it receives and raises :class:`~eyeinhand.errors.InputError` with a
 one-line reason, so a node can log it and keep serving.
@@ -7,11 +7,17 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+import tf2_ros
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped, Vector3
 from sensor_msgs.msg import CameraInfo, Image
 
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.errors import InputError
+from eyeinhand.geometry import check_position, check_quaternion, pose_from_matrix, pose_matrix
+
+# what tf2_ros.Buffer.lookup_transform raises when it has no answer: catch these around every lookup
+TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
+             tf2_ros.TimeoutException)
 
 # encoding -> (dtype, channels)
 _ENCODINGS = {
@@ -118,4 +124,40 @@ def arrays_to_pose_stamped(position, quaternion, frame_id: str, stamp) -> PoseSt
     msg = PoseStamped(pose=arrays_to_pose(position, quaternion))
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp
+    return msg
+
+
+def pose_to_matrix(pose: Pose, what: str = "pose") -> np.ndarray:
+    """geometry_msgs/Pose -> 4x4; InputError naming ``what`` unless the position is finite and the orientation unit."""
+    p, q = pose_to_arrays(pose)
+    return pose_matrix(check_position(p, f"{what} position"), check_quaternion(q, f"{what} orientation"))
+
+
+def matrix_to_pose_stamped(transform: np.ndarray, frame_id: str, stamp) -> PoseStamped:
+    """4x4 pose in ``frame_id`` -> geometry_msgs/PoseStamped (quaternion with w >= 0)."""
+    return arrays_to_pose_stamped(*pose_from_matrix(transform), frame_id, stamp)
+
+
+def transform_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
+    """geometry_msgs/TransformStamped or Transform -> (translation (3,), quaternion xyzw (4,))."""
+    transform = getattr(msg, "transform", msg)
+    t, q = transform.translation, transform.rotation
+    return np.array([t.x, t.y, t.z]), np.array([q.x, q.y, q.z, q.w])
+
+
+def transform_to_matrix(msg) -> np.ndarray:
+    """geometry_msgs/TransformStamped or Transform -> 4x4 matrix; InputError if its quaternion is zero or not finite.
+
+    A TransformStamped from ``lookup_transform(target, source, ...)`` maps points of ``source`` into ``target``.
+    """
+    return pose_matrix(*transform_to_arrays(msg))
+
+
+def arrays_to_transform_stamped(position, quaternion, frame_id: str, child_frame_id: str, stamp) -> TransformStamped:
+    """(translation (3,), quaternion xyzw (4,)) of ``child_frame_id`` in ``frame_id`` -> TransformStamped."""
+    msg = TransformStamped(child_frame_id=child_frame_id)
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.transform.translation = Vector3(*(float(v) for v in position))
+    msg.transform.rotation = Quaternion(*(float(v) for v in quaternion))
     return msg

@@ -44,10 +44,15 @@ from eyeinhand.config import Param
 from eyeinhand.errors import InputError
 from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.msg import KeyframeGraph
-from eyeinhand.ros.conversions import arrays_to_pose_stamped, camera_info_to_model, image_to_rgb
+from eyeinhand.ros.conversions import (
+    TF_ERRORS,
+    camera_info_to_model,
+    image_to_rgb,
+    matrix_to_pose_stamped,
+    transform_to_matrix,
+)
 from eyeinhand.ros.params import read_private
 from eyeinhand.slam import messages
-from eyeinhand.slam.geometry import pose_matrix, rot_to_quat
 from eyeinhand.slam.system import SLAM_SPEC, SlamSystem, slam_params
 
 NODE_SPEC = (
@@ -134,12 +139,11 @@ class LsdSlamNode:
         try:
             tf = self.tf_buffer.lookup_transform(self.p["world_frame"], self.p["camera_frame"], stamp,
                                                  rospy.Duration(self.p["tf_timeout_s"]))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+        except TF_ERRORS as err:
             rospy.logwarn_throttle(5.0, f"{self.name}: no camera pose {self.p['world_frame']} -> "
                                         f"{self.p['camera_frame']} at the image stamp ({err}); frame skipped")
             return None
-        t, q = tf.transform.translation, tf.transform.rotation
-        pose = pose_matrix([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
+        pose = transform_to_matrix(tf)
         if not np.isfinite(pose).all():
             rospy.logwarn_throttle(5.0, f"{self.name}: non-finite camera pose from tf; frame skipped")
             return None
@@ -188,8 +192,7 @@ class LsdSlamNode:
             rospy.loginfo_throttle(2.0, f"{self.name}: {result.info}")
         if result.pose_wc is not None and self._finite("pose", result.pose_wc):
             frame = self.p["world_frame"] if self.kinematic else MONOCULAR_FRAME
-            self.pose_pub.publish(arrays_to_pose_stamped(result.pose_wc[:3, 3], rot_to_quat(result.pose_wc[:3, :3]),
-                                                         frame, msg.header.stamp))
+            self.pose_pub.publish(matrix_to_pose_stamped(result.pose_wc, frame, msg.header.stamp))
         self._publish_map(result)
 
     def _finite(self, cause: str, values) -> bool:

@@ -32,13 +32,14 @@ import rospy
 import tf2_ros
 from baxter_core_msgs.msg import EndpointState, JointCommand
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
-from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from eyeinhand.arm import poses, servo, trajectory
 from eyeinhand.config import Param
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import check_quaternion, pose_from_matrix
 from eyeinhand.msg import MoveArmAction, MoveArmFeedback, MoveArmResult
 from eyeinhand.ros import conversions
 from eyeinhand.ros.params import read_private
@@ -137,18 +138,12 @@ class RobotControlNode:
         if len(values) != 7:
             raise ConfigError(f"{rospy.get_name()}: hand_eye_pose needs 7 numbers [x y z qx qy qz qw]")
         try:
-            q = poses.check_quaternion(values[3:], "hand_eye_pose orientation")
+            q = check_quaternion(values[3:], "hand_eye_pose orientation")
         except InputError as err:
             raise ConfigError(f"{rospy.get_name()}: {err}") from None
-        tf = TransformStamped()
-        tf.header.stamp = rospy.Time.now()
-        tf.header.frame_id = self.cfg["tip_frame"]
-        tf.child_frame_id = self.cfg["camera_frame"]
-        tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = values[:3]
-        (tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z,
-         tf.transform.rotation.w) = (float(v) for v in q)
         self._static_broadcaster = tf2_ros.StaticTransformBroadcaster()
-        self._static_broadcaster.sendTransform(tf)
+        self._static_broadcaster.sendTransform(conversions.arrays_to_transform_stamped(
+            values[:3], q, self.cfg["tip_frame"], self.cfg["camera_frame"], rospy.Time.now()))
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_joints(self, msg: JointState) -> None:
@@ -167,8 +162,7 @@ class RobotControlNode:
 
     def _on_endpoint(self, msg: EndpointState) -> None:
         try:
-            p, q = conversions.pose_to_arrays(msg.pose)
-            transform = poses.matrix(poses.check_position(p), poses.check_quaternion(q))
+            transform = conversions.pose_to_matrix(msg.pose, "endpoint")
         except InputError as err:
             rospy.logwarn_throttle(5.0, "%s: endpoint_state ignored: %s", rospy.get_name(), err)
             return
@@ -222,8 +216,7 @@ class RobotControlNode:
             endpoint, twist, stamp = self._endpoint, self._endpoint_twist, self._endpoint_stamp
         if endpoint is None:
             return RequestEndpointStateResponse(valid=False)
-        p, q = poses.from_matrix(endpoint)
-        pose = conversions.arrays_to_pose_stamped(p, q, self.cfg["base_frame"], stamp)
+        pose = conversions.matrix_to_pose_stamped(endpoint, self.cfg["base_frame"], stamp)
         return RequestEndpointStateResponse(valid=True, pose=pose, twist=twist)
 
     # --- helpers ----------------------------------------------------------------------------------
@@ -231,10 +224,9 @@ class RobotControlNode:
         try:
             tf = self.tf_buffer.lookup_transform(target, source, rospy.Time(0),
                                                  rospy.Duration(self.cfg["tf_timeout_s"]))
-        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as err:
+        except conversions.TF_ERRORS as err:
             raise InputError(f"no transform {source} -> {target}: {err}") from None
-        t, r = tf.transform.translation, tf.transform.rotation
-        return poses.matrix([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
+        return conversions.transform_to_matrix(tf)
 
     def _hand_eye_of(self, frame: str) -> np.ndarray:
         if frame == self.cfg["tip_frame"]:
@@ -244,8 +236,7 @@ class RobotControlNode:
         return self._hand_eye[frame]
 
     def _to_base(self, msg: PoseStamped) -> np.ndarray:
-        p, q = conversions.pose_to_arrays(msg.pose)
-        goal = poses.matrix(poses.check_position(p, "goal position"), poses.check_quaternion(q, "goal orientation"))
+        goal = conversions.pose_to_matrix(msg.pose, "goal")
         frame = msg.header.frame_id or self.cfg["base_frame"]
         if frame != self.cfg["base_frame"]:
             goal = self._lookup(self.cfg["base_frame"], frame) @ goal
@@ -253,7 +244,7 @@ class RobotControlNode:
 
     def _solve_ik(self, goal: np.ndarray, seed: np.ndarray | None) -> np.ndarray:
         """Joint angles for ``goal`` (base_T_tip) from Baxter's IK service; InputError when none exist."""
-        p, q = poses.from_matrix(goal)
+        p, q = pose_from_matrix(goal)
         req = SolvePositionIKRequest()
         req.pose_stamp.append(conversions.arrays_to_pose_stamped(p, q, self.cfg["base_frame"], rospy.Time.now()))
         if seed is not None:

@@ -38,7 +38,7 @@ from sensor_msgs.msg import CameraInfo
 from eyeinhand import config
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.msg import FruitFeatures
-from eyeinhand.ros.conversions import camera_info_to_model
+from eyeinhand.ros.conversions import TF_ERRORS, camera_info_to_model, transform_to_arrays
 from eyeinhand.ros.params import read_private
 from eyeinhand.servo.backends import BACKENDS, IbvsLaw, load_visp_module
 from eyeinhand.servo.depth import DepthEstimator
@@ -72,8 +72,6 @@ SPEC = [
     P("tf_timeout_s", float, "tf lookup timeout, s", 0.0, 5.0),
 ]
 REQUESTS = ("initialize", "cycle", "stop")
-TF_ERRORS = (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
-             tf2_ros.TimeoutException)
 
 
 def build_gain(cfg: dict) -> Gain:
@@ -162,8 +160,7 @@ class VisualServoControlNode:
             rospy.logwarn_throttle(10.0, "visual servo: no tf %s -> %s (%s); depth from the last estimate",
                                    self.cfg["base_frame"], self.cfg["camera_frame"], err)
             return None
-        t, q = tf.transform.translation, tf.transform.rotation
-        return (t.x, t.y, t.z), (q.x, q.y, q.z, q.w)
+        return transform_to_arrays(tf)
 
     def _measured_depth(self, now):
         """point.z of a fresh fruit_depth in camera_frame, else None."""

@@ -19,16 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from eyeinhand.errors import ConfigError
+from eyeinhand.geometry import quat_to_matrix
 
 
 def optical_axis(quaternion_xyzw) -> np.ndarray:
-    """The z axis (third column of the rotation) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in quaternion_xyzw)
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    if not math.isfinite(norm) or norm < 1e-9:
-        raise ValueError("quaternion must be finite and non-zero")
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    return np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+    """The z axis (third column of the rotation) of a quaternion (x, y, z, w); InputError if not finite or zero."""
+    return quat_to_matrix(quaternion_xyzw)[:, 2]
 
 
 @dataclass

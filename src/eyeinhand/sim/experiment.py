@@ -33,10 +33,10 @@ import sys
 import numpy as np
 import yaml
 
-from eyeinhand.arm import poses
 from eyeinhand.config import CONFIG_DIR, load_yaml
+from eyeinhand.geometry import matrix_to_quat, pose_matrix, rpy_matrix
 from eyeinhand.harvest import geometry
-from eyeinhand.sim.kinematics import Kinematics, matrix_to_quat, rpy_matrix
+from eyeinhand.sim.kinematics import Kinematics
 
 FRUIT_RADIUS_M = 1.05
 ARC_LENGTH_M = 0.5
@@ -158,7 +158,7 @@ def main() -> int:
 def scan_views(kin: Kinematics, scene) -> dict:
     """{label: camera pose} of the harvest scan's waypoints for ``scene`` (home from its ``robot_home``,
     angles from config/application_control.yaml), as ScanPlant computes them."""
-    home = poses.matrix(scene.robot_home[:3], scene.robot_home[3:]) @ tip_T_camera(kin)
+    home = pose_matrix(scene.robot_home[:3], scene.robot_home[3:]) @ tip_T_camera(kin)
     stem = np.asarray(scene.plant.position[:2], float)
     angles = load_yaml(CONFIG_DIR / "application_control.yaml")["scan_angles_deg"]
     radius = float(np.linalg.norm(stem - home[:2, 3]))

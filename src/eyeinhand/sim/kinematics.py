@@ -23,82 +23,19 @@ from pathlib import Path
 import numpy as np
 
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import (
+    check_position,
+    check_quaternion,
+    matrix_to_quat,
+    quat_to_matrix,
+    rotation_error,
+    rpy_matrix,
+    so3_exp,
+)
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS, URDF_PATH
 
 # result types of baxter_core_msgs/SolvePositionIK
 RESULT_INVALID, SEED_USER, SEED_CURRENT, SEED_NS_MAP = 0, 1, 2, 3
-
-
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), \
-        math.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
-def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
-    x, y, z = axis
-    c, s, t = math.cos(angle), math.sin(angle), 1.0 - math.cos(angle)
-    return np.array([[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
-                     [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
-                     [t * x * z - s * y, t * y * z + s * x, t * z * z + c]])
-
-
-def quat_to_matrix(q) -> np.ndarray:
-    """Quaternion xyzw (need not be unit) -> 3x3 rotation."""
-    x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def matrix_to_quat(r: np.ndarray) -> np.ndarray:
-    """3x3 rotation -> unit quaternion xyzw with w >= 0."""
-    m = np.asarray(r, float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
-
-
-def rotation_error(r_goal: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, in the base frame) that turns ``r`` into ``r_goal``."""
-    e = r_goal @ r.T
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(e) - 1.0) / 2.0)))
-    if angle < 1e-9:
-        return np.zeros(3)
-    v = np.array([e[2, 1] - e[1, 2], e[0, 2] - e[2, 0], e[1, 0] - e[0, 1]])
-    if math.pi - angle < 1e-6:  # 180 degrees: the skew part vanishes, use the symmetric part
-        axis = np.sqrt(np.maximum((np.diag(e) + 1.0) / 2.0, 0.0))
-        k = int(np.argmax(axis))
-        axis = (e[:, k] + np.eye(3)[:, k]) / (2 * axis[k])
-        return axis / np.linalg.norm(axis) * angle
-    return v / (2 * math.sin(angle)) * angle
-
-
-def check_quaternion(q, tolerance: float = 1e-3) -> np.ndarray:
-    """Return ``q`` (xyzw) as an array; InputError if it is not finite or not unit within ``tolerance``."""
-    q = np.asarray(q, dtype=float).reshape(-1)
-    if q.shape != (4,) or not np.isfinite(q).all():
-        raise InputError(f"quaternion must be 4 finite numbers, got {q.tolist()}")
-    norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > tolerance:
-        raise InputError(f"quaternion is not normalised (|q| = {norm:.6g}, must be 1 within {tolerance})")
-    return q / norm
 
 
 @dataclass
@@ -216,7 +153,7 @@ class Kinematics:
                     t[:3, 1] = c * y - s_ * x
                 else:
                     r = np.eye(4)
-                    r[:3, :3] = axis_angle_matrix(axis, angle)
+                    r[:3, :3] = so3_exp(axis * angle)
                     t = t @ r
                 if want_axes and index >= 0:
                     axes.append((index, t[:3, 3].copy(), t[:3, :3] @ axis))
@@ -298,10 +235,8 @@ class Kinematics:
         current joint angles, then (SEED_AUTO only) deterministic fallback seeds; ``result_type`` names
         the seed that produced the valid solution, or RESULT_INVALID.
         """
-        position = np.asarray(position, float).reshape(-1)
-        if position.shape != (3,) or not np.isfinite(position).all():
-            return IKResult(False, None, RESULT_INVALID, reason=f"position must be 3 finite numbers, got {position}")
         try:
+            position = check_position(position)
             rotation = quat_to_matrix(check_quaternion(quaternion))
         except InputError as err:
             return IKResult(False, None, RESULT_INVALID, reason=str(err))

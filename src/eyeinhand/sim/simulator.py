@@ -39,10 +39,11 @@ from eyeinhand import config
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.config import Param
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import matrix_to_quat, pose_matrix
 from eyeinhand.sim import crop
 from eyeinhand.sim.description import LEFT_ARM_JOINTS, RIGHT_ARM_JOINTS, URDF_PATH
 from eyeinhand.sim.joints import JointDynamics
-from eyeinhand.sim.kinematics import IKResult, Kinematics, matrix_to_quat, quat_to_matrix
+from eyeinhand.sim.kinematics import IKResult, Kinematics
 from eyeinhand.sim.scene import Scene
 
 SPEC = [
@@ -114,13 +115,6 @@ class GroundTruth:
     stem_contact: bool              # the robot touches a hard obstacle (the pole or a fruit peduncle)
     camera_pose: np.ndarray         # 4x4 base -> eih_camera_optical
     fruit_distance_m: float         # camera origin to fruit centre
-
-
-def pose_matrix(position, quaternion) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, :3] = quat_to_matrix(quaternion)
-    t[:3, 3] = position
-    return t
 
 
 def _load_pybullet():

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.geometry import rigid, so3_exp
 
 MAX_CORNERS = 600
 CORNER_QUALITY = 0.001        # relative to the strongest corner: low, so the backdrop's soft texture gets corners too
@@ -70,13 +70,6 @@ class Initialisation:
 
 def _to_uint8(grey: np.ndarray) -> np.ndarray:
     return np.clip(grey, 0, 255).astype(np.uint8)
-
-
-def _pose(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_rotvec(rvec).as_matrix()
-    out[:3, 3] = tvec
-    return out
 
 
 class TwoViewInitialiser:
@@ -185,7 +178,7 @@ class TwoViewInitialiser:
             if not okp:
                 self.reason = f"initialising: PnP failed on buffered frame {i}"
                 return None
-            poses.append(_pose(rv.ravel(), tv.ravel()))
+            poses.append(rigid(so3_exp(rv.ravel()), tv.ravel()))
         poses, rho, err = self._adjust(obs, poses, rho0)
         for _ in range(OUTLIER_ROUNDS):  # tracks that slid along an occluding outline: refit without them
             keep = err <= max(OUTLIER_MIN_PX, OUTLIER_MEDIANS * float(np.median(err)))
@@ -270,7 +263,7 @@ class TwoViewInitialiser:
                 if d_pose is not None:
                     d_rho = (-b_l - h_pl.T @ d_pose) / h_ll_d
                     step = d_pose.reshape(n_f, 6)
-                    exp_w = Rotation.from_rotvec(step[:, :3]).as_matrix()
+                    exp_w = so3_exp(step[:, :3])
                     new_rot = exp_w @ rot
                     new_trans = np.einsum("nij,nj->ni", exp_w, trans) + step[:, 3:]
                     new = evaluate(new_rot, new_trans, rho + d_rho)
@@ -289,8 +282,4 @@ class TwoViewInitialiser:
                 break
         worst = np.zeros(n_p)
         np.maximum.at(worst, pj, n)
-        out = [np.eye(4)]
-        for k in range(n_f):
-            out.append(np.eye(4))
-            out[-1][:3, :3], out[-1][:3, 3] = rot[k], trans[k]
-        return out, rho, worst
+        return [np.eye(4)] + [rigid(r, t) for r, t in zip(rot, trans)], rho, worst

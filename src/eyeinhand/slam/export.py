@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from eyeinhand.errors import InputError
-from eyeinhand.slam.geometry import so3_exp
+from eyeinhand.geometry import so3_exp
 from eyeinhand.slam.sequence import SequenceWriter
 
 

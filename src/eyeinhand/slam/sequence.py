@@ -16,7 +16,7 @@ import yaml
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.config import load_yaml
 from eyeinhand.errors import InputError
-from eyeinhand.slam.geometry import pose_matrix, rot_to_quat
+from eyeinhand.geometry import matrix_to_quat, pose_matrix
 
 DEPTH_FACTOR = 1000.0  # PNG value per metre
 MAX_ASSOCIATION_S = 0.02
@@ -55,7 +55,7 @@ def write_trajectory(path: Path, stamps, poses) -> None:
     with open(path, "w") as f:
         f.write("# timestamp tx ty tz qx qy qz qw (camera-to-world)\n")
         for stamp, pose in zip(stamps, poses):
-            q = rot_to_quat(pose[:3, :3])
+            q = matrix_to_quat(pose[:3, :3])
             t = pose[:3, 3]
             f.write(f"{stamp:.6f} {t[0]:.7f} {t[1]:.7f} {t[2]:.7f} {q[0]:.7f} {q[1]:.7f} {q[2]:.7f} {q[3]:.7f}\n")
 

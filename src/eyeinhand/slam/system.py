@@ -27,10 +27,11 @@ import numpy as np
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.config import Param, check
 from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.geometry import invert, nearest_rotation, se3_log
 from eyeinhand.slam.bootstrap import TwoViewInitialiser
 from eyeinhand.slam.depthmap import DepthMap
 from eyeinhand.slam.frame import Frame, to_grey
-from eyeinhand.slam.geometry import Sim3, inv, nearest_rotation, se3_log
+from eyeinhand.slam.geometry import Sim3
 from eyeinhand.slam.tracker import Tracker, TrackingReference, TrackResult
 
 INITIALIZATION_PHASE_COUNT = 5
@@ -230,7 +231,7 @@ class SlamSystem:
     def frame_pose_wc(self, kf: Keyframe, pose_fk: np.ndarray) -> np.ndarray:
         """Camera-to-world rigid pose (world units) of a frame at ``pose_fk`` from keyframe ``kf``."""
         s = kf.cam_to_world
-        t_kf = inv(pose_fk)  # frame -> keyframe, keyframe units
+        t_kf = invert(pose_fk)  # frame -> keyframe, keyframe units
         out = np.eye(4)
         out[:3, :3] = s.rotation @ t_kf[:3, :3]
         out[:3, 3] = s.scale * s.rotation @ t_kf[:3, 3] + s.translation
@@ -238,7 +239,7 @@ class SlamSystem:
 
     def _kf_score(self, pose_fk: np.ndarray, usage: float) -> tuple[bool, float]:
         kf = self.current
-        centre = inv(pose_fk)[:3, 3]
+        centre = invert(pose_fk)[:3, 3]
         dist = centre * kf.reference(self.levels).mean_idepth
         score = float(dist @ dist) * self.p["KFDistWeight"] ** 2 + (1.0 - usage) ** 2 * self.p["KFUsageWeight"] ** 2
         n = len(self.keyframes)
@@ -268,8 +269,8 @@ class SlamSystem:
         """Make ``frame`` the new keyframe. ``pose_wc`` (kinematic mode): the frame's own camera-to-world pose.
 
         In kinematic mode the new keyframe takes its rigid pose from tf directly. Composing it as
-        ``old @ inv(pose_fk)`` with ``pose_fk`` itself computed from the old keyframe's pose
-        (``inv(pose_wc) @ old``, inverted as a rigid transform) gives R_new = R_old R_old^T R_f: the old
+        ``old @ invert(pose_fk)`` with ``pose_fk`` itself computed from the old keyframe's pose
+        (``invert(pose_wc) @ old``, inverted as a rigid transform) gives R_new = R_old R_old^T R_f: the old
         rotation's departure from orthonormality doubles with every keyframe, from rounding (1e-16) to
         O(1) after ~50 keyframes, after which the keyframe positions overflow within a few keyframes.
         Monocular composition has no such loop (the tracker's pose is independent of the keyframe's
@@ -280,7 +281,7 @@ class SlamSystem:
         if pose_wc is not None:
             sim = Sim3.from_se3(pose_wc, old.cam_to_world.scale / mu)
         else:
-            sim = old.cam_to_world @ Sim3.from_se3(inv(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
+            sim = old.cam_to_world @ Sim3.from_se3(invert(pose_fk)) @ Sim3(np.eye(3), np.zeros(3), 1.0 / mu)
             sim.rotation = nearest_rotation(sim.rotation)
         kf = Keyframe(self.next_kf_id, frame, new_depth, sim, **self._edge_args())
         self.next_kf_id += 1
@@ -395,14 +396,14 @@ class SlamSystem:
     def _process_kinematic(self, frame: Frame, pose_wc: np.ndarray) -> FrameResult:
         kf = self.current
         s = kf.cam_to_world
-        pose_fk = inv(pose_wc) @ s.se3()
+        pose_fk = invert(pose_wc) @ s.se3()
         pose_fk[:3, 3] /= s.scale
         message = ""
         residual = 0.0
         refined = False
         if self.p["kinematic_refine"] and kf.depth.valid_s.mean() > 0.01:
             res = self.tracker.track(kf.reference(self.levels), frame, pose_fk)
-            delta = se3_log(res.pose_fk @ inv(pose_fk))
+            delta = se3_log(res.pose_fk @ invert(pose_fk))
             if res.ok and np.linalg.norm(delta[:3]) * s.scale <= self.p["kinematic_refine_max_m"]:
                 pose_fk = res.pose_fk
                 residual = res.residual
@@ -415,7 +416,7 @@ class SlamSystem:
         make, score = self._kf_score(pose_fk, usage)
         stats = {"usage": usage, "score": score}
         if make:
-            # the new keyframe's pose: tf's (or the refined one, re-orthonormalised), never old @ inv(pose_fk)
+            # the new keyframe's pose: tf's (or the refined one, re-orthonormalised), never old @ invert(pose_fk)
             kf_pose = pose_wc
             if refined:
                 kf_pose = pose.copy()

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from eyeinhand.geometry import se3_exp
 from eyeinhand.slam.frame import Frame, interpolate_fast
-from eyeinhand.slam.geometry import se3_exp
 
 MAX_ITERATIONS = (5, 20, 50, 100, 100)  # per level 0..4
 HUBER_K = 1.5
