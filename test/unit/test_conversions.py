@@ -154,9 +154,11 @@ def test_transform_to_matrix_from_transform_and_transform_stamped():
     np.testing.assert_allclose(np.concatenate([p, q]), np.concatenate([position, quaternion]), atol=1e-12)
     with pytest.raises(InputError, match="quaternion"):
         conv.transform_to_matrix(Transform(translation=Vector3(0, 0, 0), rotation=Quaternion(0, 0, 0, 0)))
+    with pytest.raises(InputError, match="transform translation must be 3 finite numbers"):
+        conv.transform_to_matrix(Transform(translation=Vector3(0, np.inf, 0), rotation=Quaternion(0, 0, 0, 1)))
 
 
-def test_tf_errors_cover_every_failed_lookup():
+def test_lookup_matrix_and_tf_errors_cover_every_failed_lookup():
     buffer = tf2_ros.Buffer(debug=False)  # no frame-graph service: no master needed
     with pytest.raises(conv.TF_ERRORS):
         buffer.lookup_transform("base", "eih_camera_optical", rospy.Time(0))  # no such frames
@@ -164,8 +166,12 @@ def test_tf_errors_cover_every_failed_lookup():
     buffer.set_transform(stamped, "test")
     with pytest.raises(conv.TF_ERRORS):
         buffer.lookup_transform("base", "camera", rospy.Time(50))  # extrapolation into the future
-    np.testing.assert_allclose(conv.transform_to_matrix(buffer.lookup_transform("base", "camera", rospy.Time(10))),
+    np.testing.assert_allclose(conv.lookup_matrix(buffer, "base", "camera", rospy.Time(10), 0.0),
                                pose_matrix([0, 0, 1], [0, 0, 0, 1]))
+    with pytest.raises(InputError, match="no transform from camera to base: .*extrapolation"):
+        conv.lookup_matrix(buffer, "base", "camera", rospy.Time(50), 0.0)
+    with pytest.raises(InputError, match="no transform from eih_camera_optical to base"):
+        conv.lookup_matrix(buffer, "base", "eih_camera_optical", rospy.Time(0), 0.0)
     for error in (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
                   tf2_ros.TimeoutException):
         assert issubclass(error, conv.TF_ERRORS)

@@ -225,11 +225,10 @@ class RosPorts(HarvestPorts):
     def hand_eye(self) -> np.ndarray:
         if self._hand_eye is None:
             try:
-                tf = self.tf_buffer.lookup_transform(self.tip_frame, self.camera_frame, rospy.Time(0),
-                                                     rospy.Duration(0.2))
-            except conversions.TF_ERRORS as err:
-                raise HarvestFault(f"hand-eye transform {self.tip_frame} -> {self.camera_frame} ({err})") from None
-            self._hand_eye = conversions.transform_to_matrix(tf)
+                self._hand_eye = conversions.lookup_matrix(self.tf_buffer, self.tip_frame, self.camera_frame,
+                                                           rospy.Time(0), 0.2)
+            except InputError as err:
+                raise HarvestFault(f"hand-eye transform: {err}") from None
         return self._hand_eye
 
     def endpoint(self) -> np.ndarray | None:

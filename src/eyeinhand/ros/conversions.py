@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import rospy
 import tf2_ros
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped, Vector3
 from sensor_msgs.msg import CameraInfo, Image
@@ -146,11 +147,23 @@ def transform_to_arrays(msg) -> tuple[np.ndarray, np.ndarray]:
 
 
 def transform_to_matrix(msg) -> np.ndarray:
-    """geometry_msgs/TransformStamped or Transform -> 4x4 matrix; InputError if its quaternion is zero or not finite.
+    """geometry_msgs/TransformStamped or Transform -> 4x4; InputError unless finite with a non-zero quaternion.
 
     A TransformStamped from ``lookup_transform(target, source, ...)`` maps points of ``source`` into ``target``.
     """
-    return pose_matrix(*transform_to_arrays(msg))
+    translation, quaternion = transform_to_arrays(msg)
+    return pose_matrix(check_position(translation, "transform translation"), quaternion)
+
+
+def lookup_matrix(buffer: tf2_ros.Buffer, target: str, source: str, stamp, timeout_s: float) -> np.ndarray:
+    """The 4x4 pose of frame ``source`` in frame ``target`` at ``stamp`` from tf (waiting up to ``timeout_s``).
+
+    Raises InputError with a one-line reason when tf has no answer or an unusable one.
+    """
+    try:
+        return transform_to_matrix(buffer.lookup_transform(target, source, stamp, rospy.Duration(timeout_s)))
+    except (*TF_ERRORS, InputError) as err:
+        raise InputError(f"no transform from {source} to {target}: {err}") from None
 
 
 def arrays_to_transform_stamped(position, quaternion, frame_id: str, child_frame_id: str, stamp) -> TransformStamped:

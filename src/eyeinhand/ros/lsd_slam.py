@@ -44,13 +44,7 @@ from eyeinhand.config import Param
 from eyeinhand.errors import InputError
 from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.msg import KeyframeGraph
-from eyeinhand.ros.conversions import (
-    TF_ERRORS,
-    camera_info_to_model,
-    image_to_rgb,
-    matrix_to_pose_stamped,
-    transform_to_matrix,
-)
+from eyeinhand.ros.conversions import camera_info_to_model, image_to_rgb, lookup_matrix, matrix_to_pose_stamped
 from eyeinhand.ros.params import read_private
 from eyeinhand.slam import messages
 from eyeinhand.slam.system import SLAM_SPEC, SlamSystem, slam_params
@@ -137,17 +131,11 @@ class LsdSlamNode:
 
     def _camera_pose(self, stamp) -> np.ndarray | None:
         try:
-            tf = self.tf_buffer.lookup_transform(self.p["world_frame"], self.p["camera_frame"], stamp,
-                                                 rospy.Duration(self.p["tf_timeout_s"]))
-        except TF_ERRORS as err:
-            rospy.logwarn_throttle(5.0, f"{self.name}: no camera pose {self.p['world_frame']} -> "
-                                        f"{self.p['camera_frame']} at the image stamp ({err}); frame skipped")
+            return lookup_matrix(self.tf_buffer, self.p["world_frame"], self.p["camera_frame"], stamp,
+                                 self.p["tf_timeout_s"])
+        except InputError as err:
+            rospy.logwarn_throttle(5.0, f"{self.name}: no camera pose at the image stamp ({err}); frame skipped")
             return None
-        pose = transform_to_matrix(tf)
-        if not np.isfinite(pose).all():
-            rospy.logwarn_throttle(5.0, f"{self.name}: non-finite camera pose from tf; frame skipped")
-            return None
-        return pose
 
     def _update_camera(self, info: CameraInfo | None) -> bool:
         if info is None:

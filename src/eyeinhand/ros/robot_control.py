@@ -221,12 +221,7 @@ class RobotControlNode:
 
     # --- helpers ----------------------------------------------------------------------------------
     def _lookup(self, target: str, source: str) -> np.ndarray:
-        try:
-            tf = self.tf_buffer.lookup_transform(target, source, rospy.Time(0),
-                                                 rospy.Duration(self.cfg["tf_timeout_s"]))
-        except conversions.TF_ERRORS as err:
-            raise InputError(f"no transform {source} -> {target}: {err}") from None
-        return conversions.transform_to_matrix(tf)
+        return conversions.lookup_matrix(self.tf_buffer, target, source, rospy.Time(0), self.cfg["tf_timeout_s"])
 
     def _hand_eye_of(self, frame: str) -> np.ndarray:
         if frame == self.cfg["tip_frame"]:

@@ -40,7 +40,7 @@ from eyeinhand.config import Param
 from eyeinhand.errors import InputError
 from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.msg import KeyframeGraph
-from eyeinhand.ros.conversions import TF_ERRORS, camera_info_to_model, image_to_rgb, transform_to_matrix
+from eyeinhand.ros.conversions import camera_info_to_model, image_to_rgb, lookup_matrix
 from eyeinhand.ros.lsd_slam import msg_to_graph, msg_to_keyframe
 from eyeinhand.ros.params import read_private
 from eyeinhand.slam.bridge import CloudMap
@@ -141,11 +141,10 @@ class SlamBridgeNode:
 
     def _lookup(self, target: str, source: str, stamp) -> np.ndarray | None:
         try:
-            tf = self.tf_buffer.lookup_transform(target, source, stamp, rospy.Duration(self.p["tf_timeout_s"]))
-        except TF_ERRORS as err:
-            rospy.logwarn_throttle(5.0, f"{self.name}: no transform {target} -> {source}: {err}")
+            return lookup_matrix(self.tf_buffer, target, source, stamp, self.p["tf_timeout_s"])
+        except InputError as err:
+            rospy.logwarn_throttle(5.0, f"{self.name}: {err}")
             return None
-        return transform_to_matrix(tf)
 
     def _publish_cloud(self, _event=None) -> None:
         self._publish_markers()
