@@ -108,17 +108,22 @@ def se3_exp(xi) -> np.ndarray:
 
     A constant body twist ``xi`` (m/s, rad/s) applied for ``dt`` seconds moves a frame by
     ``T @ se3_exp(xi * dt)``.
+
+    The rotation comes from the same Rodrigues terms as the left Jacobian rather than from
+    :func:`so3_exp`: they agree within 1e-15, but the monocular SLAM tracking (an exponential per
+    iteration) amplifies even that into a different trajectory.
     """
     xi = np.asarray(xi, dtype=float).reshape(6)
     v, w = xi[:3], xi[3:]
     theta = float(np.linalg.norm(w))
     k = hat(w)
     if theta < 1e-10:
-        left_jacobian = np.eye(3) + 0.5 * k
+        rotation, left_jacobian = np.eye(3) + k, np.eye(3) + 0.5 * k
     else:
-        left_jacobian = (np.eye(3) + (1.0 - np.cos(theta)) / theta**2 * k
-                         + (theta - np.sin(theta)) / theta**3 * (k @ k))
-    return rigid(so3_exp(w), left_jacobian @ v)
+        kk = k @ k
+        a, b, c = np.sin(theta) / theta, (1.0 - np.cos(theta)) / theta**2, (theta - np.sin(theta)) / theta**3
+        rotation, left_jacobian = np.eye(3) + a * k + b * kk, np.eye(3) + b * k + c * kk
+    return rigid(rotation, left_jacobian @ v)
 
 
 def se3_log(transform: np.ndarray) -> np.ndarray:
