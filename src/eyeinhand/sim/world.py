@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from eyeinhand.geometry import matrix_to_quat
 from eyeinhand.sim import plant
 from eyeinhand.sim.description import LEFT_ARM_JOINTS, RIGHT_ARM_JOINTS
-from eyeinhand.sim.kinematics import matrix_to_quat
 from eyeinhand.sim.scene import Scene
 
 PEDUNCLE_GREEN = (0.20, 0.38, 0.10)
