@@ -6,7 +6,10 @@
 scene: ""                       # scene YAML; "" = config/scenes/default.yaml; relative paths: from the package root
 real_time_factor: 1.0           # pacing of sim time against wall time: 1.0 = real time, 0 = as fast as possible
 step_s: 0.005                   # simulation step, s
-renderer: auto                  # auto (EGL if it loads, else tiny), egl, tiny
+renderer: auto                  # hand camera renderer: auto = pybullet's EGL plugin if it loads, else tiny;
+                                # egl = pybullet's EGL plugin (OpenGL on Mesa, with its shadow pass); tiny =
+                                # pybullet's CPU ER_TINY_RENDERER; gl = ours (eyeinhand.sim.render_gl: OpenGL
+                                # via moderngl on headless EGL, pybullet's shading and geometry, no shadows)
 
 # --- publishing (sim-time rates) ---
 clock_rate_hz: 100.0            # /clock, Hz: every other step (every node receives it; none loops above 50 Hz)

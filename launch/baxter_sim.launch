@@ -7,7 +7,7 @@
        Every parameter default is in config/baxter_sim.yaml. -->
   <arg name="scene" default="$(find eyeinhand)/config/scenes/default.yaml" doc="scene YAML (config/scenes/README.md)" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
-  <arg name="renderer" default="auto" doc="auto (EGL if it loads, else tiny), egl or tiny" />
+  <arg name="renderer" default="auto" doc="auto (EGL if it loads, else tiny), egl, tiny or gl (our OpenGL renderer)" />
   <arg name="start_enabled" default="true" doc="false = boot disabled like the real robot" />
   <arg name="output" default="log" doc="screen or log" />
 

@@ -10,7 +10,7 @@
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
   <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
-  <arg name="renderer" default="auto" doc="auto, egl or tiny" />
+  <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
 

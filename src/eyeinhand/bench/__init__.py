@@ -2,7 +2,7 @@
 
 Sections, measured side by side in one run:
 
-- ``detection``, ``ibvs``, ``sim``, ``slam``: the micro-benchmarks under ``bench/`` (each prints a JSON
+- ``detection``, ``ibvs``, ``sim``, ``render``, ``slam``: the micro-benchmarks under ``bench/`` (each prints a JSON
   object as its last line);
 - ``harvest``: full harvest trials over the paper's scene set and several seeds, in parallel, one
   roscore per trial, each recorded to a rosbag;

@@ -71,6 +71,11 @@ def sim(opts: Options) -> SectionResult:
     return _micro("sim", {"sim_rtf": "sim_rtf", "render_ms": "render_ms"}, opts)
 
 
+def render(opts: Options) -> SectionResult:
+    return _micro("render", {k: k for k in (
+        "render_cpu_ms_pybullet", "render_cpu_ms_gl", "render_speedup_vs_pybullet", "seg_agreement_min")}, opts)
+
+
 def slam(opts: Options) -> SectionResult:
     keys = {f"slam.{k}": f"slam_{k}" for k in (
         "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic",
@@ -264,6 +269,7 @@ SECTIONS = {
     "detection": detection,
     "ibvs": ibvs,
     "sim": sim,
+    "render": render,
     "harvest": harvest,
     "displacement": displacement,
     "slam": slam,

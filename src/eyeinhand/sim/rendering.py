@@ -1,11 +1,12 @@
 """Rendering of the pybullet world: the hand camera's images, its exposure and noise, segmentation masks.
 
 The only module that calls pybullet's ``getCameraImage``. :func:`load_renderer` picks the renderer
-(pybullet's EGL plugin when it loads, which must happen before any body exists, else
-ER_TINY_RENDERER); :class:`Renderer` renders a :class:`~eyeinhand.sim.world.World` through a pinhole
-camera at any optical-frame pose (z forward, x right, y down) with the scene's lighting, returns depth
-as the z coordinate in that frame (``inf`` where nothing was hit), applies exposure gain and sensor
-noise, and counts how much of a fruit is visible against a second world holding the fruit alone.
+(pybullet's EGL plugin when it loads, which must happen before any body exists, else ER_TINY_RENDERER;
+or ``gl``, our own OpenGL renderer of the same world, :mod:`eyeinhand.sim.render_gl`, built at the first
+frame once the bodies exist); :class:`Renderer` renders a :class:`~eyeinhand.sim.world.World` through a
+pinhole camera at any optical-frame pose (z forward, x right, y down) with the scene's lighting, returns
+depth as the z coordinate in that frame (``inf`` where nothing was hit), applies exposure gain and
+sensor noise, and counts how much of a fruit is visible against a second world holding the fruit alone.
 """
 from __future__ import annotations
 
@@ -20,9 +21,12 @@ from eyeinhand.sim.world import World, mesh_body
 
 
 def load_renderer(pb, client, wanted: str) -> tuple[str, int]:
-    """('egl' or 'tiny', pybullet renderer flag) for ``wanted`` ('auto', 'egl' or 'tiny').
+    """('egl', 'tiny' or 'gl', pybullet renderer flag) for ``wanted`` ('auto', 'egl', 'tiny' or 'gl').
 
-    Loads the EGL plugin into ``client``; call it before the first body is created."""
+    Loads the EGL plugin into ``client``; call it before the first body is created. ``gl`` loads no
+    plugin; its flag is ER_TINY_RENDERER, which only the fruit-alone world then uses."""
+    if wanted == "gl":
+        return "gl", pb.ER_TINY_RENDERER
     if wanted in ("auto", "egl"):
         loader = pkgutil.get_loader("eglRenderer")
         plugin = client.loadPlugin(loader.get_filename(), "_eglRendererPlugin") if loader is not None else -1
@@ -64,6 +68,7 @@ class Renderer:
         self._noise_bank_std = None
         self._alone_client = None   # a second world with each fruit alone, for visible fractions
         self._alone_bodies: list[int] = []
+        self._gl = None             # the GLRenderer of renderer 'gl', made at the first frame
 
     # --- images -------------------------------------------------------------------------------------
     def _matrices(self, pose: np.ndarray, camera: PinholeCamera):
@@ -95,6 +100,13 @@ class Renderer:
     def render(self, pose: np.ndarray, camera: PinholeCamera, segmentation: bool = True):
         """(rgb uint8 HxWx3, depth float32 HxW m, segmentation int32 HxW body ids or None) from optical
         pose ``pose`` (4x4 in base), without exposure or noise."""
+        if self.name == "gl":
+            from eyeinhand.sim.render_gl import GLRenderer  # moderngl only when it is used
+
+            self._gl = self._gl or GLRenderer(self._p)
+            view, proj = self._matrices(pose, camera)
+            return self._gl.render(view, proj, camera.width, camera.height, self._light["lightDirection"],
+                                   segmentation)
         return self._capture(self._p, self._flag, pose, camera, segmentation)
 
     # --- camera effects -----------------------------------------------------------------------------
@@ -148,6 +160,9 @@ class Renderer:
         return float(min(1.0, visible / alone)), True
 
     def close(self) -> None:
+        if self._gl is not None:
+            self._gl.release()
+            self._gl = None
         if self._alone_client is not None:
             try:
                 self._alone_client.disconnect()

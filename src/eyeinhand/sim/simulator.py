@@ -53,7 +53,7 @@ SPEC = [
     Param("scene", str, "scene YAML path; empty = config/scenes/default.yaml"),
     Param("real_time_factor", float, "sim time per wall time; 0 = as fast as possible", 0.0, 100.0),
     Param("step_s", float, "simulation step, s", 0.0005, 0.05),
-    Param("renderer", str, "camera renderer", choices=("auto", "egl", "tiny")),
+    Param("renderer", str, "camera renderer", choices=("auto", "egl", "tiny", "gl")),
     Param("clock_rate_hz", float, "/clock rate, Hz (sim time; at most one message per step)", 1.0, 1000.0),
     Param("joint_state_rate_hz", float, "joint_states and endpoint_state rate, Hz (sim time)", 1.0, 1000.0),
     Param("robot_state_rate_hz", float, "/robot/state rate, Hz", 0.5, 1000.0),
@@ -111,9 +111,10 @@ class GroundTruth:
 
 def _load_pybullet():
     import pybullet
-    from pybullet_utils import bullet_client
 
-    return pybullet, bullet_client
+    from eyeinhand.sim.render_gl import SceneClient  # a pybullet client that notes colours and textures
+
+    return pybullet, SceneClient
 
 
 class Simulator:
@@ -122,8 +123,8 @@ class Simulator:
     def __init__(self, scene: Scene | None = None, params: dict | None = None, urdf: str | Path = URDF_PATH):
         self.params = load_params(params)
         self.scene = scene if scene is not None else Scene.load(self.params["scene"] or None)
-        pb, bullet_client = _load_pybullet()
-        self._p = bullet_client.BulletClient(connection_mode=pb.DIRECT)
+        pb, scene_client = _load_pybullet()
+        self._p = scene_client(pb.DIRECT)
         self.renderer_name, flag = load_renderer(pb, self._p, self.params["renderer"])  # before any body
         self.kin = Kinematics.from_urdf(urdf, position_tolerance_m=self.params["ik_position_tolerance_m"],
                                         orientation_tolerance_rad=self.params["ik_orientation_tolerance_rad"])
