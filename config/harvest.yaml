@@ -1,5 +1,10 @@
-# eyeinhand harvest (src/eyeinhand/eval/harvest.py). --push-cm X adds this push of the target fruit to
-# a per-run copy of the scene (a push_fruit event, config/scenes/README.md), the same for both strategies.
+# eyeinhand harvest and eyeinhand demo (src/eyeinhand/eval/harvest.py, src/eyeinhand/ros/harvest_runner.py).
+cycle_timeout_s: 420.0         # wall-clock limit of one cycle (--timeout), s
+stop_grace_s: 6.0              # at the end of a run, or on SIGTERM/SIGINT: how long roslaunch, rosbag and every
+                               # node get to exit after SIGINT before they are killed, s (the whole stop stays
+                               # within 10 s)
+# --push-cm X adds this push of the target fruit to a per-run copy of the scene (a push_fruit event,
+# config/scenes/README.md), the same for both strategies.
 push:
   direction: [0.0, 1.0, 0.0]   # base frame (normalised): sideways, +y
   within_m: 0.20               # the push starts when the hand camera first comes this close to the fruit

@@ -3,6 +3,12 @@
 ``scripts/eyeinhand`` enters the project environment (venv + catkin devel space) and calls
 :func:`main`. Each subcommand lives in its own module, imported only when it is run, so that
 ``eyeinhand --help`` stays fast. A module provides ``add_arguments(parser)`` and ``run(args) -> int``.
+
+Layers: these modules are the core and import no ROS package; a subcommand that runs a ROS graph
+(``harvest``, ``demo``) imports its part of :mod:`eyeinhand.ros` inside its ``run``, where it is
+dispatched. While a subcommand runs, SIGTERM, SIGINT and SIGHUP raise
+:class:`eyeinhand.processes.Interrupted`, so its cleanup runs; the exit status is then 128 + the
+signal number.
 """
 from __future__ import annotations
 
@@ -12,13 +18,15 @@ import os
 import sys
 
 from eyeinhand.errors import EyeInHandError
+from eyeinhand.processes import Interrupted, signals_interrupt
 
 # name -> (module providing add_arguments/run, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "exec": ("eyeinhand.cli", "run CMD ARGS... inside the project environment (venv + catkin devel space)"),
     "demo": ("eyeinhand.demo", "run the main job: one simulated harvest cycle, headless"),
     "harvest": ("eyeinhand.eval.harvest", "one simulated harvest cycle on a scene, scored from ground truth (--json)"),
-    "score": ("eyeinhand.eval.score", "re-score a recorded harvest cycle (.bag) offline, like the live run (--json)"),
+    "score": ("eyeinhand.eval.bag_rescore",
+              "re-score a recorded harvest cycle (.bag) offline, like the live run (--json)"),
     "detect": ("eyeinhand.detection.cli", "fruit features of image files (the paper's CIELab blob by default)"),
     "calibrate-gains": ("eyeinhand.camera.cli_gains", "colour gains from an image of a grey reference"),
     "calibrate-camera": ("eyeinhand.camera.cli_calibrate", "camera_info YAML from chessboard images"),
@@ -83,10 +91,14 @@ def main(argv: list[str]) -> int:
             args = argparse.Namespace(command=rest[0], args=rest[1:])
         else:
             args = parser.parse_args(rest)
-        return int(module.run(args) or 0)
+        with signals_interrupt():
+            return int(module.run(args) or 0)
     except EyeInHandError as err:
         print(f"eyeinhand {name}: {err}", file=sys.stderr)
         return 1
+    except Interrupted as err:
+        print(f"eyeinhand {name}: interrupted by {err}", file=sys.stderr)
+        return err.exit_status
     except KeyboardInterrupt:
         print(f"eyeinhand {name}: interrupted", file=sys.stderr)
         return 130

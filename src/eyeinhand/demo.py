@@ -1,7 +1,8 @@
 """``eyeinhand demo``: the main job. One full, headless harvest cycle on config/scenes/default.yaml.
 
-It runs exactly what ``eyeinhand harvest`` runs (its own ROS master on a free port, the pybullet
-Baxter shim, every node of the framework) and prints the summary: success, final centring error in
+It runs exactly what ``eyeinhand harvest`` runs (:func:`eyeinhand.ros.harvest_runner.run_cycle`: its
+own ROS master on a free port, the pybullet Baxter shim, every node of the framework; stopped within
+10 s on SIGTERM or SIGINT) and prints the summary: success, final centring error in
 px and mm, stop distance to the fruit surface, cycle time in sim seconds and the time per state.
 """
 from __future__ import annotations
@@ -10,15 +11,17 @@ import argparse
 import json
 
 from eyeinhand import config
-from eyeinhand.eval.harvest import run_cycle, summary_lines
+from eyeinhand.eval.harvest import add_timeout_argument, summary_lines
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
-    parser.add_argument("--timeout", type=float, default=420.0, help="wall-clock limit of the cycle, s")
+    add_timeout_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    from eyeinhand.ros.harvest_runner import run_cycle  # the ROS layer, only when a cycle is run
+
     scene = config.CONFIG_DIR / "scenes" / "default.yaml"
     print(f"eyeinhand demo: one harvest cycle on {scene.name} (simulated Baxter, headless); this takes a minute...",
           flush=True)

@@ -160,7 +160,7 @@ def test_displacement_spreads_the_push_sizes_over_scenes_with_one_push_per_scene
 
 
 def test_a_bag_that_rescores_differently_is_reported_by_key(tmp_path, monkeypatch):
-    from eyeinhand.eval import score
+    from eyeinhand.eval import bag_rescore as score
 
     bag = tmp_path / "t.bag"
     bag.write_bytes(b"")

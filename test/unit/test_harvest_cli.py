@@ -6,7 +6,7 @@ import pytest
 from eyeinhand import cli
 from eyeinhand.errors import InputError
 from eyeinhand.eval import harvest
-from eyeinhand.eval.bagscore import score_bag
+from eyeinhand.eval.bag_rescore import score_bag
 
 
 def test_missing_scene_is_one_line(capsys):
@@ -60,7 +60,7 @@ def test_bag_score_equals_the_live_score_of_the_same_messages(tmp_path):
     from std_msgs.msg import String
 
     from eyeinhand.eval import messages
-    from eyeinhand.eval.scoring import score_cycle
+    from eyeinhand.eval.cycle_score import score_cycle
     from eyeinhand.msg import FruitFeatures, SimGroundTruth, State
 
     path = tmp_path / "cycle.bag"

@@ -8,7 +8,7 @@ import yaml
 from eyeinhand import config
 from eyeinhand.errors import InputError
 from eyeinhand.eval import harvest
-from eyeinhand.eval.scoring import StateEvent, TruthSample, score_cycle
+from eyeinhand.eval.cycle_score import StateEvent, TruthSample, score_cycle
 from eyeinhand.sim import Scene, Simulator
 from eyeinhand.sim.experiment import look_at
 

@@ -7,7 +7,7 @@ import pytest
 
 from eyeinhand import cli
 from eyeinhand.eval import messages
-from eyeinhand.eval.scoring import score_cycle
+from eyeinhand.eval.cycle_score import score_cycle
 
 CAMERA_AT_HOME_X = 0.70
 

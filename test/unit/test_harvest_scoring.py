@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from eyeinhand.arm import poses
-from eyeinhand.eval.scoring import StateEvent, TruthSample, final_errors, score_cycle
+from eyeinhand.eval.cycle_score import StateEvent, TruthSample, final_errors, score_cycle
 
 # camera looking along base +x (optical z = base x, x = -y, y = -z)
 CAM_ROT = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

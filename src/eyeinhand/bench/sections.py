@@ -133,7 +133,7 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
 def rescore(bag: str, live: dict) -> list[str] | None:
     """Re-score a trial's bag offline (``eyeinhand score``): the keys whose value differs from the live run,
     [] when every key the bag can give is identical, None when there is no bag to score."""
-    from eyeinhand.eval.score import score
+    from eyeinhand.eval.bag_rescore import score
 
     if not Path(bag).is_file():
         return None

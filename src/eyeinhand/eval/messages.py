@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from eyeinhand.arm import poses
-from eyeinhand.eval.scoring import FeatureSample, StateEvent, TruthSample
+from eyeinhand.eval.cycle_score import FeatureSample, StateEvent, TruthSample
 
 STATE_TOPIC = "/application_control_node/current_state"
 TRUTH_TOPIC = "/sim/ground_truth"

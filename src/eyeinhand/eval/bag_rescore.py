@@ -1,21 +1,30 @@
-"""Score a recorded harvest cycle offline from a ROS 1 bag, read with rosbags (no ROS needed).
+"""Re-scoring a recorded harvest cycle offline from a ROS 1 bag, read with rosbags (no ROS needed),
+and the ``eyeinhand score BAG`` command that prints it.
 
 ``eyeinhand harvest --record FILE.bag`` records the topics used here; :func:`score_bag` feeds them
-to :func:`eyeinhand.eval.scoring.score_cycle`, exactly as the live run does (same records, same
+to :func:`eyeinhand.eval.cycle_score.score_cycle`, exactly as the live run does (same records, same
 function), so the offline score equals the live one (except ``wall_time_s``, which a bag does not hold).
+
+``eyeinhand score BAG`` prints the keys of ``eyeinhand harvest --json`` except the wall-clock ones
+(``wall_time_s``, ``total_wall_time_s``). Exit status 0 for a successful cycle, 1 for a failed one;
+a bag that cannot be scored (missing, not a bag, no harvest topics) is one line on stderr and a
+non-zero status.
 """
 from __future__ import annotations
 
+import argparse
+import json
 from pathlib import Path
 
 from eyeinhand.errors import InputError
 from eyeinhand.eval import messages
-from eyeinhand.eval.scoring import score_cycle
+from eyeinhand.eval.cycle_score import score_cycle
 
 TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC,
           messages.FEATURES_TOPIC, messages.RUN_INFO_TOPIC)
 # a bag without these cannot be scored (camera_info only when fx, fy are not given; servo_result is optional)
 REQUIRED_TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.FEATURES_TOPIC)
+WALL_CLOCK_KEYS = ("wall_time_s", "total_wall_time_s")
 
 
 def read_records(path: str | Path):
@@ -81,3 +90,29 @@ def score_bag(path: str | Path, fx: float | None = None, fy: float | None = None
         for key in ("scene", "seed", "strategy", "push_cm"):
             out[key] = info.get(key)
     return out
+
+
+# --- eyeinhand score BAG ---------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", metavar="BAG", help="a .bag recorded by eyeinhand harvest --record")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def score(path: str) -> dict:
+    """The offline result of the bag at ``path`` (InputError for a missing, unreadable or foreign bag)."""
+    result = score_bag(path, run_info=True)
+    for key in WALL_CLOCK_KEYS:
+        result.pop(key, None)
+    result["bag"] = str(Path(path).resolve())
+    return result
+
+
+def run(args: argparse.Namespace) -> int:
+    from eyeinhand.eval.harvest import summary_lines
+
+    result = score(args.bag)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print("\n".join(summary_lines({**result, "wall_time_s": None})))
+    return 0 if result["success"] else 1

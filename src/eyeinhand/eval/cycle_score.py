@@ -1,7 +1,10 @@
-"""Score one harvest cycle from the state trace and the simulator's ground truth.
+"""Score one harvest cycle from the state trace and the simulator's ground truth: the records
+(:class:`StateEvent`, :class:`TruthSample`, :class:`FeatureSample`) and :func:`score_cycle`.
 
 The same function scores a live run (``eyeinhand harvest``) and a recorded rosbag
-(:func:`eyeinhand.eval.bagscore.score_bag`), so both give identical numbers for the same messages.
+(:func:`eyeinhand.eval.bag_rescore.score_bag`), so both give identical numbers for the same messages.
+The cycle is the one started by the request at ``requested_s`` when that is given (the live run,
+:mod:`eyeinhand.eval.cycle_watch`), else the first in the trace (a bag).
 
 Definitions (camera = the eye-in-hand optical frame, fruit = the target fruit as a sphere):
 
@@ -121,14 +124,30 @@ def final_errors(camera_pose: np.ndarray, fruit_centre, fruit_radius_m: float, f
     return {"lateral_error_m": lateral, "stop_distance_m": stop, "pixel_error_px": pixel, "depth_m": float(p[2])}
 
 
+def cycle_start(states: Sequence[StateEvent], requested_s: float | None = None) -> int | None:
+    """Index of a cycle's start event, or None: the first state other than Ready stamped at or after
+    ``requested_s`` (the cycle started by that request), without it the first event leaving Ready."""
+    if requested_s is None:
+        return next((i for i in range(1, len(states))
+                     if states[i - 1].name == "Ready" and states[i].name != "Ready"), None)
+    return next((i for i, s in enumerate(states) if s.name != "Ready" and s.time_s >= requested_s), None)
+
+
+def cycle_end(states: Sequence[StateEvent], start: int) -> int | None:
+    """Index of the Ready that ends the cycle beginning at ``states[start]``, or None (still running)."""
+    return next((i for i in range(start + 1, len(states)) if states[i].name == "Ready"), None)
+
+
 def _round(value, digits):
     return None if value is None or not math.isfinite(value) else round(float(value), digits)
 
 
 def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: float, fy: float,
                 wall_time_s: float | None = None, features: Sequence[FeatureSample] | None = None,
-                min_area_px: int | None = None) -> dict:
-    """The result of the first cycle in ``states`` (JSON-ready dict, keys as documented by the CLI)."""
+                min_area_px: int | None = None, requested_s: float | None = None) -> dict:
+    """The result of one cycle in ``states`` (JSON-ready dict, keys as documented by the CLI): the cycle
+    whose start event is the first state other than Ready stamped at or after ``requested_s``, or without
+    it the first cycle (the first event leaving Ready)."""
     states = sorted(states, key=lambda s: s.time_s)
     truth = sorted(truth, key=lambda s: s.time_s)
     features = sorted(features or [], key=lambda f: f.time_s)
@@ -136,13 +155,12 @@ def score_cycle(states: Sequence[StateEvent], truth: Sequence[TruthSample], fx: 
            "pixel_error_px": None, "cycle_time_s": None, "wall_time_s": _round(wall_time_s, 2), "states": [],
            "failure": None, "stem_contact": None, "fruit_displacement_mm": None,
            "detected_home": None, "detected_scan": None}
-    start = next((i for i in range(1, len(states)) if states[i - 1].name == "Ready" and states[i].name != "Ready"),
-                 None)
+    start = cycle_start(states, requested_s)
     if start is None:
         last = states[-1].name if states else "none"
         out["failure"] = f"no cycle started (last state {last})"
         return out
-    end = next((i for i in range(start, len(states)) if states[i].name == "Ready"), None)
+    end = cycle_end(states, start)
     out["detected_home"], out["detected_scan"] = viewpoint_detections(
         states[:end + 1] if end is not None else states, truth, features,
         default_min_area_px() if min_area_px is None else min_area_px, start)

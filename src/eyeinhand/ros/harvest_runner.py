@@ -1,0 +1,154 @@
+"""The run of ``eyeinhand harvest`` (and ``eyeinhand demo``): one cycle on its own ROS graph.
+
+It starts roslaunch with its own master on a free port, in a temporary folder that holds the logs and
+the per-run scene, all as one :class:`eyeinhand.processes.ProcessGroup`; waits for the master, starts
+the cycle through :class:`eyeinhand.ros.harvest_monitor.CycleMonitor`, optionally records it, and
+stops everything. However the run ends (done, an error, SIGTERM or SIGINT as
+:class:`eyeinhand.processes.Interrupted`), every process of the group is stopped within
+``stop_grace_s`` of config/harvest.yaml (SIGINT, then SIGKILL) and the folder is removed (unless
+``--keep-logs``).
+
+The control nodes only learn where the plant stands (``plant.position``) and the scene's home pose
+(``robot_home``), what an operator places and tells the robot; the fruit's position stays in the
+simulator and the scorer.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+import rosgraph
+
+from eyeinhand.errors import EyeInHandError, InputError
+from eyeinhand.eval import messages
+from eyeinhand.eval.harvest import STRATEGIES, scene_launch_args, settings
+from eyeinhand.processes import ProcessGroup, shielded
+
+# the camera images go to the bag on this topic, throttled to RECORD_IMAGE_HZ (topic_tools throttle)
+RECORD_IMAGE_TOPIC = "/camera/image_rect_color/throttled"
+RECORD_IMAGE_HZ = 1.0
+RECORD_TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC,
+                 "/robot/limb/right/endpoint_state", messages.FEATURES_TOPIC, "/servo_set_goal",
+                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg",
+                 messages.RUN_INFO_TOPIC, RECORD_IMAGE_TOPIC)
+ROS_ENV = ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_HOME")
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+class Run(ProcessGroup):
+    """The processes of one run: roslaunch (with its master) and an optional recorder, on ``port``."""
+
+    def __init__(self, port: int, workdir: Path):
+        env = dict(os.environ)
+        env.update(ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1",
+                   ROS_LOG_DIR=str(workdir / "log"), ROS_HOME=str(workdir))
+        env.pop("ROS_IP", None)
+        super().__init__(workdir, env)
+        self.port = port
+        self.master = rosgraph.Master("/eyeinhand_harvest", master_uri=env["ROS_MASTER_URI"])
+
+
+def wait_master(run: Run, proc, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise EyeInHandError(f"roslaunch exited with {proc.returncode}:\n{run.tail('roslaunch')}")
+        try:
+            if run.master.hasParam("/use_sim_time"):
+                return
+        except OSError:
+            pass
+        time.sleep(0.2)
+    raise EyeInHandError(f"no ROS master with /use_sim_time on port {run.port} after {timeout_s:.0f} s")
+
+
+def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        _, subscribers, _ = run.master.getSystemState()
+        subs = {topic: nodes for topic, nodes in subscribers}
+        if all(any(n.startswith(node_prefix) for n in subs.get(t, [])) for t in topics):
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def start_recording(run: Run, record: str, info: dict) -> None:
+    """Publish the run info (latched) and record RECORD_TOPICS to ``record``, images throttled."""
+    import rospy
+    from std_msgs.msg import String
+
+    publisher = rospy.Publisher(messages.RUN_INFO_TOPIC, String, queue_size=1, latch=True)
+    publisher.publish(String(data=json.dumps(info)))
+    record_path = Path(record).resolve()
+    record_path.parent.mkdir(parents=True, exist_ok=True)
+    run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
+                           str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
+    run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder", *RECORD_TOPICS])
+    if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0)
+            and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), 30.0)):
+        raise EyeInHandError("rosbag record or the image throttle did not subscribe within 30 s")
+
+
+def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
+              keep_logs: bool = False, strategy: str = "servo", push_cm: float | None = None) -> dict:
+    """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
+    scene_path = Path(scene)
+    if not scene_path.is_file():
+        raise InputError(f"no scene file {scene_path}")
+    if strategy not in STRATEGIES:
+        raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
+    grace_s = settings()["stop_grace_s"]
+    t0 = time.monotonic()
+    workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
+    run, node = None, False
+    try:
+        launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
+        run = Run(free_port(), workdir)
+        cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_sim.launch",
+               *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
+        launch = run.start("roslaunch", cmd)
+        wait_master(run, launch, 60.0)
+        os.environ.update({k: run.env[k] for k in ROS_ENV})
+        import rospy
+
+        from eyeinhand.ros.harvest_monitor import CycleMonitor
+
+        rospy.init_node("eyeinhand_harvest", anonymous=True, disable_signals=True)
+        node = True
+        monitor = CycleMonitor()
+        if record:
+            start_recording(run, record, {**summary, "strategy": strategy, "push_cm": push_cm})
+        result, problem = monitor.run_cycle(ready_timeout_wall_s=180.0, cycle_timeout_wall_s=timeout_s)
+        if problem is not None and problem not in (result.get("failure") or ""):
+            result["success"] = False
+            result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
+            if launch.poll() is not None:
+                result["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
+    finally:
+        with shielded():  # a signal now is raised after the cleanup, not in the middle of it
+            if node:
+                rospy.signal_shutdown("cycle done")
+            if run is not None:
+                run.stop(grace_s)
+            if not keep_logs:
+                shutil.rmtree(workdir, ignore_errors=True)
+    result.update(summary)
+    result["strategy"] = strategy
+    result["push_cm"] = push_cm
+    result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
+    if record:
+        result["bag"] = str(Path(record).resolve())
+    if keep_logs:
+        result["logs"] = str(workdir)
+    return result

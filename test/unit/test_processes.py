@@ -1,0 +1,71 @@
+"""Stopping what a run started: the marked process group, and signals as Interrupted (eyeinhand.processes)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from eyeinhand.processes import Interrupted, ProcessGroup, marked, shielded, signals_interrupt
+
+# a child that ignores SIGINT, and a grandchild in a session of its own (as roslaunch starts nodes)
+STUBBORN = "trap '' INT; setsid sleep 60 & sleep 60 & wait"
+
+
+def test_stop_ends_every_marked_process_even_in_another_session(tmp_path):
+    group = ProcessGroup(tmp_path)
+    group.start("stubborn", ["bash", "-c", STUBBORN])
+    deadline = time.monotonic() + 10.0
+    while len(marked(str(tmp_path))) < 3 and time.monotonic() < deadline:  # bash and its two sleeps
+        time.sleep(0.02)
+    before = marked(str(tmp_path))
+    assert len(before) == 3
+    t0 = time.monotonic()
+    killed = group.stop(grace_s=0.5)
+    assert time.monotonic() - t0 < 5.0
+    assert marked(str(tmp_path)) == [] and set(killed) <= set(before) and killed
+    assert group.procs["stubborn"].poll() is not None
+
+
+def test_stop_lets_a_process_that_obeys_sigint_exit_by_itself(tmp_path):
+    group = ProcessGroup(tmp_path)
+    code = "import time\ntry:\n    print('ready', flush=True)\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    pass"
+    group.start("polite", [sys.executable, "-c", code])
+    deadline = time.monotonic() + 10.0
+    while group.tail("polite") != "ready" and time.monotonic() < deadline:  # inside the try: SIGINT is caught
+        time.sleep(0.02)
+    assert group.stop(grace_s=5.0) == []
+    assert group.procs["polite"].returncode == 0
+
+
+def test_a_signal_raises_interrupted_once_and_is_deferred_inside_shielded():
+    with signals_interrupt():
+        with pytest.raises(Interrupted) as caught:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5.0)  # the handler raises here, in the main thread
+        assert caught.value.exit_status == 143
+        os.kill(os.getpid(), signal.SIGTERM)  # a second signal during the cleanup is ignored
+    with signals_interrupt():
+        done = []
+        with pytest.raises(Interrupted):
+            with shielded():
+                os.kill(os.getpid(), signal.SIGINT)
+                done.append("cleanup ran to its end")
+        assert done == ["cleanup ran to its end"]
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_the_shell_entry_stops_a_marked_folder(tmp_path):
+    env = {**os.environ, "EYEINHAND_RUN": str(tmp_path)}
+    proc = subprocess.Popen(["bash", "-c", STUBBORN], env=env, start_new_session=True)
+    deadline = time.monotonic() + 10.0
+    while len(marked(str(tmp_path))) < 3 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    out = subprocess.run([sys.executable, "-m", "eyeinhand.processes", "stop", str(tmp_path), "0.5"],
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0 and "killed 3 process(es)" in out.stderr
+    proc.wait(timeout=5)
+    assert marked(str(tmp_path)) == []
