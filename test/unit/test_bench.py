@@ -171,3 +171,64 @@ def test_a_bag_that_rescores_differently_is_reported_by_key(tmp_path, monkeypatc
     s = sections.summarise([{**trial(True), "rescore_mismatch": []}, {**trial(True), "rescore_mismatch": ["x"]},
                             trial(False, failure="crashed")])
     assert (s["rescored"], s["rescored_identical"]) == (2, 1)
+
+
+def test_progress_stepped_from_threads_counts_each_step_once():
+    import io
+    import threading
+
+    from eyeinhand.bench.run import Progress
+
+    stream = io.StringIO()
+    progress = Progress("t", 800, stream)
+    threads = [threading.Thread(target=lambda: [progress.step() for _ in range(100)]) for _ in range(8)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    counts = [line.split("] ")[1].split("/")[0] for line in stream.getvalue().splitlines()[1:]]
+    assert progress.done == 800 and counts == [str(i) for i in range(1, 801)]
+
+
+def test_a_timed_out_child_gets_sigterm_to_clean_up_first(tmp_path):
+    from eyeinhand.bench.run import Children
+
+    mark = tmp_path / "cleaned"
+    script = f"trap 'kill $!; touch {mark}; exit 143' TERM; sleep 30 & wait"
+    with pytest.raises(subprocess.TimeoutExpired):
+        Children().run(["bash", "-c", script], timeout_s=1.0)
+    assert mark.exists()
+
+
+INTERRUPTED_BENCH = """
+import subprocess, sys
+from eyeinhand.bench.run import CHILDREN, parallel_map
+from eyeinhand.processes import Interrupted, signals_interrupt
+try:
+    with signals_interrupt():
+        parallel_map(lambda i: CHILDREN.run(["sleep", "60"], 120.0), range(6), 2)
+except Interrupted as err:
+    sys.exit(err.exit_status)
+"""
+
+
+def test_an_interrupted_bench_stops_its_trials_and_starts_no_more():
+    """SIGTERM to the bench: the two running trials are stopped, none of the four queued starts, exit 143."""
+    import os
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED_BENCH])
+
+    def children():
+        out = subprocess.run(["pgrep", "-P", str(proc.pid), "-x", "sleep"], capture_output=True, text=True).stdout
+        return out.split()
+
+    deadline = time.monotonic() + 30.0
+    while len(children()) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    started = children()
+    assert len(started) == 2
+    os.kill(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=15.0) == 128 + signal.SIGTERM
+    assert not any(Path(f"/proc/{pid}").exists() for pid in started)

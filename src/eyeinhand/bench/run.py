@@ -1,10 +1,19 @@
-"""Running the benchmark sections and collecting their numbers into one ``bench.json`` mapping."""
+"""Running the benchmark sections and collecting their numbers into one ``bench.json`` mapping.
+
+The trials run as subprocesses from a thread pool (:func:`parallel_map`, :data:`CHILDREN`). On SIGTERM
+or SIGINT (:class:`eyeinhand.processes.Interrupted` in the main thread) no further trial starts and
+every running one gets SIGTERM, on which ``eyeinhand harvest`` stops its own ROS graph; what has not
+exited after ``STOP_GRACE_S`` is killed.
+"""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
@@ -12,8 +21,71 @@ from dataclasses import dataclass, field
 
 from eyeinhand.config import PACKAGE_ROOT
 from eyeinhand.errors import EyeInHandError
+from eyeinhand.processes import shielded
 
 EIH = str(PACKAGE_ROOT / "scripts" / "eyeinhand")
+STOP_GRACE_S = 9.0  # a stopped trial (eyeinhand harvest) ends its graph within 10 s of SIGTERM
+
+
+class Children:
+    """The subprocesses the pool threads are running, stopped together (SIGTERM, then SIGKILL)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._procs: set[subprocess.Popen] = set()
+        self.stopping = threading.Event()
+
+    def run(self, args: list[str], timeout_s: float, **kwargs) -> subprocess.CompletedProcess:
+        """Like ``subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)``, but a child that
+        times out gets SIGTERM (and STOP_GRACE_S to clean up) before it is killed."""
+        with self._lock:
+            if self.stopping.is_set():
+                raise EyeInHandError("the bench is stopping")
+            proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+            self._procs.add(proc)
+        try:
+            out, err = proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self._end(proc)
+            raise
+        except KeyboardInterrupt:  # the main thread was interrupted while it waited (a micro-benchmark)
+            with shielded():
+                self._end(proc)
+            raise
+        finally:
+            with self._lock:
+                self._procs.discard(proc)
+        return subprocess.CompletedProcess(args, proc.returncode, out, err)
+
+    @staticmethod
+    def _end(proc: subprocess.Popen) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+
+    def stop(self) -> None:
+        """No new child starts; every running one gets SIGTERM, then SIGKILL after STOP_GRACE_S."""
+        with self._lock:
+            self.stopping.set()
+            procs = list(self._procs)
+        for proc in procs:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + STOP_GRACE_S
+        for proc in procs:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+CHILDREN = Children()
 
 
 class Progress:
@@ -23,11 +95,13 @@ class Progress:
         self.label, self.total, self.done, self.stream = label, max(total, 1), 0, stream
         self.start = time.monotonic()
         self.tty = stream.isatty()
+        self._lock = threading.Lock()  # stepped from the pool threads
         self._draw()
 
     def step(self, note: str = "") -> None:
-        self.done += 1
-        self._draw(note)
+        with self._lock:
+            self.done += 1
+            self._draw(note)
 
     def _draw(self, note: str = "") -> None:
         frac = self.done / self.total
@@ -69,7 +143,7 @@ def last_json_line(text: str, source: str) -> dict:
 def run_script(args: list[str], timeout_s: float, source: str) -> dict:
     """Run one benchmark program inside the environment and return its JSON result line."""
     try:
-        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, cwd=PACKAGE_ROOT)
+        proc = CHILDREN.run(args, timeout_s, cwd=PACKAGE_ROOT)
     except subprocess.TimeoutExpired:
         raise EyeInHandError(f"{source} did not finish within {timeout_s:.0f} s") from None
     if proc.returncode != 0:
@@ -79,18 +153,29 @@ def run_script(args: list[str], timeout_s: float, source: str) -> dict:
 
 
 def parallel_map(func: Callable, items: Iterable, workers: int, progress: Progress | None = None) -> list:
-    """``[func(item) ...]`` on a thread pool (the work itself runs in subprocesses), in input order."""
+    """``[func(item) ...]`` on a thread pool (the work itself runs in subprocesses, :data:`CHILDREN`), in input
+    order. Interrupted, it starts no further item and stops the running ones before it re-raises."""
     items = list(items)
     results: list = [None] * len(items)
 
     def work(index_item):
         index, item = index_item
+        if CHILDREN.stopping.is_set():
+            return
         results[index] = func(item)
         if progress is not None:
             progress.step()
 
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        list(pool.map(work, enumerate(items)))
+    pool = ThreadPoolExecutor(max_workers=max(1, workers))
+    try:
+        for future in [pool.submit(work, pair) for pair in enumerate(items)]:
+            future.result()
+    except KeyboardInterrupt:
+        with shielded():
+            CHILDREN.stop()
+            pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown()
     return results
 
 

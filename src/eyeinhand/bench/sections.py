@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from eyeinhand.bench.run import EIH, PACKAGE_ROOT, Progress, SectionResult, parallel_map, run_script
+from eyeinhand.bench.run import CHILDREN, EIH, PACKAGE_ROOT, Progress, SectionResult, parallel_map, run_script
 from eyeinhand.errors import EyeInHandError
 
 PYTHON = sys.executable
@@ -112,7 +112,7 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
     started = time.monotonic()
     result = {"success": False, "reached": False, "failure": None}
     try:
-        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, cwd=PACKAGE_ROOT)
+        proc = CHILDREN.run(args, timeout_s, cwd=PACKAGE_ROOT)
         lines = [ln for ln in proc.stdout.strip().splitlines() if ln.startswith("{")]
         if lines:
             result.update(json.loads(lines[-1]))
