@@ -1,8 +1,11 @@
 # `make rviz-snapshot`: one simulated harvest cycle with the SLAM nodes and rviz under Xvfb; writes a PNG
 # of the screen and checks that the robot and the SLAM cloud are drawn (eyeinhand.slam.rviz_check).
 # Usage (inside the environment): bash tools/rviz_snapshot.sh [OUT.png] [TIMEOUT_S]
+# Xvfb, both roslaunches and every node are stopped at the end, and on SIGTERM or SIGINT
+# (tools/process_group.sh).
 set -u
 cd "$(dirname "$0")/.."
+source tools/process_group.sh
 out="${1:-out/rviz_snapshot.png}"
 timeout_s="${2:-180}"
 mkdir -p "$(dirname "$out")"
@@ -11,13 +14,9 @@ for n in $(seq 91 99); do [ -e "/tmp/.X$n-lock" ] || { display=":$n"; break; }; 
 [ -n "$display" ] || { echo "rviz-snapshot: no free X display :91..:99" >&2; exit 2; }
 port=$((11400 + RANDOM % 500))
 export ROS_MASTER_URI="http://127.0.0.1:$port" ROS_HOSTNAME=127.0.0.1 DISPLAY="$display"
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null; done; sleep 3;
-            for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null; done; }
-trap cleanup EXIT
-Xvfb "$display" -screen 0 1024x768x24 -nolisten tcp >/dev/null 2>&1 & pids+=($!)
-roslaunch -p "$port" eyeinhand harvest_sim.launch auto_start:=true >/tmp/rviz-snapshot-$$-sim.log 2>&1 & pids+=($!)
-python - "$timeout_s" <<'PY' || exit 1
+Xvfb "$display" -screen 0 1024x768x24 -nolisten tcp >/dev/null 2>&1 &
+roslaunch -p "$port" eyeinhand harvest_sim.launch auto_start:=true >"$EYEINHAND_RUN/sim.log" 2>&1 &
+python - "$timeout_s" <<'PY' &
 import sys, time, rosgraph
 deadline = time.time() + 60
 while not rosgraph.is_master_online():
@@ -25,8 +24,9 @@ while not rosgraph.is_master_online():
         sys.exit("rviz-snapshot: the master did not come up")
     time.sleep(0.5)
 PY
-roslaunch eyeinhand slam.launch rviz:=true >/tmp/rviz-snapshot-$$-slam.log 2>&1 & pids+=($!)
-python - "$timeout_s" <<'PY' || { tail -n 30 /tmp/rviz-snapshot-$$-*.log; exit 1; }
+wait $! || exit 1
+roslaunch eyeinhand slam.launch rviz:=true >"$EYEINHAND_RUN/slam.log" 2>&1 &
+python - "$timeout_s" <<'PY' &
 import sys, threading, rospy
 from sensor_msgs.msg import PointCloud2
 done = threading.Event()
@@ -39,6 +39,7 @@ if not done.wait(float(sys.argv[1])):
     sys.exit("rviz-snapshot: no SLAM cloud of >= 1500 points in time")
 rospy.sleep(5.0)  # rviz draws at 15 Hz; give it a few frames after the cloud arrived
 PY
+wait $! || { tail -n 30 "$EYEINHAND_RUN"/*.log; exit 1; }
 /usr/bin/import -window root "$out"
 echo "rviz-snapshot: wrote $out"
 python -m eyeinhand.slam.rviz_check "$out"

@@ -69,3 +69,24 @@ def test_the_shell_entry_stops_a_marked_folder(tmp_path):
     assert out.returncode == 0 and "killed 3 process(es)" in out.stderr
     proc.wait(timeout=5)
     assert marked(str(tmp_path)) == []
+
+
+def test_a_tools_launcher_stops_its_processes_and_folder_on_sigterm(tmp_path):
+    """tools/process_group.sh, as the launchers under tools/ use it: SIGTERM while a command runs."""
+    from eyeinhand.config import PACKAGE_ROOT
+
+    script = tmp_path / "launcher.sh"
+    script.write_text(f'source {PACKAGE_ROOT}/tools/process_group.sh\necho "$EYEINHAND_RUN"\n'
+                      f'bash -c "{STUBBORN}" &\nwait $!\necho "not reached"\n')
+    proc = subprocess.Popen(["bash", str(script)], stdout=subprocess.PIPE, text=True)
+    folder = proc.stdout.readline().strip()
+    deadline = time.monotonic() + 10.0
+    while len(marked(folder)) < 3 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert len(marked(folder)) == 3 and os.path.isdir(folder)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=10.0)
+    assert time.monotonic() - t0 < 10.0
+    assert proc.returncode == 143 and "not reached" not in out
+    assert marked(folder) == [] and not os.path.exists(folder)
