@@ -1,8 +1,8 @@
 # eyeinhand harvest and eyeinhand demo (src/eyeinhand/eval/harvest.py, src/eyeinhand/ros/harvest_runner.py).
 cycle_timeout_s: 420.0         # wall-clock limit of one cycle (--timeout), s
 stop_grace_s: 6.0              # at the end of a run, or on SIGTERM/SIGINT: how long roslaunch, rosbag and every
-                               # node get to exit after SIGINT before they are killed, s (the whole stop stays
-                               # within 10 s)
+                               # node get to exit after SIGINT before they are killed, s; at most 6, so that
+                               # the whole stop (and the bench's, which waits 3 s longer) stays within 10 s
 # --push-cm X adds this push of the target fruit to a per-run copy of the scene (a push_fruit event,
 # config/scenes/README.md), the same for both strategies.
 push:

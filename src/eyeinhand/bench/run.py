@@ -3,7 +3,7 @@
 The trials run as subprocesses from a thread pool (:func:`parallel_map`, :data:`CHILDREN`). On SIGTERM
 or SIGINT (:class:`eyeinhand.processes.Interrupted` in the main thread) no further trial starts and
 every running one gets SIGTERM, on which ``eyeinhand harvest`` stops its own ROS graph; what has not
-exited after ``STOP_GRACE_S`` is killed.
+exited after :func:`stop_grace_s` is killed.
 """
 from __future__ import annotations
 
@@ -24,7 +24,14 @@ from eyeinhand.errors import EyeInHandError
 from eyeinhand.processes import shielded
 
 EIH = str(PACKAGE_ROOT / "scripts" / "eyeinhand")
-STOP_GRACE_S = 9.0  # a stopped trial (eyeinhand harvest) ends its graph within 10 s of SIGTERM
+
+
+def stop_grace_s() -> float:
+    """How long a child gets after SIGTERM, s: a trial (eyeinhand harvest) needs its own stop_grace_s of
+    config/harvest.yaml to stop its graph, and a little more to kill what ignored SIGINT and exit."""
+    from eyeinhand.eval.harvest import settings
+
+    return settings()["stop_grace_s"] + 3.0
 
 
 class Children:
@@ -37,7 +44,7 @@ class Children:
 
     def run(self, args: list[str], timeout_s: float, **kwargs) -> subprocess.CompletedProcess:
         """Like ``subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)``, but a child that
-        times out gets SIGTERM (and STOP_GRACE_S to clean up) before it is killed."""
+        times out gets SIGTERM (and :func:`stop_grace_s` to clean up) before it is killed."""
         with self._lock:
             if self.stopping.is_set():
                 raise EyeInHandError("the bench is stopping")
@@ -62,20 +69,20 @@ class Children:
         with contextlib.suppress(ProcessLookupError):
             proc.send_signal(signal.SIGTERM)
         try:
-            proc.communicate(timeout=STOP_GRACE_S)
+            proc.communicate(timeout=stop_grace_s())
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.communicate()
 
     def stop(self) -> None:
-        """No new child starts; every running one gets SIGTERM, then SIGKILL after STOP_GRACE_S."""
+        """No new child starts; every running one gets SIGTERM, then SIGKILL after :func:`stop_grace_s`."""
         with self._lock:
             self.stopping.set()
             procs = list(self._procs)
         for proc in procs:
             with contextlib.suppress(ProcessLookupError):
                 proc.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + STOP_GRACE_S
+        deadline = time.monotonic() + stop_grace_s()
         for proc in procs:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 proc.wait(timeout=max(0.0, deadline - time.monotonic()))

@@ -31,7 +31,7 @@ MAX_PUSH_CM = 20.0
 
 SPEC = [
     config.Param("cycle_timeout_s", float, "wall-clock limit of one cycle, s", 1.0, 86400.0),
-    config.Param("stop_grace_s", float, "how long the run's processes get to exit after SIGINT, s", 0.5, 8.0),
+    config.Param("stop_grace_s", float, "how long the run's processes get to exit after SIGINT, s", 0.5, 6.0),
     config.Param("push", dict, "the --push-cm event: direction, within_m, delay_s, duration_s"),
 ]
 
