@@ -31,6 +31,10 @@ MAX_PUSH_CM = 20.0
 
 SPEC = [
     config.Param("cycle_timeout_s", float, "wall-clock limit of one cycle, s", 1.0, 86400.0),
+    config.Param("master_timeout_s", float, "wall clock for the master to come up, s", 1.0, 3600.0),
+    config.Param("ready_timeout_s", float, "wall clock for the state machine to reach Ready, s", 1.0, 3600.0),
+    config.Param("start_timeout_s", float, "wall clock from 'start' to the cycle's start event, s", 1.0, 3600.0),
+    config.Param("recorder_timeout_s", float, "wall clock for the recorder to subscribe, s", 1.0, 3600.0),
     config.Param("stop_grace_s", float, "how long the run's processes get to exit after SIGINT, s", 0.5, 6.0),
     config.Param("push", dict, "the --push-cm event: direction, within_m, delay_s, duration_s"),
 ]

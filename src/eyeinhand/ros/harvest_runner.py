@@ -83,7 +83,7 @@ def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout
     return False
 
 
-def start_recording(run: Run, record: str, info: dict) -> None:
+def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None:
     """Publish the run info (latched) and record RECORD_TOPICS to ``record``, images throttled."""
     import rospy
     from std_msgs.msg import String
@@ -95,9 +95,9 @@ def start_recording(run: Run, record: str, info: dict) -> None:
     run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
                            str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
     run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder", *RECORD_TOPICS])
-    if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], 30.0)
-            and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), 30.0)):
-        raise EyeInHandError("rosbag record or the image throttle did not subscribe within 30 s")
+    if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], timeout_s)
+            and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), timeout_s)):
+        raise EyeInHandError(f"rosbag record or the image throttle did not subscribe within {timeout_s:.0f} s")
 
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
@@ -108,7 +108,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         raise InputError(f"no scene file {scene_path}")
     if strategy not in STRATEGIES:
         raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
-    grace_s = settings()["stop_grace_s"]
+    cfg = settings()
     t0 = time.monotonic()
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
     run, node = None, False
@@ -118,7 +118,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_sim.launch",
                *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
         launch = run.start("roslaunch", cmd)
-        wait_master(run, launch, 60.0)
+        wait_master(run, launch, cfg["master_timeout_s"])
         os.environ.update({k: run.env[k] for k in ROS_ENV})
         import rospy
 
@@ -128,8 +128,10 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         node = True
         monitor = CycleMonitor()
         if record:
-            start_recording(run, record, {**summary, "strategy": strategy, "push_cm": push_cm})
-        result, problem = monitor.run_cycle(ready_timeout_wall_s=180.0, cycle_timeout_wall_s=timeout_s)
+            start_recording(run, record, {**summary, "strategy": strategy, "push_cm": push_cm},
+                            cfg["recorder_timeout_s"])
+        result, problem = monitor.run_cycle(ready_timeout_wall_s=cfg["ready_timeout_s"], cycle_timeout_wall_s=timeout_s,
+                                            start_timeout_wall_s=cfg["start_timeout_s"])
         if problem is not None and problem not in (result.get("failure") or ""):
             result["success"] = False
             result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
@@ -140,7 +142,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
             if node:
                 rospy.signal_shutdown("cycle done")
             if run is not None:
-                run.stop(grace_s)
+                run.stop(cfg["stop_grace_s"])
             if not keep_logs:
                 shutil.rmtree(workdir, ignore_errors=True)
     result.update(summary)
