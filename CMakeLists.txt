@@ -81,6 +81,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/slam_scan_player
     test/integration/test_slam
     test/integration/test_camera_calibration
+    test/integration/test_harvest_signals
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   # the .test files and their data, at the same place under share/ so that $(find eyeinhand)/test/...
@@ -98,6 +99,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/harvest_cycle_loc05.test)
   add_rostest(test/integration/harvest_fault.test)
   add_rostest(test/integration/harvest_push.test)
+  add_rostest(test/integration/harvest_signals.test)
   add_rostest(test/integration/slam.test)
   add_rostest(test/integration/slam_monocular.test)
   add_rostest(test/integration/slam_sim_time.test)

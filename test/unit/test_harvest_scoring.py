@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyeinhand.eval.scoring import StateEvent, TruthSample, final_errors, score_cycle
+from eyeinhand.eval.cycle_score import StateEvent, TruthSample, final_errors, score_cycle
 from eyeinhand.geometry import pose_matrix
 
 # camera looking along base +x (optical z = base x, x = -y, y = -z)

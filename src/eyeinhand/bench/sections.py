@@ -20,7 +20,7 @@ from pathlib import Path
 
 import yaml
 
-from eyeinhand.bench.run import EIH, PACKAGE_ROOT, Progress, SectionResult, parallel_map, run_script
+from eyeinhand.bench.run import CHILDREN, EIH, PACKAGE_ROOT, Progress, SectionResult, parallel_map, run_script
 from eyeinhand.errors import EyeInHandError
 
 PYTHON = sys.executable
@@ -117,7 +117,7 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
     started = time.monotonic()
     result = {"success": False, "reached": False, "failure": None}
     try:
-        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, cwd=PACKAGE_ROOT)
+        proc = CHILDREN.run(args, timeout_s, cwd=PACKAGE_ROOT)
         lines = [ln for ln in proc.stdout.strip().splitlines() if ln.startswith("{")]
         if lines:
             result.update(json.loads(lines[-1]))
@@ -138,7 +138,7 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
 def rescore(bag: str, live: dict) -> list[str] | None:
     """Re-score a trial's bag offline (``eyeinhand score``): the keys whose value differs from the live run,
     [] when every key the bag can give is identical, None when there is no bag to score."""
-    from eyeinhand.eval.score import score
+    from eyeinhand.eval.bag_rescore import score
 
     if not Path(bag).is_file():
         return None

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eyeinhand.eval.scoring import FeatureSample, StateEvent, TruthSample
+from eyeinhand.eval.cycle_score import FeatureSample, StateEvent, TruthSample
 from eyeinhand.geometry import pose_matrix
 
 STATE_TOPIC = "/application_control_node/current_state"
