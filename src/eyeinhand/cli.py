@@ -26,6 +26,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "servo-check": ("eyeinhand.servo.check", "check the ViSP IBVS binding against numpy; closed-loop convergence"),
     "slam-eval": ("eyeinhand.slam.evaluate", "run the semi-dense SLAM on a TUM-style folder: ATE, depth errors, fps"),
     "export-sequence": ("eyeinhand.slam.export", "render a simulated plant scan into a TUM-style folder"),
+    "map": ("eyeinhand.world.cli", "show or clear a plant's world map (fruit hypotheses, stems) in the map file"),
 }
 
 USAGE = "usage: eyeinhand [-h] SUBCOMMAND [ARGS...]"

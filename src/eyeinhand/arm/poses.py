@@ -27,6 +27,22 @@ def check_position(position, what: str = "position") -> np.ndarray:
     return p
 
 
+def check_rigid(transform, what: str = "transform", tolerance: float = 1e-6) -> np.ndarray:
+    """Return ``transform`` as a 4x4 float array; InputError unless it is a finite rigid transform.
+
+    Rigid: bottom row (0, 0, 0, 1), a rotation block with R^T R = I and det R = +1 within ``tolerance``.
+    """
+    t = np.asarray(transform, dtype=float)
+    if t.shape != (4, 4) or not np.isfinite(t).all():
+        raise InputError(f"{what} must be a finite 4x4 matrix, got shape {t.shape}")
+    rot = t[:3, :3]
+    error = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
+    if not np.allclose(t[3], [0.0, 0.0, 0.0, 1.0], atol=tolerance) or error > tolerance or np.linalg.det(rot) < 0:
+        raise InputError(f"{what} is not a rigid transform (|R^T R - I| = {error:.2g}, det R = "
+                         f"{np.linalg.det(rot):.3f}, bottom row {list(t[3])})")
+    return t
+
+
 def matrix(position, quaternion) -> np.ndarray:
     """(position, quaternion xyzw) -> 4x4 homogeneous transform."""
     out = np.eye(4)

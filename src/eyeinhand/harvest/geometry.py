@@ -86,11 +86,25 @@ def triangulate(origins, directions, weights=None, min_spread_deg: float = 5.0) 
     mean /= np.linalg.norm(mean)
     if len(origins) < 2 or np.max(np.arccos(np.clip(directions @ mean, -1.0, 1.0))) < math.radians(min_spread_deg):
         return None
-    # sum_i w_i (I - d_i d_i^T) (p - o_i) = 0
-    projectors = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
-    a = np.einsum("i,ijk->jk", weights, projectors)
-    b = np.einsum("i,ijk,ik->j", weights, projectors, origins)
+    a, b = ray_normal_equations(origins, directions, weights)
     point = np.linalg.solve(a, b)
     if np.any(np.einsum("ij,ij->i", point - origins, directions) <= 0.0):
         return None
     return point
+
+
+def ray_normal_equations(origins, directions, weights) -> tuple[np.ndarray, np.ndarray]:
+    """(A, b) of the weighted least-squares point of rays: A p = b, A = sum_i w_i P_i, b = sum_i w_i P_i o_i.
+
+    P_i = I - d_i d_i^T projects onto the plane perpendicular to ray i.
+
+    ``directions`` are unit vectors. A is the information matrix of the point when w_i is the inverse
+    variance of the point's distance from ray i (its inverse is the point's covariance, singular for
+    one ray or parallel rays).
+    """
+    origins = np.asarray(origins, float).reshape(-1, 3)
+    directions = np.asarray(directions, float).reshape(-1, 3)
+    projectors = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
+    a = np.einsum("i,ijk->jk", weights, projectors)
+    b = np.einsum("i,ijk,ik->j", weights, projectors, origins)
+    return a, b

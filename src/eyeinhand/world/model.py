@@ -1,0 +1,474 @@
+"""Fruit hypotheses in ``base`` fused from the fruit detections of many camera views, and stems as obstacles.
+
+A detection is a region of one image (centre, area, box, ripeness class), optionally with a metric
+depth (kinematic SLAM's). Its centre defines a ray from the camera. A hypothesis keeps every ray
+associated with it in this session and re-estimates its position from all of them:
+
+* rays of several views that spread by at least ``min_ray_spread_deg``: weighted least-squares
+  triangulation (:func:`eyeinhand.harvest.geometry.triangulate`); the weight of a ray is the inverse
+  variance of the point's distance from it, (angular noise x range)^-2, so the covariance is the
+  inverse of the normal equations' matrix: it follows from the ray geometry and the pixel noise;
+* metric depths add their along-ray information to that (or fix the along-ray position alone);
+* otherwise (one view, no depth, no stored map) a size-based depth: the region's equivalent radius
+  is taken to be a fruit of ``nominal_radius_m``, with a large along-ray variance.
+
+A map loaded for another visit gives each stored fruit a prior: its stored position with its
+covariance widened by ``revisit_sigma_m``.
+
+Association: a detection joins the hypothesis its ray passes closest to in the Mahalanobis sense
+(hypothesis covariance plus the ray's lateral noise at that range), within ``association_gate``;
+one detection per hypothesis per frame (an optimal assignment); else it starts a new hypothesis.
+Two hypotheses within ``merge_gate`` of each other that were never seen in one frame are merged. A
+hypothesis that should have been seen (in front of the camera, within range, inside the image, not
+behind a nearer known fruit or inside a detected region) and was not, ``drop_after_misses`` views in
+a row, is dropped, unless harvested. Harvested fruit are kept as records and take part in nothing.
+
+Bad input (NaN, impossible sizes, a pose that is not rigid) raises InputError and leaves the model
+unchanged.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from eyeinhand import config
+from eyeinhand.arm import poses
+from eyeinhand.camera.model import PinholeCamera
+from eyeinhand.config import Param
+from eyeinhand.errors import InputError
+from eyeinhand.harvest.geometry import ray_normal_equations, triangulate
+
+SPEC = (
+    Param("centre_sigma_px", float, "noise of a region's centre, px", 0.01, 100.0),
+    Param("centre_sigma_fraction", float, "more centre noise per px of the region's equivalent radius", 0.0, 1.0),
+    Param("depth_sigma_m", float, "noise of a metric depth, m", 1e-4, 1.0),
+    Param("depth_sigma_fraction", float, "more depth noise per m of depth", 0.0, 1.0),
+    Param("nominal_radius_m", float, "fruit radius of the size-based depth, m", 0.005, 0.3),
+    Param("size_depth_sigma_fraction", float, "size-based depth std as a fraction of the depth", 0.01, 10.0),
+    Param("min_ray_spread_deg", float, "least ray spread that triangulates, deg", 0.1, 45.0),
+    Param("association_gate", float, "Mahalanobis gate of a ray to a hypothesis, sigma", 0.1, 50.0),
+    Param("merge_gate", float, "Mahalanobis gate of two hypotheses that merge, sigma", 0.0, 50.0),
+    Param("drop_after_misses", int, "missed views in a row before a hypothesis is dropped", 1, 100000),
+    Param("visibility_margin_px", float, "a hypothesis should be seen this far inside the image, px", 0.0, 10000.0),
+    Param("visibility_max_range_m", float, "a hypothesis should be seen up to this range, m", 0.01, 100.0),
+    Param("revisit_sigma_m", float, "position std added to a stored fruit on another visit, m", 0.0, 10.0),
+)
+
+#: every status of a fruit; ``failed`` carries a reason
+STATUSES = ("seen", "attempted", "harvested", "failed", "unreachable")
+# how far along a fruit is; a merge keeps the further one
+_PROGRESS = {"seen": 0, "attempted": 1, "unreachable": 2, "failed": 3, "harvested": 4}
+
+
+@functools.lru_cache(maxsize=1)
+def _defaults() -> dict:
+    return config.defaults("world_model")["fusion"]
+
+
+def load_settings(values: Mapping | None = None) -> dict:
+    """The checked fusion settings: config/world_model.yaml's ``fusion`` with ``values`` over it."""
+    merged = dict(_defaults())
+    merged.update(values or {})
+    return config.check(SPEC, merged, where="world_model fusion")
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One fruit region of one image: centre (u, v) px, area px, box (x, y, width, height) px, ripeness class.
+
+    ``depth_m``: optional metric depth of the fruit's visible surface on the centre ray, as the z
+    coordinate in the camera's optical frame (slam_bridge's fruit_depth), m.
+    """
+
+    centre_px: tuple[float, float]
+    area_px: float
+    bbox: tuple[float, float, float, float]
+    ripeness: str
+    depth_m: float | None = None
+
+
+@dataclass(frozen=True)
+class View:
+    """Where the camera was: base_T_camera (optical frame, 4x4) and its intrinsics at the image's stamp."""
+
+    stamp_s: float
+    base_T_camera: np.ndarray
+    camera: PinholeCamera
+
+
+@dataclass(frozen=True)
+class SeenFrom:
+    """A view a fruit was seen from: the image's stamp and the camera's position in base, m."""
+
+    stamp_s: float
+    camera_position: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class FruitHypothesis:
+    """One fruit of the map. Position (m) and covariance (m^2) in base; status one of STATUSES."""
+
+    id: int
+    position: np.ndarray
+    covariance: np.ndarray
+    radius_m: float
+    ripeness: str
+    times_seen: int
+    views: tuple[SeenFrom, ...]
+    status: str = "seen"
+    reason: str = ""
+    last_update_s: float = 0.0
+
+    @property
+    def sigma_m(self) -> float:
+        """Standard deviation along the covariance's largest axis, m."""
+        return float(math.sqrt(max(np.linalg.eigvalsh(self.covariance)[-1], 0.0)))
+
+
+@dataclass(frozen=True)
+class Stem:
+    """A stem or peduncle as a hard obstacle: the segment start-end in base (m) with a radius (m)."""
+
+    id: int
+    start: np.ndarray
+    end: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class Update:
+    """What one frame did: the fruit id of each detection (in order), and the ids created, merged, dropped."""
+
+    assigned: tuple[int, ...]
+    created: tuple[int, ...]
+    merged: tuple[tuple[int, int], ...]   # (kept, absorbed)
+    dropped: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class _Ray:
+    """One detection as the estimator uses it (base frame)."""
+
+    frame: int
+    origin: np.ndarray
+    direction: np.ndarray
+    sigma_rad: float          # angular standard deviation of the centre ray
+    tan_radius: float         # the region's equivalent radius over the focal length
+    surface_t_m: float | None  # metric distance along the ray to the visible surface
+    depth_sigma_m: float
+
+
+@dataclass
+class _Track:
+    record: FruitHypothesis
+    rays: list[_Ray] = field(default_factory=list)
+    frames: set[int] = field(default_factory=set)
+    prior: tuple[np.ndarray, np.ndarray] | None = None   # (position, covariance) of a stored map
+    misses: int = 0
+
+
+def check_detection(detection: Detection, camera: PinholeCamera) -> None:
+    """InputError naming what is wrong with ``detection`` in an image of ``camera``."""
+    values = (*detection.centre_px, detection.area_px, *detection.bbox)
+    if len(detection.centre_px) != 2 or len(detection.bbox) != 4 or not all(math.isfinite(v) for v in values):
+        raise InputError(f"detection must have a finite centre (u, v), area and box (x, y, w, h), got {detection}")
+    u, v = detection.centre_px
+    x, y, w, h = detection.bbox
+    width, height = camera.width, camera.height
+    if not (0.0 <= u <= width and 0.0 <= v <= height):
+        raise InputError(f"detection centre ({u:g}, {v:g}) px lies outside the {width}x{height} image")
+    if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > width or y + h > height:
+        raise InputError(f"detection box {detection.bbox} px is empty or leaves the {width}x{height} image")
+    if not 0.0 < detection.area_px <= w * h:
+        raise InputError(f"detection area {detection.area_px:g} px must be > 0 and fit its {w:g}x{h:g} px box")
+    if not (x <= u <= x + w and y <= v <= y + h):
+        raise InputError(f"detection centre ({u:g}, {v:g}) px lies outside its box {detection.bbox}")
+    if not isinstance(detection.ripeness, str) or not detection.ripeness:
+        raise InputError("detection has no ripeness class")
+    if detection.depth_m is not None and not (math.isfinite(detection.depth_m) and detection.depth_m > 0.0):
+        raise InputError(f"detection depth {detection.depth_m} m must be finite and > 0")
+
+
+def check_view(view: View) -> np.ndarray:
+    """The view's base_T_camera checked (InputError unless a rigid transform with a finite stamp)."""
+    if not isinstance(view.camera, PinholeCamera):
+        raise InputError("view has no camera intrinsics")
+    if not math.isfinite(view.stamp_s):
+        raise InputError(f"view stamp {view.stamp_s} is not finite")
+    return poses.check_rigid(view.base_T_camera, "base_T_camera")
+
+
+def _lateral_basis(direction: np.ndarray) -> np.ndarray:
+    """Two unit vectors (3, 2) perpendicular to ``direction`` and to each other."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(direction[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = np.cross(direction, helper)
+    a /= np.linalg.norm(a)
+    return np.stack([a, np.cross(direction, a)], axis=1)
+
+
+class WorldModel:
+    """The fruit hypotheses and stems of one plant (the fusion is described in the module docstring)."""
+
+    def __init__(self, settings: Mapping | None = None):
+        self.settings = load_settings(settings)
+        self._tracks: dict[int, _Track] = {}
+        self._stems: dict[int, Stem] = {}
+        self._next_id = 1
+        self._frame = 0
+
+    # --- reading ---------------------------------------------------------------------------------
+    def fruits(self, statuses: Sequence[str] | None = None) -> list[FruitHypothesis]:
+        """The hypotheses (by id), only those whose status is in ``statuses`` when given."""
+        if statuses is not None:
+            unknown = sorted(set(statuses) - set(STATUSES))
+            if unknown:
+                raise InputError(f"unknown status {', '.join(unknown)}; choose from {', '.join(STATUSES)}")
+        return [t.record for i, t in sorted(self._tracks.items()) if statuses is None or t.record.status in statuses]
+
+    def fruit(self, fruit_id: int) -> FruitHypothesis:
+        if fruit_id not in self._tracks:
+            raise InputError(f"no fruit {fruit_id} in the map (known: {sorted(self._tracks) or 'none'})")
+        return self._tracks[fruit_id].record
+
+    def stems(self) -> list[Stem]:
+        return [s for _, s in sorted(self._stems.items())]
+
+    # --- writing ---------------------------------------------------------------------------------
+    def restore(self, fruits: Sequence[FruitHypothesis], stems: Sequence[Stem]) -> None:
+        """Start from a stored map (another visit): each fruit becomes a prior widened by ``revisit_sigma_m``."""
+        widen = self.settings["revisit_sigma_m"] ** 2 * np.eye(3)
+        self._tracks = {f.id: _Track(f, prior=(np.asarray(f.position, float), np.asarray(f.covariance) + widen))
+                        for f in fruits}
+        for track in self._tracks.values():
+            track.record = replace(track.record, covariance=track.prior[1])
+        self._stems = {s.id: s for s in stems}
+        self._next_id = max([0, *self._tracks, *self._stems]) + 1
+
+    def set_status(self, fruit_id: int, status: str, reason: str = "", stamp_s: float | None = None) -> FruitHypothesis:
+        """Set a fruit's status (``failed`` needs a reason); returns the updated record."""
+        record = self.fruit(fruit_id)
+        if status not in STATUSES:
+            raise InputError(f"unknown status {status!r}; choose from {', '.join(STATUSES)}")
+        if status == "failed" and not reason.strip():
+            raise InputError("status failed needs a reason")
+        if stamp_s is not None and not math.isfinite(stamp_s):
+            raise InputError(f"status stamp {stamp_s} is not finite")
+        record = replace(record, status=status, reason=reason.strip() if status == "failed" else "",
+                         last_update_s=record.last_update_s if stamp_s is None else stamp_s)
+        self._tracks[fruit_id].record = record
+        return record
+
+    def add_stem(self, start, end, radius_m: float) -> Stem:
+        """Add a stem segment (base, m) with its radius (m) as an obstacle."""
+        start = poses.check_position(start, "stem start")
+        end = poses.check_position(end, "stem end")
+        if not (math.isfinite(radius_m) and radius_m > 0.0):
+            raise InputError(f"stem radius {radius_m} m must be finite and > 0")
+        if np.linalg.norm(end - start) <= 0.0:
+            raise InputError("stem start and end coincide")
+        stem = Stem(self._next_id, start, end, float(radius_m))
+        self._stems[stem.id] = stem
+        self._next_id += 1
+        return stem
+
+    def update(self, view: View, detections: Sequence[Detection]) -> Update:
+        """Fuse one frame's detections (possibly none); InputError on bad input, the model unchanged."""
+        base_T_camera = check_view(view)
+        for detection in detections:
+            check_detection(detection, view.camera)
+        self._frame += 1
+        rays = [self._ray(base_T_camera, view.camera, d) for d in detections]
+        live = [i for i, t in sorted(self._tracks.items()) if t.record.status != "harvested"]
+        pairs = self._associate(rays, live)
+        seen_from = SeenFrom(float(view.stamp_s), tuple(float(v) for v in base_T_camera[:3, 3]))
+        assigned, created = [], []
+        for index, (ray, detection) in enumerate(zip(rays, detections)):
+            fruit_id = pairs.get(index)
+            if fruit_id is None:
+                fruit_id = self._next_id
+                self._next_id += 1
+                created.append(fruit_id)
+                self._tracks[fruit_id] = _Track(FruitHypothesis(
+                    fruit_id, np.zeros(3), np.eye(3), self.settings["nominal_radius_m"], detection.ripeness, 0, ()))
+            track = self._tracks[fruit_id]
+            track.rays.append(ray)
+            track.frames.add(self._frame)
+            track.misses = 0
+            track.record = replace(track.record, ripeness=detection.ripeness, times_seen=track.record.times_seen + 1,
+                                   views=(*track.record.views, seen_from), last_update_s=float(view.stamp_s))
+            self._estimate(track)
+            assigned.append(fruit_id)
+        dropped = self._count_misses(base_T_camera, view.camera, set(live) - set(assigned), detections)
+        merged = self._merge()
+        return Update(tuple(assigned), tuple(created), tuple(merged), tuple(dropped))
+
+    # --- the estimator ---------------------------------------------------------------------------
+    def _ray(self, base_T_camera: np.ndarray, camera: PinholeCamera, detection: Detection) -> _Ray:
+        s = self.settings
+        x, y = camera.to_normalized(*detection.centre_px)
+        in_camera = np.array([float(x), float(y), 1.0])
+        direction = base_T_camera[:3, :3] @ (in_camera / np.linalg.norm(in_camera))
+        focal = 0.5 * (camera.fx + camera.fy)
+        radius_px = math.sqrt(detection.area_px / math.pi)
+        sigma_px = math.hypot(s["centre_sigma_px"], s["centre_sigma_fraction"] * radius_px)
+        surface_t = depth_sigma = None
+        if detection.depth_m is not None:
+            surface_t = detection.depth_m * float(np.linalg.norm(in_camera))   # optical z -> along the ray
+            depth_sigma = s["depth_sigma_m"] + s["depth_sigma_fraction"] * surface_t
+        return _Ray(self._frame, base_T_camera[:3, 3].copy(), direction, sigma_px / focal, radius_px / focal,
+                    surface_t, depth_sigma or 0.0)
+
+    def _estimate(self, track: _Track) -> None:
+        """Re-estimate a track's position, covariance and radius from its rays (and its prior)."""
+        s = self.settings
+        rays = track.rays
+        origins = np.array([r.origin for r in rays])
+        directions = np.array([r.direction for r in rays])
+        sin_radius = np.array([math.sin(math.atan(r.tan_radius)) for r in rays])
+        metric = [i for i, r in enumerate(rays) if r.surface_t_m is not None]
+        guess = track.prior[0] if track.prior is not None else None
+        for _ in range(3):  # the weights depend on the ranges, hence on the point: iterate
+            if guess is None:
+                ranges = np.array([s["nominal_radius_m"] / max(v, 1e-9) for v in sin_radius])
+            else:
+                ranges = np.maximum(np.einsum("ij,ij->i", guess - origins, directions), 1e-3)
+            weights = 1.0 / (np.array([r.sigma_rad for r in rays]) * ranges) ** 2
+            info, vector = ray_normal_equations(origins, directions, weights)
+            if track.prior is not None:
+                prior_info = np.linalg.inv(track.prior[1])
+                info, vector = info + prior_info, vector + prior_info @ track.prior[0]
+            along = []  # (ray index, distance of the centre along the ray, its std)
+            for i in metric:  # the visible surface is a radius short of the centre
+                r = rays[i]
+                centre_t = r.surface_t_m / (1.0 - sin_radius[i])
+                along.append((i, centre_t, r.depth_sigma_m / (1.0 - sin_radius[i])))
+            if not along and track.prior is None and triangulate(origins, directions, weights,
+                                                                 s["min_ray_spread_deg"]) is None:
+                for i in range(len(rays)):
+                    centre_t = s["nominal_radius_m"] / max(sin_radius[i], 1e-9)
+                    along.append((i, centre_t, s["size_depth_sigma_fraction"] * centre_t))
+            for i, centre_t, sigma in along:
+                d = directions[i]
+                outer = np.outer(d, d) / sigma**2
+                info = info + outer
+                vector = vector + outer @ (origins[i] + centre_t * d)
+            guess = np.linalg.solve(info, vector)
+        covariance = np.linalg.inv(info)
+        covariance = 0.5 * (covariance + covariance.T)
+        distances = np.linalg.norm(guess - origins, axis=1)
+        radius = float(np.median(distances * sin_radius))
+        track.record = replace(track.record, position=guess, covariance=covariance, radius_m=radius)
+
+    def _associate(self, rays: Sequence[_Ray], live: Sequence[int]) -> dict[int, int]:
+        """Detection index -> fruit id: an optimal one-to-one assignment of the rays within the gate."""
+        if not rays or not live:
+            return {}
+        gate2 = self.settings["association_gate"] ** 2
+        cost = np.full((len(rays), len(live)), np.inf)
+        mahalanobis2 = np.full_like(cost, np.inf)
+        for j, fruit_id in enumerate(live):
+            record = self._tracks[fruit_id].record
+            for i, ray in enumerate(rays):
+                offset = record.position - ray.origin
+                t = float(offset @ ray.direction)
+                if t <= 0.0:
+                    continue
+                basis = _lateral_basis(ray.direction)
+                error = basis.T @ offset
+                s = basis.T @ record.covariance @ basis + (ray.sigma_rad * t) ** 2 * np.eye(2)
+                m2 = float(error @ np.linalg.solve(s, error))
+                logdet = math.log(max(np.linalg.det(s), 1e-300))
+                if ray.surface_t_m is not None:
+                    centre_t = ray.surface_t_m + record.radius_m
+                    var = float(ray.direction @ record.covariance @ ray.direction) + ray.depth_sigma_m**2
+                    m2 += (t - centre_t) ** 2 / var
+                    logdet += math.log(var)
+                mahalanobis2[i, j] = m2
+                if m2 <= gate2:
+                    cost[i, j] = m2 + logdet  # negative log-likelihood: the tighter of two fits wins
+        finite = np.isfinite(cost)
+        if not finite.any():
+            return {}
+        big = np.nanmax(np.where(finite, np.abs(cost), np.nan)) * 10.0 + 1e6
+        rows, cols = linear_sum_assignment(np.where(finite, cost, big))
+        return {int(i): live[j] for i, j in zip(rows, cols) if mahalanobis2[i, j] <= gate2}
+
+    def _count_misses(self, base_T_camera: np.ndarray, camera: PinholeCamera, unseen: set[int],
+                      detections: Sequence[Detection]) -> list[int]:
+        """Count a miss for every unseen hypothesis this view should have seen; drop those with enough misses."""
+        s = self.settings
+        camera_T_base = poses.invert(base_T_camera)
+        live = [t.record for t in self._tracks.values() if t.record.status != "harvested"]
+        if not live:
+            return []
+        in_camera = (camera_T_base[:3, :3] @ np.array([f.position for f in live]).T).T + camera_T_base[:3, 3]
+        depth = {f.id: float(p[2]) for f, p in zip(live, in_camera)}
+        pixel = {f.id: camera.project(p)[0] for f, p in zip(live, in_camera) if p[2] > 1e-6}
+        focal = 0.5 * (camera.fx + camera.fy)
+        margin = s["visibility_margin_px"]
+        dropped = []
+        for fruit_id in sorted(unseen):
+            z = depth[fruit_id]
+            if not 0.0 < z <= s["visibility_max_range_m"]:
+                continue
+            u, v = pixel[fruit_id]
+            if not (margin <= u <= camera.width - margin and margin <= v <= camera.height - margin):
+                continue
+            if any(x <= u <= x + w and y <= v <= y + h for x, y, w, h in (d.bbox for d in detections)):
+                continue  # inside a region: hidden by it, or part of it
+            hidden = any(depth[f.id] < z and f.id in pixel and
+                         np.hypot(*(pixel[f.id] - (u, v))) <= focal * f.radius_m / depth[f.id]
+                         for f in live if f.id != fruit_id)
+            if hidden:
+                continue
+            track = self._tracks[fruit_id]
+            track.misses += 1
+            if track.misses >= s["drop_after_misses"]:
+                del self._tracks[fruit_id]
+                dropped.append(fruit_id)
+        return dropped
+
+    def _merge(self) -> list[tuple[int, int]]:
+        """Merge pairs of hypotheses within the merge gate that were never seen in one frame."""
+        gate2 = self.settings["merge_gate"] ** 2
+        merged = []
+        changed = True
+        while changed:
+            changed = False
+            live = [i for i, t in sorted(self._tracks.items()) if t.record.status != "harvested"]
+            for a_index, a in enumerate(live):
+                for b in live[a_index + 1:]:
+                    ta, tb = self._tracks[a], self._tracks[b]
+                    if ta.frames & tb.frames or not (ta.rays or tb.rays):
+                        continue  # seen together, so two fruits; or both only stored, already kept apart
+                    diff = ta.record.position - tb.record.position
+                    m2 = float(diff @ np.linalg.solve(ta.record.covariance + tb.record.covariance, diff))
+                    if m2 <= gate2:
+                        self._absorb(ta, tb)
+                        del self._tracks[b]
+                        merged.append((a, b))
+                        changed = True
+                        break
+                if changed:
+                    break
+        return merged
+
+    def _absorb(self, keep: _Track, other: _Track) -> None:
+        a, b = keep.record, other.record
+        status, reason = (a.status, a.reason) if _PROGRESS[a.status] >= _PROGRESS[b.status] else (b.status, b.reason)
+        latest = a if a.last_update_s >= b.last_update_s else b
+        keep.rays = sorted(keep.rays + other.rays, key=lambda r: r.frame)
+        keep.frames |= other.frames
+        keep.prior = keep.prior or other.prior
+        keep.misses = min(keep.misses, other.misses)
+        keep.record = replace(a, times_seen=a.times_seen + b.times_seen,
+                              views=tuple(sorted(a.views + b.views, key=lambda v: v.stamp_s)),
+                              status=status, reason=reason, ripeness=latest.ripeness,
+                              last_update_s=max(a.last_update_s, b.last_update_s))
+        if keep.rays:
+            self._estimate(keep)
