@@ -19,6 +19,10 @@ add_message_files(FILES
   Keyframe.msg
   KeyframeGraph.msg
   SimGroundTruth.msg
+  FruitDetections.msg
+  FruitHypothesis.msg
+  StemObstacle.msg
+  WorldMap.msg
 )
 
 add_service_files(FILES
@@ -27,6 +31,8 @@ add_service_files(FILES
   RequestServoVelocityVector.srv
   RequestEndpointState.srv
   PauseRequest.srv
+  QueryWorldMap.srv
+  SetFruitStatus.srv
 )
 
 add_action_files(FILES
@@ -47,6 +53,7 @@ catkin_install_python(PROGRAMS
   scripts/baxter_sim
   scripts/lsd_slam
   scripts/slam_bridge
+  scripts/world_model
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -81,6 +88,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/slam_scan_player
     test/integration/test_slam
     test/integration/test_camera_calibration
+    test/integration/test_world_model
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   # the .test files and their data, at the same place under share/ so that $(find eyeinhand)/test/...
@@ -102,4 +110,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/slam_monocular.test)
   add_rostest(test/integration/slam_sim_time.test)
   add_rostest(test/integration/camera_calibration.test)
+  add_rostest(test/integration/world_model.test)
 endif()

@@ -1,24 +1,25 @@
 # world model (src/eyeinhand/world/): fruit hypotheses in base fused from the detections of many views,
-# kept per plant in an SQLite map file. `fusion` is the ROS-free core's (eyeinhand.world.model.SPEC);
-# the rest is the world_model node's (eyeinhand.ros.world_model).
-fusion:
-  centre_sigma_px: 2.0             # noise of a region's centre in the image, px (standard deviation per axis)
-  centre_sigma_fraction: 0.1       # more centre noise per px of the region's equivalent radius (partial
-                                   #   occlusion shifts the centre), dimensionless
-  depth_sigma_m: 0.005             # noise of a metric depth (kinematic SLAM's fruit depth), m
-  depth_sigma_fraction: 0.02       # more depth noise per m of depth, dimensionless
-  nominal_radius_m: 0.045          # fruit radius of the size-based depth (a fruit seen from one view only), m
-  size_depth_sigma_fraction: 0.3   # standard deviation of a size-based depth, as a fraction of that depth
-  min_ray_spread_deg: 5.0          # rays all within this angle of their mean direction do not triangulate, deg
-  association_gate: 4.0            # a detection's ray joins a hypothesis up to this Mahalanobis distance, sigma
-  merge_gate: 3.0                  # two hypotheses this close (Mahalanobis distance of their positions) merge, sigma
-  drop_after_misses: 3             # views in a row that should have seen a hypothesis and did not, before it is
-                                   #   dropped (harvested ones are kept)
-  visibility_margin_px: 20.0       # a hypothesis should be seen when it projects at least this far inside the image, px
-  visibility_max_range_m: 1.0      # ... and lies at most this far in front of the camera, m
-  revisit_sigma_m: 0.01            # position standard deviation added to a stored fruit when its map is loaded for
-                                   #   another visit (the plant may have grown or been touched), m
+# kept per plant in an SQLite map file.
 
+# the fusion, the ROS-free core's settings (eyeinhand.world.model.SPEC)
+centre_sigma_px: 2.0             # noise of a region's centre in the image, px (standard deviation per axis)
+centre_sigma_fraction: 0.1       # more centre noise per px of the region's equivalent radius (partial
+                                 #   occlusion shifts the centre), dimensionless
+depth_sigma_m: 0.005             # noise of a metric depth (kinematic SLAM's fruit depth), m
+depth_sigma_fraction: 0.02       # more depth noise per m of depth, dimensionless
+nominal_radius_m: 0.045          # fruit radius of the size-based depth (a fruit seen from one view only), m
+size_depth_sigma_fraction: 0.3   # standard deviation of a size-based depth, as a fraction of that depth
+min_ray_spread_deg: 5.0          # rays all within this angle of their mean direction do not triangulate, deg
+association_gate: 4.0            # a detection's ray joins a hypothesis up to this Mahalanobis distance, sigma
+merge_gate: 3.0                  # two hypotheses this close (Mahalanobis distance of their positions) merge, sigma
+drop_after_misses: 3             # views in a row that should have seen a hypothesis and did not, before it is
+                                 #   dropped (harvested ones are kept)
+visibility_margin_px: 20.0       # a hypothesis should be seen when it projects at least this far inside the image, px
+visibility_max_range_m: 1.0      # ... and lies at most this far in front of the camera, m
+revisit_sigma_m: 0.01            # position standard deviation added to a stored fruit when its map is loaded for
+                                 #   another visit (the plant may have grown or been touched), m
+
+# the world_model node's (eyeinhand.ros.world_model.NODE_SPEC)
 plant_id: default                  # key of the plant in the map file
 db_path: ~/.ros/eyeinhand/world_map.sqlite  # the SQLite map file (~ is the user's home); `eyeinhand map` reads it too
 load_on_start: true                # start from the plant's stored map (a second visit), else from an empty one

@@ -67,11 +67,12 @@ _PROGRESS = {"seen": 0, "attempted": 1, "unreachable": 2, "failed": 3, "harveste
 
 @functools.lru_cache(maxsize=1)
 def _defaults() -> dict:
-    return config.defaults("world_model")["fusion"]
+    values = config.defaults("world_model")
+    return {p.name: values.get(p.name) for p in SPEC}
 
 
 def load_settings(values: Mapping | None = None) -> dict:
-    """The checked fusion settings: config/world_model.yaml's ``fusion`` with ``values`` over it."""
+    """The checked fusion settings: config/world_model.yaml's (the keys of SPEC) with ``values`` over them."""
     merged = dict(_defaults())
     merged.update(values or {})
     return config.check(SPEC, merged, where="world_model fusion")

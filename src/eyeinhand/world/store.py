@@ -76,7 +76,10 @@ MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {0: _migrate_v0}
 
 
 class MapStore:
-    """One map file. ``create``: make a new file when ``path`` does not exist (else MapFileError)."""
+    """One map file. ``create``: make a new file when ``path`` does not exist (else MapFileError).
+
+    One connection; calls from several threads must not overlap (the world_model node holds a lock).
+    """
 
     def __init__(self, path: str | Path, create: bool = True):
         self.path = Path(path).expanduser()
@@ -85,7 +88,9 @@ class MapStore:
         if not self.path.exists():
             self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._connection = sqlite3.connect(str(self.path), timeout=10.0, isolation_level=None)
+            # any thread may use the store (a node's timer and services) as long as the caller serialises them
+            self._connection = sqlite3.connect(str(self.path), timeout=10.0, isolation_level=None,
+                                               check_same_thread=False)
             self._connection.execute("PRAGMA synchronous = FULL")
             self._connection.execute("PRAGMA foreign_keys = ON")
             self._open()
@@ -143,14 +148,18 @@ class MapStore:
 
     @contextmanager
     def _transaction(self):
-        """BEGIN IMMEDIATE ... COMMIT, or ROLLBACK on any exception (re-raised)."""
-        self._connection.execute("BEGIN IMMEDIATE")
+        """BEGIN IMMEDIATE ... COMMIT, or ROLLBACK on any exception (re-raised; sqlite's as MapFileError)."""
         try:
-            yield
-        except BaseException:
-            self._connection.execute("ROLLBACK")
-            raise
-        self._connection.execute("COMMIT")
+            self._connection.execute("BEGIN IMMEDIATE")
+            try:
+                yield
+                self._connection.execute("COMMIT")
+            except BaseException:
+                if self._connection.in_transaction:
+                    self._connection.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as err:
+            raise MapFileError(f"map file {self.path}: write failed, nothing changed ({err})") from None
 
     # --- reading ---------------------------------------------------------------------------------
     def plants(self) -> list[str]:
