@@ -7,6 +7,7 @@ fixed seed), its area the projected disc's.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -217,6 +218,9 @@ def test_restored_map_is_a_prior_for_the_next_visit():
     update = second.update(view(pose, 100.0), [detect(pose, PLANT + [0, 0.1, 0])])
     assert update.assigned == (2,) and update.created == ()  # the stored fruit, not a new one
     assert second.fruit(1).status == "harvested"             # harvested stays, takes part in nothing
+    broken = replace(first.fruit(2), covariance=np.zeros((3, 3)))
+    with pytest.raises(InputError, match="positive definite"):
+        WorldModel({"revisit_sigma_m": 0.0}).restore([broken], [])
 
 
 def test_stems_are_obstacles():

@@ -243,6 +243,12 @@ class WorldModel:
     def restore(self, fruits: Sequence[FruitHypothesis], stems: Sequence[Stem]) -> None:
         """Start from a stored map (another visit): each fruit becomes a prior widened by ``revisit_sigma_m``."""
         widen = self.settings["revisit_sigma_m"] ** 2 * np.eye(3)
+        for f in fruits:
+            covariance = np.asarray(f.covariance, float) + widen
+            if f.status not in STATUSES or not np.isfinite(f.position).all() or not np.isfinite(covariance).all() \
+                    or not np.allclose(covariance, covariance.T) or np.linalg.eigvalsh(covariance)[0] <= 0.0:
+                raise InputError(f"stored fruit {f.id}: needs a finite position, a positive definite covariance "
+                                 f"and a status of {', '.join(STATUSES)} (got {f.status!r})")
         self._tracks = {f.id: _Track(f, prior=(np.asarray(f.position, float), np.asarray(f.covariance) + widen))
                         for f in fruits}
         for track in self._tracks.values():
