@@ -160,8 +160,8 @@ class _Ray:
     direction: np.ndarray
     sigma_rad: float          # angular standard deviation of the centre ray
     tan_radius: float         # the region's equivalent radius over the focal length
-    surface_t_m: float | None  # metric distance along the ray to the visible surface
-    depth_sigma_m: float
+    centre_t_m: float | None  # from a metric depth: distance of the fruit centre along the ray, m
+    centre_sigma_m: float     # its standard deviation, m
 
 
 @dataclass
@@ -323,12 +323,15 @@ class WorldModel:
         focal = 0.5 * (camera.fx + camera.fy)
         radius_px = math.sqrt(detection.area_px / math.pi)
         sigma_px = math.hypot(s["centre_sigma_px"], s["centre_sigma_fraction"] * radius_px)
-        surface_t = depth_sigma = None
+        centre_t = centre_sigma = None
         if detection.depth_m is not None:
             surface_t = detection.depth_m * float(np.linalg.norm(in_camera))   # optical z -> along the ray
-            depth_sigma = s["depth_sigma_m"] + s["depth_sigma_fraction"] * surface_t
+            # the visible surface lies a radius short of the centre: R = D sin(angular radius)
+            shortfall = 1.0 - math.sin(math.atan(radius_px / focal))
+            centre_t = surface_t / shortfall
+            centre_sigma = (s["depth_sigma_m"] + s["depth_sigma_fraction"] * surface_t) / shortfall
         return _Ray(self._frame, base_T_camera[:3, 3].copy(), direction, sigma_px / focal, radius_px / focal,
-                    surface_t, depth_sigma or 0.0)
+                    centre_t, centre_sigma or 0.0)
 
     def _estimate(self, track: _Track) -> None:
         """Re-estimate a track's position, covariance and radius from its rays (and its prior)."""
@@ -337,11 +340,11 @@ class WorldModel:
         origins = np.array([r.origin for r in rays])
         directions = np.array([r.direction for r in rays])
         sin_radius = np.array([math.sin(math.atan(r.tan_radius)) for r in rays])
-        metric = [i for i, r in enumerate(rays) if r.surface_t_m is not None]
+        size_t = s["nominal_radius_m"] / np.maximum(sin_radius, 1e-9)  # size-based distances along the rays
         guess = track.prior[0] if track.prior is not None else None
         for _ in range(3):  # the weights depend on the ranges, hence on the point: iterate
             if guess is None:
-                ranges = np.array([s["nominal_radius_m"] / max(v, 1e-9) for v in sin_radius])
+                ranges = size_t
             else:
                 ranges = np.maximum(np.einsum("ij,ij->i", guess - origins, directions), 1e-3)
             weights = 1.0 / (np.array([r.sigma_rad for r in rays]) * ranges) ** 2
@@ -349,16 +352,11 @@ class WorldModel:
             if track.prior is not None:
                 prior_info = np.linalg.inv(track.prior[1])
                 info, vector = info + prior_info, vector + prior_info @ track.prior[0]
-            along = []  # (ray index, distance of the centre along the ray, its std)
-            for i in metric:  # the visible surface is a radius short of the centre
-                r = rays[i]
-                centre_t = r.surface_t_m / (1.0 - sin_radius[i])
-                along.append((i, centre_t, r.depth_sigma_m / (1.0 - sin_radius[i])))
+            # (ray index, distance of the centre along the ray, its std)
+            along = [(i, r.centre_t_m, r.centre_sigma_m) for i, r in enumerate(rays) if r.centre_t_m is not None]
             if not along and track.prior is None and triangulate(origins, directions, weights,
                                                                  s["min_ray_spread_deg"]) is None:
-                for i in range(len(rays)):
-                    centre_t = s["nominal_radius_m"] / max(sin_radius[i], 1e-9)
-                    along.append((i, centre_t, s["size_depth_sigma_fraction"] * centre_t))
+                along = [(i, t, s["size_depth_sigma_fraction"] * t) for i, t in enumerate(size_t)]
             for i, centre_t, sigma in along:
                 d = directions[i]
                 outer = np.outer(d, d) / sigma**2
@@ -390,10 +388,9 @@ class WorldModel:
                 s = basis.T @ record.covariance @ basis + (ray.sigma_rad * t) ** 2 * np.eye(2)
                 m2 = float(error @ np.linalg.solve(s, error))
                 logdet = math.log(max(np.linalg.det(s), 1e-300))
-                if ray.surface_t_m is not None:
-                    centre_t = ray.surface_t_m + record.radius_m
-                    var = float(ray.direction @ record.covariance @ ray.direction) + ray.depth_sigma_m**2
-                    m2 += (t - centre_t) ** 2 / var
+                if ray.centre_t_m is not None:
+                    var = float(ray.direction @ record.covariance @ ray.direction) + ray.centre_sigma_m**2
+                    m2 += (t - ray.centre_t_m) ** 2 / var
                     logdet += math.log(var)
                 mahalanobis2[i, j] = m2
                 if m2 <= gate2:
