@@ -498,7 +498,7 @@ def test_rotation_as_translation_moves_the_image_point_alike():
 
 def test_partly_occluded_fruit_is_not_placed_far_behind_the_real_one():
     """A sliver's area underestimates the fruit's size; its extent does not, so the depth stays near the truth."""
-    from eyeinhand.harvest.states import apparent_radius_px, depth_from_size
+    from eyeinhand.harvest.base import apparent_radius_px, depth_from_size
     radius_m, depth_m = 0.045, 0.35
     true_radius_px = FX * radius_m / math.sqrt(depth_m ** 2 - radius_m ** 2)
     xs, ys = np.meshgrid(np.arange(W) - CX, np.arange(H) - CY)
@@ -534,7 +534,7 @@ def test_scan_waypoint_with_elevation_looks_down_at_the_stem_from_the_same_dista
 def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
     """Two views see the fruit; neither approach reaches the stand-off; the smaller one gets nearer and wins."""
     from eyeinhand.harvest import geometry
-    from eyeinhand.harvest.states import ScanPlant
+    from eyeinhand.harvest.states import ScanPlant, View
     world = FakeWorld(fruit=(1.10, -0.50, 0.20))
     cfg = config()
     tip_T_cam = world.tip_T_cam
@@ -559,14 +559,15 @@ def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
         rel = poses.invert(cams[name]) @ np.append(world.fruit, 1.0)
         d = float(np.linalg.norm(rel[:3]))
         r_px = FX * world.radius / math.sqrt(d * d - world.radius ** 2)
-        views.append((area, FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY,
-                      cams[name] @ poses.invert(tip_T_cam), r_px))
+        views.append(View(area, (FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY),
+                          cams[name] @ poses.invert(tip_T_cam), r_px))
     area, start_tip = ScanPlant(world, cfg).choose_view(views, tip_T_cam)
     start = start_tip @ tip_T_cam
     # both reachable: the level view wins over the larger tilted one
     assert world.reach_checks == 2 + 4 + 2  # stand-off of both, then 20 mm steps back (pruned by the best so far)
     short_m.update(big=0.0, small=0.0)
-    assert ScanPlant(world, cfg).choose_view([(3000, *views[0][1:]), (9000, *views[1][1:])], tip_T_cam)[0] == 3000
+    assert ScanPlant(world, cfg).choose_view([views[0]._replace(area_px=3000), views[1]._replace(area_px=9000)],
+                                             tip_T_cam)[0] == 3000
     assert world.reach_checks == 8 + 1  # a view reaching the stand-off costs one IK check
     assert area == 3000 and np.allclose(start[:3, 3], cams["small"][:3, 3], atol=1e-9)
     axis_to_fruit = (world.fruit - start[:3, 3]) / np.linalg.norm(world.fruit - start[:3, 3])

@@ -3,7 +3,8 @@
 One sensing step at the view ScanPlant chose, then one open-loop MoveArm to the stand-off in front of
 the fruit as estimated from that single frame; no further sensing. Routed in by
 config/transitions_look_and_move.yaml (ScanPlant's ``fruit found`` -> LookAndMove) without code changes
-to the other states; it reuses VisualServo's depth estimate so that only the control strategy differs.
+to the other states; it uses the servo's depth estimate (HarvestState.depth_estimate) so that only the control
+strategy differs.
 
 Definitions:
 
@@ -11,7 +12,7 @@ Definitions:
   the fruit (``found`` and ``size_px >= min_fruit_area_px``); none within ``lost_timeout_s`` ->
   ``fruit lost``;
 * fruit estimate: the camera pose at that frame's stamp, the ray through the fruit's centre of
-  gravity, scaled to the depth Z of VisualServo.depth_estimate (metric fruit_depth when published,
+  gravity, scaled to the depth Z of HarvestState.depth_estimate (metric fruit_depth when published,
   else from the apparent size), i.e. p_cam = Z [(u - cx) / fx, (v - cy) / fx, 1];
 * target: the camera ``nominal_fruit_radius_m + standoff_m`` before the estimated centre, on the line
   from the sensing camera to it, looking at it. When the robot's IK rejects that pose (the fruit is
@@ -26,13 +27,11 @@ import math
 import numpy as np
 
 from eyeinhand.harvest import geometry
-from eyeinhand.harvest.states import PREEMPTED, HarvestState, VisualServo
+from eyeinhand.harvest.base import PREEMPTED, HarvestState
 
 
 class LookAndMove(HarvestState):
     """Moves to the best scan pose, senses the fruit once, then moves open loop to the stand-off."""
-
-    depth_estimate = VisualServo.depth_estimate  # the same depth estimate the servo uses
 
     def __init__(self, ports, cfg):
         super().__init__(ports, cfg, ["goal reached", "fruit lost", "goal not reached", PREEMPTED],

@@ -1,12 +1,18 @@
-"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states` wired by the transition table."""
+"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states` and
+:mod:`eyeinhand.harvest.look_and_move` by their labels, wired by the transition table."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from eyeinhand.config import CONFIG_DIR
 from eyeinhand.fsm import StateMachine, build_state_machine, load_transitions
+from eyeinhand.harvest.look_and_move import LookAndMove
 from eyeinhand.harvest.ports import HarvestPorts
-from eyeinhand.harvest.states import all_states
+from eyeinhand.harvest.states import ColdBoot, ErrorState, MoveToHome, Ready, RecoverView, ScanPlant, VisualServo
+
+STATES = {"ColdBoot": ColdBoot, "Ready": Ready, "MoveToHome": MoveToHome, "ScanPlant": ScanPlant,
+          "VisualServo": VisualServo, "RecoverView": RecoverView, "LookAndMove": LookAndMove, "Error": ErrorState}
+"""The state classes by their labels in config/transitions*.yaml."""
 
 
 def transitions_path(name: str) -> Path:
@@ -17,7 +23,7 @@ def transitions_path(name: str) -> Path:
 def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     """Load the transition table named in ``cfg`` and build the machine (TransitionTableError if they do not fit)."""
     table = load_transitions(transitions_path(cfg["transitions_file"]))
-    states = {label: state for label, state in all_states(ports, cfg).items() if label in table.states}
+    states = {label: cls(ports, cfg) for label, cls in STATES.items() if label in table.states}
     machine = build_state_machine(table, states, outcomes=("preempted",), log=log)
     machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
                              "error_cause": "", "servo_result": None, "resume_from_current": False})

@@ -11,6 +11,8 @@ SPEC = [
     Param("required_services", list, "services ColdBoot waits for (resolved names)"),
     Param("required_topics", list, "topics that must have a publisher before Ready"),
     Param("coldboot_timeout_s", float, "ColdBoot gives up after this, naming what is missing, s", 0.5, 600.0),
+    Param("coldboot_poll_s", float, "ColdBoot asks the master for what is missing at this period, s", 0.01, 5.0),
+    Param("poll_period_s", float, "Ready and a pause poll for their end at this period, s", 0.001, 1.0),
     Param("plant_position_m", list, "stem position [x, y] in base, m (the operator places the plant there)"),
     Param("home_pose", list, "gripper home pose [x y z qx qy qz qw] in base; empty: computed from the plant"),
     Param("approach_origin_m", list, "[x, y] in base from which the plant is approached (right shoulder), m"),
@@ -43,9 +45,26 @@ SPEC = [
     Param("max_goal_lead_m", float, "streamed servo goal leads the measured gripper by at most, m", 0.001, 0.5),
     Param("max_linear_speed_mps", float, "camera velocity saturation, linear, m/s", 0.001, 1.0),
     Param("max_angular_speed_radps", float, "camera velocity saturation, angular, rad/s", 0.001, 3.0),
+    Param("extension_min_ratio", float, "progress below this fraction of the commanded = fully extended", 0.0, 1.0),
+    Param("ik_failed_grace_s", float, "the controller reporting ik_failed this long = fully extended, s", 0.0, 5.0),
+    Param("level_tilt_deg", float, "choose_view: a view whose optical axis is within this of horizontal is a level "
+          "(paper) view, tried first, deg", 0.0, 90.0),
+    Param("max_views_checked", int, "choose_view: views per group (level, tilted) considered, largest first",
+          1, 100000),
+    Param("max_candidates", int, "choose_view: at most this many views per group get an IK check", 1, 100),
+    Param("candidate_spacing_m", float, "choose_view: a view whose camera is this close to a rejected one is "
+          "skipped, m", 0.0, 1.0),
+    Param("approach_step_m", float, "choose_view: with no stand-off reachable, approaches are checked in steps of "
+          "this back along the line, m", 0.001, 0.2),
+    Param("approach_steps", int, "choose_view: ... that many checks counting the stand-off", 1, 100),
+    Param("frontal_cone_deg", float, "choose_view: with nothing reachable, a view within this of the home axis is "
+          "frontal and preferred, deg", 0.0, 90.0),
     Param("look_and_move_backoff_step_m", float, "look-and-move: back-off step when the stand-off is out of reach, m",
           0.001, 0.1),
     Param("look_and_move_max_backoff_m", float, "look-and-move: largest back-off from the stand-off, m", 0.0, 0.5),
+    Param("tf_timeout_s", float, "wait for the hand-eye transform, s", 0.01, 10.0),
+    Param("endpoint_history", int, "endpoint states kept to look up the pose at a frame's stamp", 10, 100000),
+    Param("fruit_depth_timeout_s", float, "a fruit_depth older than this is not used, s", 0.01, 10.0),
 ]
 
 

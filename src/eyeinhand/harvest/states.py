@@ -12,19 +12,17 @@ Userdata keys shared by the states:
 """
 from __future__ import annotations
 
+import collections
 import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from eyeinhand.arm import poses, servo
-from eyeinhand.fsm import State
+from eyeinhand.arm import servo
 from eyeinhand.harvest import geometry
-from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveOutcome
-
-PREEMPTED = "preempted"
-APPROACH_STEP_M = 0.02  # choose_view: how far back along an unreachable approach the next IK check goes
-APPROACH_STEPS = 5  # ... and how many checks (stand-off, then up to 80 mm short of it)
-LEVEL_TILT_DEG = 10.0  # choose_view: a view whose optical axis is within this of horizontal is a level (paper) view
+from eyeinhand.harvest.base import PREEMPTED, FrameFeed, HarvestState, apparent_radius_px, depth_from_size
+from eyeinhand.harvest.ports import Features, HarvestFault
 
 
 def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float, centre, depth_m: float) -> np.ndarray:
@@ -41,100 +39,6 @@ def rotation_as_translation(velocity: np.ndarray, features: Features, fx: float,
     out[1] -= depth_m * (1.0 + y * y) * out[3]
     out[3:] = 0.0
     return out
-
-
-def apparent_radius_px(size_px: int, bbox=(0, 0, 0, 0)) -> float:
-    """The fruit's apparent radius, px: the larger of the area-equivalent radius and half the blob's extent.
-
-    The area-equivalent radius assumes the whole fruit is visible; a fruit partly behind a leaf shows a
-    sliver whose area underestimates its size (and overestimates the depth derived from it) several
-    fold, while the sliver's longer side still spans (nearly) a full chord of the fruit. Occlusion and
-    clipping at the image border only shrink both measures, so the larger is the better one.
-    """
-    radius_px = math.sqrt(max(int(size_px), 1) / math.pi)
-    if bbox is not None and len(bbox) == 4:
-        radius_px = max(radius_px, 0.5 * float(max(bbox[2], bbox[3])))
-    return radius_px
-
-
-def depth_from_size(radius_m: float, radius_px: float, fx: float) -> float:
-    """Distance of a sphere's centre seen with apparent radius ``radius_px`` (tangent rays), m."""
-    return math.sqrt((fx * radius_m / radius_px) ** 2 + radius_m ** 2)
-
-
-class HarvestState(State):
-    """Common helpers: pre-emptable, pausable moves and preemption-aware sleeping."""
-
-    def __init__(self, ports: HarvestPorts, cfg: dict, outcomes, input_keys=(), output_keys=()):
-        super().__init__(outcomes, input_keys, output_keys)
-        self.ports = ports
-        self.cfg = cfg
-
-    def stopping(self) -> bool:
-        return self.preempt_requested() or self.ports.shutdown_requested()
-
-    def wait_while_paused(self) -> bool:
-        """Block while paused (the arm holds); returns False if preempted meanwhile."""
-        while self.ports.paused():
-            if self.stopping():
-                return False
-            self.ports.sleep(0.05)
-        return True
-
-    def move(self, target: np.ndarray, what: str, on_tick=None) -> MoveOutcome:
-        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt cancels it."""
-        period = 1.0 / self.cfg["feature_rate_hz"]
-        handle = self.ports.move_to(target)
-        deadline = self.ports.now() + self.cfg["move_timeout_s"]
-        while True:
-            if self.stopping():
-                handle.cancel()
-                return MoveOutcome(False, f"{what}: preempted", preempted=True)
-            if self.ports.paused():
-                handle.cancel()
-                self.ports.log("info", f"{what}: paused, the arm holds")
-                if not self.wait_while_paused():
-                    return MoveOutcome(False, f"{what}: preempted", preempted=True)
-                self.ports.log("info", f"{what}: resumed")
-                handle = self.ports.move_to(target)
-                deadline = self.ports.now() + self.cfg["move_timeout_s"]
-            if on_tick is not None:
-                on_tick()
-            if handle.done():
-                result = handle.outcome()
-                if on_tick is not None:
-                    on_tick()
-                return result
-            if self.ports.now() > deadline:
-                handle.cancel()
-                raise HarvestFault(f"{what}: MoveArm gave no result within {self.cfg['move_timeout_s']:.0f} s "
-                                   "(is robot_control_right_arm alive?)")
-            self.ports.sleep(period)
-
-    def scan_cameras(self) -> list[np.ndarray]:
-        """Camera poses of the scan waypoints (angle 0 = home), from the plant position or home_pose."""
-        cfg = self.cfg
-        plant = cfg["plant_position_m"][:2]
-        home = self.home_camera()
-        origin = home[:2, 3]
-        radius = float(np.linalg.norm(np.asarray(plant, float) - origin))
-        cameras = geometry.scan_camera_poses(plant, float(home[2, 3]), origin, radius, cfg["scan_angles_deg"])
-        return [home if max(abs(a) for a in geometry.scan_angle_pair(entry)) < 1e-9 else cam
-                for entry, cam in zip(cfg["scan_angles_deg"], cameras)]
-
-    def home_camera(self) -> np.ndarray:
-        cfg = self.cfg
-        if cfg["home_pose"]:
-            values = [float(v) for v in cfg["home_pose"]]
-            if len(values) != 7:
-                raise HarvestFault(f"home_pose needs 7 numbers [x y z qx qy qz qw], got {len(values)}")
-            return poses.matrix(values[:3], poses.check_quaternion(values[3:], "home_pose orientation")) \
-                @ self.ports.hand_eye()
-        return geometry.scan_camera_poses(cfg["plant_position_m"][:2], cfg["scan_height_m"],
-                                          cfg["approach_origin_m"][:2], cfg["home_distance_m"], [0.0])[0]
-
-    def home_tip_pose(self) -> np.ndarray:
-        return geometry.tip_for_camera(self.home_camera(), self.ports.hand_eye())
 
 
 class ColdBoot(HarvestState):
@@ -160,7 +64,7 @@ class ColdBoot(HarvestState):
                 ud.error_cause = (f"ColdBoot: still missing after {self.cfg['coldboot_timeout_s']:.0f} s: "
                                   f"{', '.join(missing)}")
                 return "not ready"
-            self.ports.sleep(0.2)
+            self.ports.sleep(self.cfg["coldboot_poll_s"])
 
 
 class Ready(HarvestState):
@@ -180,7 +84,7 @@ class Ready(HarvestState):
                 ud.recovery_attempts = 0
                 self.ports.log("info", f"Ready: start ({request or 'auto_start'})")
                 return "start"
-            self.ports.sleep(0.05)
+            self.ports.sleep(self.cfg["poll_period_s"])
 
 
 class MoveToHome(HarvestState):
@@ -199,6 +103,19 @@ class MoveToHome(HarvestState):
         return "goal reached"
 
 
+class View(NamedTuple):
+    """One scan frame that showed the fruit."""
+
+    area_px: int
+    cog: tuple[float, float]  # the fruit's centre of gravity (u, v), px
+    base_T_tip: np.ndarray  # the gripper pose at the frame's stamp
+    radius_px: float  # the fruit's apparent radius (apparent_radius_px), px
+
+    def camera(self, tip_T_cam: np.ndarray) -> np.ndarray:
+        """base_T_camera of the view."""
+        return self.base_T_tip @ tip_T_cam
+
+
 class ScanPlant(HarvestState):
     """Moves along the scan waypoints taking features at 20 Hz; keeps the pose with the largest fruit area."""
 
@@ -207,24 +124,19 @@ class ScanPlant(HarvestState):
                          output_keys=["best_pose", "best_area_px", "error_cause"])
 
     def execute(self, ud) -> str:
-        views: list[tuple[int, float, float, np.ndarray, float]] = []  # (area, cog_x, cog_y, base_T_tip, radius_px)
-        last = {"stamp": None, "arrival": self.ports.now()}
-        timeout = self.cfg["feature_timeout_s"]
+        views: list[View] = []
+        feed = FrameFeed(self.ports)
 
         def on_tick():
-            features = self.ports.latest_features()
-            now = self.ports.now()
-            if features is None or features.stamp_s == last["stamp"]:
-                if now - last["arrival"] > max(timeout, 0.0):
-                    raise HarvestFault(f"ScanPlant: no fruit features for {now - last['arrival']:.1f} s "
-                                       "(is fruit_detection_node alive?)")
+            features = feed.take()
+            if features is None:
+                feed.check_alive("ScanPlant", self.cfg["feature_timeout_s"])
                 return
-            last["stamp"], last["arrival"] = features.stamp_s, now
             if features.found and features.size_px >= self.cfg["min_fruit_area_px"]:
                 pose = self.ports.endpoint_at(features.stamp_s)
                 if pose is not None:
-                    views.append((features.size_px, features.cog_x, features.cog_y, pose,
-                                  apparent_radius_px(features.size_px, features.bbox)))
+                    views.append(View(features.size_px, (features.cog_x, features.cog_y), pose,
+                                      apparent_radius_px(features.size_px, features.bbox)))
 
         reached_any = False
         reasons = []
@@ -248,12 +160,12 @@ class ScanPlant(HarvestState):
             return "no fruit"
         area, pose = self.choose_view(views, tip_T_cam)
         self.ports.log("info", f"ScanPlant: servo start pose with fruit area {area} px "
-                               f"(largest seen {max(v[0] for v in views)} px, {len(views)} views)")
+                               f"(largest seen {max(v.area_px for v in views)} px, {len(views)} views)")
         ud.best_pose = pose
         ud.best_area_px = area
         return "fruit found"
 
-    def choose_view(self, views, tip_T_cam) -> tuple[int, np.ndarray]:
+    def choose_view(self, views: list[View], tip_T_cam) -> tuple[int, np.ndarray]:
         """The view with the largest fruit area whose straight approach to the fruit is reachable.
 
         Beyond the paper (which kept the largest area): the fruit is near the arm's reach, so a side
@@ -262,88 +174,127 @@ class ScanPlant(HarvestState):
         estimate: the ray with the depth from the apparent size of a nominal fruit, which a partly hidden
         fruit biases); the end pose at the stand-off on the line from the view to it is checked with the
         robot's IK. With no view reaching the stand-off, the view whose approach reaches nearest to it
-        (checked in ``APPROACH_STEP_M`` steps back along the line) wins; with none of these reachable
+        (checked in ``approach_step_m`` steps back along the line) wins; with none of these reachable
         either, the most frontal view, else the largest. Level views (the
         paper's horizontal scan) are tried before tilted ones (an elevated waypoint, the moves to it).
+        Returns (area, start base_T_tip).
         """
-        radius = self.cfg["nominal_fruit_radius_m"]
-        ordered = sorted(views, key=lambda v: -v[0])
+        ordered = sorted(views, key=lambda v: -v.area_px)
         common = self._fruit_triangulated(views, tip_T_cam)
-        # the paper's level views first: a tilted one (an elevated waypoint) only when no level approach reaches
-        level = [v for v in ordered if abs(float((v[3] @ tip_T_cam)[2, 2])) < math.sin(math.radians(LEVEL_TILT_DEG))]
-        tilted = [v for v in ordered if not any(v is w for w in level)]
-        standoff = radius + self.cfg["standoff_m"]
-        unreached = []  # (area, fruit estimate, start camera) of the views whose stand-off is out of reach
-        for area, u, v, pose, radius_px, rejected in self._candidates(level, tilted, tip_T_cam):
-            camera = pose @ tip_T_cam
-            fruit = common if common is not None else self._fruit_estimate(camera, radius_px, u, v)
-            # aim the camera at the estimated fruit: the (translation-only) servo then approaches on that line
-            start_camera = geometry.camera_looking_at(camera[:3, 3], fruit)
+        standoff = self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"]
+        unreached = []  # (view, fruit estimate, start camera) of the views whose stand-off is out of reach
+        for view, rejected in self._candidates(ordered, tip_T_cam):
+            fruit, start_camera = self._aim(view, common, tip_T_cam)
             if self._approach_reaches(fruit, start_camera, standoff, tip_T_cam):
-                return area, geometry.tip_for_camera(start_camera, tip_T_cam)
-            rejected.append(camera[:3, 3])
-            unreached.append((area, fruit, start_camera))
-            self.ports.log("info", f"ScanPlant: view with area {area} px skipped: its approach is out of reach")
-        # none reaches the stand-off (checked first, one IK call per view): how near does each approach get?
-        nearest = None  # (shortfall beyond the stand-off, m; area; start tip pose)
-        for area, fruit, start_camera in unreached:
-            for step in range(1, APPROACH_STEPS):
-                shortfall = step * APPROACH_STEP_M
+                return view.area_px, geometry.tip_for_camera(start_camera, tip_T_cam)
+            rejected.append(view.camera(tip_T_cam)[:3, 3])
+            unreached.append((view, fruit, start_camera))
+            self.ports.log("info", f"ScanPlant: view with area {view.area_px} px skipped: its approach is out of reach")
+        nearest = self._nearest_approach(unreached, standoff, tip_T_cam)
+        if nearest is not None:
+            shortfall, view, start_camera = nearest
+            self.ports.log("info", f"ScanPlant: no approach reaches the stand-off; the view with area {view.area_px} "
+                                   f"px gets nearest (about {shortfall * 1000:.0f} mm short)")
+            return view.area_px, geometry.tip_for_camera(start_camera, tip_T_cam)
+        # nothing verified: the most frontal views (approach along the home axis) are the likeliest to reach
+        view = self._frontal_or_largest(ordered, tip_T_cam)
+        _, start_camera = self._aim(view, common, tip_T_cam)
+        return view.area_px, geometry.tip_for_camera(start_camera, tip_T_cam)
+
+    def _aim(self, view: View, common, tip_T_cam) -> tuple[np.ndarray, np.ndarray]:
+        """(fruit estimate, start camera): the view's camera turned to the fruit; the (translation-only) servo then
+        approaches on that line. The fruit is the triangulated ``common`` one, else the view's own estimate."""
+        camera = view.camera(tip_T_cam)
+        fruit = common if common is not None else self._fruit_estimate(camera, view)
+        return fruit, geometry.camera_looking_at(camera[:3, 3], fruit)
+
+    def _nearest_approach(self, unreached, standoff: float, tip_T_cam):
+        """(shortfall beyond the stand-off, m; view; start camera) of the approach that gets nearest, checked in
+        ``approach_step_m`` steps back along each line (``approach_steps`` checks from the stand-off on), or None."""
+        step_m = self.cfg["approach_step_m"]
+        nearest = None
+        for view, fruit, start_camera in unreached:
+            for step in range(1, self.cfg["approach_steps"]):
+                shortfall = step * step_m
                 if nearest is not None and shortfall >= nearest[0]:
                     break
                 if self._approach_reaches(fruit, start_camera, standoff + shortfall, tip_T_cam):
-                    nearest = (shortfall, area, geometry.tip_for_camera(start_camera, tip_T_cam))
+                    nearest = (shortfall, view, start_camera)
                     break
-        if nearest is not None:
-            self.ports.log("info", f"ScanPlant: no approach reaches the stand-off; the view with area {nearest[1]} px "
-                                   f"gets nearest (about {nearest[0] * 1000:.0f} mm short)")
-            return nearest[1], nearest[2]
-        # nothing verified: the most frontal views (approach along the home axis) are the likeliest to reach
+        return nearest
+
+    def _frontal_or_largest(self, ordered: list[View], tip_T_cam) -> View:
+        """The largest view looking within ``frontal_cone_deg`` of the home camera's axis, else the largest."""
         home_axis = self.home_camera()[:3, 2]
-        frontal = [v for v in ordered if float(np.dot((v[3] @ tip_T_cam)[:3, 2], home_axis)) > math.cos(
-            math.radians(15.0))]
-        area, u, v, pose, radius_px = frontal[0] if frontal else ordered[0]
-        camera = pose @ tip_T_cam
-        fruit = common if common is not None else self._fruit_estimate(camera, radius_px, u, v)
-        return area, geometry.tip_for_camera(geometry.camera_looking_at(camera[:3, 3], fruit), tip_T_cam)
+        cone = math.cos(math.radians(self.cfg["frontal_cone_deg"]))
+        frontal = [v for v in ordered if float(np.dot(v.camera(tip_T_cam)[:3, 2], home_axis)) > cone]
+        return frontal[0] if frontal else ordered[0]
 
     def _approach_reaches(self, fruit, start_camera, distance_m: float, tip_T_cam) -> bool:
         """Whether the robot's IK reaches the camera ``distance_m`` before ``fruit`` on the start camera's axis."""
         end_camera = geometry.camera_looking_at(fruit - distance_m * start_camera[:3, 2], fruit)
         return self.ports.reachable(geometry.tip_for_camera(end_camera, tip_T_cam))
 
-    @staticmethod
-    def _candidates(level, tilted, tip_T_cam):
-        """Up to 6 distinct views (cameras >= 0.06 m apart) per group, largest first, with the group's rejected
-        camera positions (the caller appends to it when a view's approach does not reach)."""
+    def _candidates(self, ordered: list[View], tip_T_cam):
+        """(view, rejected) for the distinct views worth an IK check, largest first: the level views (the paper's
+        horizontal scan: optical axis within ``level_tilt_deg`` of horizontal) before the tilted ones. Per group, of
+        its ``max_views_checked`` largest views, at most ``max_candidates`` whose cameras lie at least
+        ``candidate_spacing_m`` from those of the group's views already rejected (the caller appends to
+        ``rejected`` when a view's approach does not reach)."""
+        cfg = self.cfg
+        tilt = math.sin(math.radians(cfg["level_tilt_deg"]))
+        level = [v for v in ordered if abs(float(v.camera(tip_T_cam)[2, 2])) < tilt]
+        tilted = [v for v in ordered if abs(float(v.camera(tip_T_cam)[2, 2])) >= tilt]
         for group in (level, tilted):
             rejected: list[np.ndarray] = []
-            for view in group[:200]:
-                position = (view[3] @ tip_T_cam)[:3, 3]
-                if any(np.linalg.norm(position - r) < 0.06 for r in rejected):
+            for view in group[:cfg["max_views_checked"]]:
+                position = view.camera(tip_T_cam)[:3, 3]
+                if any(np.linalg.norm(position - r) < cfg["candidate_spacing_m"] for r in rejected):
                     continue
-                if len(rejected) >= 6:
+                if len(rejected) >= cfg["max_candidates"]:
                     break
-                yield (*view, rejected)
+                yield view, rejected
 
-    def _fruit_triangulated(self, views, tip_T_cam) -> np.ndarray | None:
+    def _fruit_triangulated(self, views: list[View], tip_T_cam) -> np.ndarray | None:
         """The fruit centre from every view's ray through its centre of gravity (weighted by area), or None when
         the views are too few or too alike in direction (then each view's size-based estimate is used)."""
-        fx, cx, cy = self.ports.camera_intrinsics()
+        if not views:
+            return None
         origins, directions = [], []
-        for _, u, v, pose, _ in views:
-            camera = pose @ tip_T_cam
+        for view in views:
+            camera = view.camera(tip_T_cam)
             origins.append(camera[:3, 3])
-            directions.append(camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0]))
-        return geometry.triangulate(origins, directions, [v[0] for v in views]) if views else None
+            directions.append(camera[:3, :3] @ self._ray(view))
+        return geometry.triangulate(origins, directions, [v.area_px for v in views])
 
-    def _fruit_estimate(self, camera: np.ndarray, radius_px: float, u: float, v: float) -> np.ndarray:
-        """The fruit centre in base seen from ``camera``: the ray through (u, v), depth from the apparent radius
-        (:func:`apparent_radius_px`, so that a partly occluded fruit is not placed far behind the real one)."""
-        fx, cx, cy = self.ports.camera_intrinsics()
-        depth = depth_from_size(self.cfg["nominal_fruit_radius_m"], radius_px, fx)
-        ray = camera[:3, :3] @ np.array([(u - cx) / fx, (v - cy) / fx, 1.0])
+    def _fruit_estimate(self, camera: np.ndarray, view: View) -> np.ndarray:
+        """The fruit centre in base seen from ``camera``: the ray through the view's centre of gravity, depth from
+        the apparent radius (:func:`apparent_radius_px`, so that a partly occluded fruit is not placed far behind
+        the real one)."""
+        fx, _, _ = self.ports.camera_intrinsics()
+        depth = depth_from_size(self.cfg["nominal_fruit_radius_m"], view.radius_px, fx)
+        ray = camera[:3, :3] @ self._ray(view)
         return camera[:3, 3] + depth * ray / np.linalg.norm(ray)
+
+    def _ray(self, view: View) -> np.ndarray:
+        """The ray through the view's centre of gravity in its camera frame (fy = fx)."""
+        fx, cx, cy = self.ports.camera_intrinsics()
+        return np.array([(view.cog[0] - cx) / fx, (view.cog[1] - cy) / fx, 1.0])
+
+
+@dataclass
+class ServoRun:
+    """What one servo run carries from tick to tick."""
+
+    start_cam: np.ndarray  # base_T_camera at the start: its z axis is the approach axis
+    goal: np.ndarray  # the streamed base_T_tip goal
+    t_start: float
+    feed: FrameFeed
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))  # camera twist of the last frame
+    commanded: float = 0.0  # forward travel commanded so far along the axis, m
+    progress: collections.deque = field(default_factory=collections.deque)  # (time, travelled, commanded)
+    lost_since: float | None = None  # when the fruit went out of view
+    ik_failed_since: float | None = None  # since when the controller reports ik_failed
 
 
 class VisualServo(HarvestState):
@@ -365,118 +316,139 @@ class VisualServo(HarvestState):
         ud.resume_from_current = False
         return self._servo(ud)
 
-    def depth_estimate(self, features: Features, camera_fx: float) -> tuple[float, str]:
-        """Depth of the fruit centre, m: metric depth when published, else from its apparent size."""
-        depth = self.ports.fruit_depth()
-        if depth is not None and math.isfinite(depth) and depth > 0.0:
-            return depth, "metric"
-        return depth_from_size(self.cfg["nominal_fruit_radius_m"],
-                               apparent_radius_px(features.size_px, features.bbox), camera_fx), "size"
-
     def _servo(self, ud) -> str:
-        cfg = self.cfg
-        ports = self.ports
-        period = 1.0 / cfg["servo_rate_hz"]
+        cfg, ports = self.cfg, self.ports
         ports.servo_initialize()
-        tip_T_cam = ports.hand_eye()
+        self.tip_T_cam = ports.hand_eye()
+        fx, cx, cy = ports.camera_intrinsics()
+        self.fx, self.centre = fx, (cx, cy)
         start_pose = ports.endpoint()
         if start_pose is None:
             raise HarvestFault("VisualServo: no endpoint state")
-        goal = start_pose.copy()
-        start_cam = start_pose @ tip_T_cam
-        t_start = ports.now()
-        last_stamp = None
-        last_arrival = t_start
-        lost_since = None
-        velocity = np.zeros(6)
-        progress: list[tuple[float, float, float]] = []  # (time, travelled, commanded travel) along the axis
-        commanded = 0.0
-        ik_failed_since = None
-        fx, cx, cy = ports.camera_intrinsics()
-        centre = (cx, cy)
+        run = ServoRun(start_pose @ self.tip_T_cam, start_pose.copy(), ports.now(), FrameFeed(ports))
         while True:
             if self.stopping():
                 return PREEMPTED
-            if ports.paused():
-                ports.log("info", "VisualServo: paused, the arm holds")
-                held = ports.endpoint()
-                if held is not None:
-                    ports.send_servo_goal(held)
-                if not self.wait_while_paused():
-                    return PREEMPTED
-                ports.log("info", "VisualServo: resumed")
-                goal = ports.endpoint()
-                last_arrival = ports.now()
-                progress.clear()
+            if ports.paused() and not self._hold_while_paused(run):
+                return PREEMPTED
             now = ports.now()
             measured = ports.endpoint()
-            features = ports.latest_features()
-            if features is not None and features.stamp_s != last_stamp:
-                last_stamp, last_arrival = features.stamp_s, now
-                seen = features.found and features.size_px >= cfg["min_fruit_area_px"]
-                if seen:
-                    lost_since = None
-                    ud.last_seen_pose = ports.endpoint_at(features.stamp_s)
-                    err_px = math.hypot(features.cog_x - centre[0], features.cog_y - centre[1])
-                    depth, source = self.depth_estimate(features, fx)
-                    at_standoff = features.coverage >= cfg["stop_coverage"] or (
-                        source == "metric" and depth - cfg["nominal_fruit_radius_m"] <= cfg["standoff_m"])
-                    if err_px <= cfg["centre_tolerance_px"] and at_standoff:
-                        return self._finish(ud, "fruit reached: centred at the stand-off", features, err_px,
-                                            depth, source, t_start)
-                    velocity = np.asarray(ports.servo_velocity(features, depth), dtype=float)
-                    if cfg["translation_only"]:
-                        velocity = rotation_as_translation(velocity, features, fx, centre, depth)
-                    gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
-                    velocity[2] += cfg["forward_speed_mps"] * gate
-                    velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"],
-                                                    cfg["max_angular_speed_radps"])
-                else:
-                    velocity = np.zeros(6)
-                    lost_since = lost_since if lost_since is not None else now
-                    if now - lost_since >= cfg["lost_timeout_s"]:
-                        ports.log("warn", f"VisualServo: fruit out of view for {now - lost_since:.1f} s")
-                        return "fruit lost"
-            elif now - last_arrival > cfg["feature_timeout_s"]:
-                raise HarvestFault(f"VisualServo: no fruit features for {now - last_arrival:.1f} s "
-                                   "(is fruit_detection_node alive?)")
+            frame = run.feed.take()
+            if frame is not None:
+                outcome = self._take_frame(ud, run, frame, now)
+                if outcome is not None:
+                    return outcome
+            else:
+                run.feed.check_alive("VisualServo", cfg["feature_timeout_s"])
             if measured is not None:
-                cam = measured @ tip_T_cam
-                travelled = float(np.dot(cam[:3, 3] - start_cam[:3, 3], start_cam[:3, 2]))
-                progress.append((now, travelled, commanded))
-                while progress and now - progress[0][0] > cfg["extension_window_s"]:
-                    progress.pop(0)
-                status = ports.servo_status()
-                if status.startswith("ik_failed"):
-                    ik_failed_since = ik_failed_since if ik_failed_since is not None else now
-                else:
-                    ik_failed_since = None
-                # fully extended: the arm makes well under half the forward progress it is asked for
-                asked = commanded - progress[0][2]
-                stalled = (now - progress[0][0] >= 0.9 * cfg["extension_window_s"]
-                           and asked > 2.0 * cfg["extension_min_progress_m"]
-                           and travelled - progress[0][1] < max(cfg["extension_min_progress_m"], 0.4 * asked))
-                if (ik_failed_since is not None and now - ik_failed_since > 0.5) or stalled:
-                    feats = features if features is not None else Features(now, False)
-                    err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
-                    return self._finish(ud, "arm fully extended", feats, err_px, float("nan"), "none", t_start)
-                if travelled > cfg["max_approach_m"]:
-                    feats = features if features is not None else Features(now, False)
-                    err_px = math.hypot(feats.cog_x - centre[0], feats.cog_y - centre[1]) if feats.found else -1.0
-                    return self._finish(ud, f"maximum approach of {cfg['max_approach_m']:.2f} m travelled", feats,
-                                        err_px, float("nan"), "none", t_start)
-                commanded += float(velocity[2]) * period
-                goal = servo.camera_twist_to_ee_pose(goal, tip_T_cam, velocity, period)
-                goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
-                ports.send_servo_goal(goal)
-            if now - t_start > cfg["max_servo_time_s"]:
+                outcome = self._stop_test(ud, run, measured, run.feed.latest, now)
+                if outcome is not None:
+                    return outcome
+                self._goal_step(run, measured)
+            if now - run.t_start > cfg["max_servo_time_s"]:
                 ud.error_cause = f"VisualServo: not converged within {cfg['max_servo_time_s']:.0f} s"
                 return "goal not reached"
-            ports.sleep(period)
+            ports.sleep(1.0 / cfg["servo_rate_hz"])
 
-    def _finish(self, ud, reason, features, err_px, depth, source, t_start) -> str:
+    def _hold_while_paused(self, run: ServoRun) -> bool:
+        """Hold the measured pose while paused, then servo on from where the arm is; False when preempted."""
+        ports = self.ports
+        ports.log("info", "VisualServo: paused, the arm holds")
+        held = ports.endpoint()
+        if held is not None:
+            ports.send_servo_goal(held)
+        if not self.wait_while_paused():
+            return False
+        ports.log("info", "VisualServo: resumed")
+        run.goal = ports.endpoint()
+        run.feed.restart()
+        run.progress.clear()
+        return True
+
+    def _take_frame(self, ud, run: ServoRun, features: Features, now: float) -> str | None:
+        """A new feature frame: the outcome when it ends the servo (reached, lost), else sets the next velocity."""
+        cfg = self.cfg
+        if not (features.found and features.size_px >= cfg["min_fruit_area_px"]):
+            run.velocity = np.zeros(6)
+            run.lost_since = run.lost_since if run.lost_since is not None else now
+            if now - run.lost_since >= cfg["lost_timeout_s"]:
+                self.ports.log("warn", f"VisualServo: fruit out of view for {now - run.lost_since:.1f} s")
+                return "fruit lost"
+            return None
+        run.lost_since = None
+        ud.last_seen_pose = self.ports.endpoint_at(features.stamp_s)
+        err_px = self._pixel_error(features)
+        depth, source = self.depth_estimate(features, self.fx)
+        if err_px <= cfg["centre_tolerance_px"] and self._at_standoff(features, depth, source):
+            return self._finish(ud, run, "fruit reached: centred at the stand-off", features, depth, source)
+        velocity = np.asarray(self.ports.servo_velocity(features, depth), dtype=float)
+        if cfg["translation_only"]:
+            velocity = rotation_as_translation(velocity, features, self.fx, self.centre, depth)
+        gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
+        velocity[2] += cfg["forward_speed_mps"] * gate
+        run.velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"], cfg["max_angular_speed_radps"])
+        return None
+
+    def _at_standoff(self, features: Features, depth: float, source: str) -> bool:
+        """The stop test's distance half: the fruit covers stop_coverage, or a metric depth says stand-off."""
+        cfg = self.cfg
+        return features.coverage >= cfg["stop_coverage"] or (
+            source == "metric" and depth - cfg["nominal_fruit_radius_m"] <= cfg["standoff_m"])
+
+    def _stop_test(self, ud, run: ServoRun, measured: np.ndarray, features: Features | None,
+                   now: float) -> str | None:
+        """The outcome when the arm cannot go on (fully extended, or the maximum approach travelled), else None."""
+        cfg = self.cfg
+        cam = measured @ self.tip_T_cam
+        travelled = float(np.dot(cam[:3, 3] - run.start_cam[:3, 3], run.start_cam[:3, 2]))
+        run.progress.append((now, travelled, run.commanded))
+        while run.progress and now - run.progress[0][0] > cfg["extension_window_s"]:
+            run.progress.popleft()
+        if self.ports.servo_status().startswith("ik_failed"):
+            run.ik_failed_since = run.ik_failed_since if run.ik_failed_since is not None else now
+        else:
+            run.ik_failed_since = None
+        last = features if features is not None else Features(now, False)
+        if (run.ik_failed_since is not None and now - run.ik_failed_since > cfg["ik_failed_grace_s"]) \
+                or self._stalled(run, travelled, now):
+            return self._finish(ud, run, "arm fully extended", last, float("nan"), "none")
+        if travelled > cfg["max_approach_m"]:
+            return self._finish(ud, run, f"maximum approach of {cfg['max_approach_m']:.2f} m travelled", last,
+                                float("nan"), "none")
+        return None
+
+    def _stalled(self, run: ServoRun, travelled: float, now: float) -> bool:
+        """Fully extended: over a (nearly) full extension window the arm made well under the forward progress asked.
+
+        The window counts as full at 0.9 of its length (the ticks are discrete); the test needs at least twice
+        extension_min_progress_m asked, and progress below the larger of that and extension_min_ratio of it.
+        """
+        cfg = self.cfg
+        t0, travelled0, commanded0 = run.progress[0]
+        asked = run.commanded - commanded0
+        return (now - t0 >= 0.9 * cfg["extension_window_s"]
+                and asked > 2.0 * cfg["extension_min_progress_m"]
+                and travelled - travelled0 < max(cfg["extension_min_progress_m"], cfg["extension_min_ratio"] * asked))
+
+    def _goal_step(self, run: ServoRun, measured: np.ndarray) -> None:
+        """Integrate the last velocity over one period into the streamed goal (kept near the measured pose)."""
+        cfg = self.cfg
+        period = 1.0 / cfg["servo_rate_hz"]
+        run.commanded += float(run.velocity[2]) * period
+        goal = servo.camera_twist_to_ee_pose(run.goal, self.tip_T_cam, run.velocity, period)
+        run.goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
+        self.ports.send_servo_goal(run.goal)
+
+    def _pixel_error(self, features: Features) -> float:
+        """Distance of the fruit's centre of gravity from the image centre, px; -1 when no fruit is seen."""
+        if not features.found:
+            return -1.0
+        return math.hypot(features.cog_x - self.centre[0], features.cog_y - self.centre[1])
+
+    def _finish(self, ud, run: ServoRun, reason: str, features: Features, depth: float, source: str) -> str:
+        err_px = self._pixel_error(features)
         ud.servo_result = {"reason": reason, "pixel_error_px": err_px, "coverage": features.coverage,
-                           "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - t_start}
+                           "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - run.t_start}
         self.ports.log("info", f"VisualServo: {reason} (pixel error {err_px:.1f} px, coverage "
                                f"{features.coverage:.2f})")
         return "goal reached"
@@ -535,19 +507,3 @@ class ErrorState(HarvestState):
         self.ports.log("error", f"Error: {cause}")
         ud.error_cause = ""
         return "recovered"
-
-
-def all_states(ports: HarvestPorts, cfg: dict) -> dict[str, State]:
-    """The states by their labels in config/transitions*.yaml."""
-    from eyeinhand.harvest.look_and_move import LookAndMove  # imports this module
-
-    return {
-        "ColdBoot": ColdBoot(ports, cfg),
-        "Ready": Ready(ports, cfg),
-        "MoveToHome": MoveToHome(ports, cfg),
-        "ScanPlant": ScanPlant(ports, cfg),
-        "VisualServo": VisualServo(ports, cfg),
-        "RecoverView": RecoverView(ports, cfg),
-        "LookAndMove": LookAndMove(ports, cfg),
-        "Error": ErrorState(ports, cfg),
-    }

@@ -105,7 +105,7 @@ class RosPorts(HarvestPorts):
         self._features: Features | None = None
         self._camera: tuple[float, float, float] | None = None
         self._depth: tuple[float, float] | None = None  # (stamp, z)
-        self._endpoints: collections.deque = collections.deque(maxlen=400)
+        self._endpoints: collections.deque = collections.deque(maxlen=cfg["endpoint_history"])
         self._status = "idle"
         self._hand_eye: np.ndarray | None = None
         self.tf_buffer = tf2_ros.Buffer()
@@ -229,7 +229,7 @@ class RosPorts(HarvestPorts):
         if self._hand_eye is None:
             try:
                 tf = self.tf_buffer.lookup_transform(self.tip_frame, self.camera_frame, rospy.Time(0),
-                                                     rospy.Duration(0.2))
+                                                     rospy.Duration(self.cfg["tf_timeout_s"]))
             except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException,
                     tf2_ros.TimeoutException) as err:
                 raise HarvestFault(f"hand-eye transform {self.tip_frame} -> {self.camera_frame} ({err})") from None
@@ -311,7 +311,7 @@ class RosPorts(HarvestPorts):
     def fruit_depth(self) -> float | None:
         with self._lock:
             depth = self._depth
-        if depth is None or rospy.get_time() - depth[0] > 0.5:
+        if depth is None or rospy.get_time() - depth[0] > self.cfg["fruit_depth_timeout_s"]:
             return None
         return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
 
