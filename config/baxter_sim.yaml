@@ -8,9 +8,8 @@ step_s: 0.005                   # simulation step, s
 renderer: auto                  # auto (EGL if it loads, else tiny), egl, tiny
 
 # --- publishing (sim-time rates) ---
-clock_rate_hz: 100.0            # /clock: every other step. Every node receives it; at 200 Hz (every step) one
-                                # harvest cycle cost 55.4 CPU-s and ran at 0.70 x real time, at 100 Hz 52.0 and
-                                # 0.80 x (one trial each, loc03_medium seed 1); no node loop runs above 50 Hz
+clock_rate_hz: 100.0            # /clock rate, Hz: every other step (every node receives it; no node loop runs
+                                # above 50 Hz)
 joint_state_rate_hz: 100.0      # /robot/joint_states and /robot/limb/right/endpoint_state
 robot_state_rate_hz: 20.0       # /robot/state
 ground_truth_rate_hz: 5.0       # /sim/ground_truth (evaluation only)

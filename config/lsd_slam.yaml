@@ -14,10 +14,7 @@ useSubpixelStereo: true
 depthSmoothingFactor: 1.0    # regularisation distance-weight factor
 shiftedWindows: kinematic    # never | kinematic | always: line stereo also tries the 5-sample descriptors ending at the pixel
                              #   (-4..0, 0..4); one replaces the centred match where both pass and it halves the SSD (less edge
-                             #   fattening; not in LSD-SLAM). Kinematic only: on the bench scan it cut kinematic depth error
-                             #   0.078 -> 0.061 but raised the monocular ATE (random start, median of 6 runs 1.5 -> 2.9 %).
-                             #   With the two-view start, on 6 scans: depth abs-rel lower on 5, ATE higher on 4 (0.21-0.23 ->
-                             #   0.24-0.30 %)
+                             #   fattening; not in LSD-SLAM); kinematic: in kinematic mode only
 propagationMaxDiff: 5.0      # grey levels: a depth point warped into a new keyframe is kept if its grey differs by less than
                              #   sqrt(this^2 + (0.5 |grad|)^2) (LSD-SLAM: 40; 5 drops backdrop depth landing on leaves)
 fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off: filled guesses smear depth across outlines
@@ -27,8 +24,7 @@ publishMinSupport: 6         #   at least this many more consistent than failed 
 publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off); the pixels are
                              #   marked so slam_bridge skips its near-support test on them (the neighbours it needs are withheld)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
-trackingMaxLevel: 2          # coarsest pyramid level tracked: 40x30 px at 160x120, as LSD-SLAM's level 4 at 640x480. At
-                             #   level 4 (10x8 px) the bench scan's frame 113 aligned into a wrong minimum (a 34 mm jump)
+trackingMaxLevel: 2          # coarsest pyramid level tracked: 40x30 px at 160x120, as LSD-SLAM's level 4 at 640x480
 trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio
 trackingEdgeRadius: 1        #   (radius of that window, px): occluding outlines bias the pose (ratio 0 = off, as LSD-SLAM)
 kinematic_refine: false      # kinematic mode: refine the tf pose photometrically (seeded by kinematics)
