@@ -10,8 +10,15 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from eyeinhand import config
 from eyeinhand.slam.frame import Frame, interpolate_fast
 from eyeinhand.slam.geometry import se3_exp
+
+
+def config_default(name: str):
+    """The default of ``name`` in config/lsd_slam.yaml: the code keeps no second set of numbers."""
+    return config.defaults("lsd_slam")[name]
+
 
 MAX_ITERATIONS = (5, 20, 50, 100, 100)  # per level 0..4
 HUBER_K = 1.5
@@ -52,8 +59,11 @@ class TrackingReference:
     """
 
     def __init__(self, keyframe: Frame, idepth: np.ndarray, var: np.ndarray, valid: np.ndarray, levels: int = 5,
-                 edge_ratio: float | None = None, edge_radius_px: int = 2):
+                 edge_ratio: float | None = None, edge_radius_px: int | None = None):
+        """``edge_ratio`` None: no points left out; ``edge_radius_px`` None: trackingEdgeRadius of the config."""
         self.keyframe = keyframe
+        if edge_radius_px is None:
+            edge_radius_px = config_default("trackingEdgeRadius")
         self.levels: list[LevelPoints | None] = []
         if edge_ratio is not None:
             valid = valid & ~depth_edges(idepth, valid, edge_ratio, edge_radius_px)
@@ -96,13 +106,14 @@ class Tracker:
     """SE3 tracker with LSD-SLAM's weighting, LM schedule and failure test.
 
     ``pixel_noise`` is cameraPixelNoise (sigma_I, grey levels); levels ``min_level``..``max_level``
-    are tracked coarse to fine (LSD never tracks its full resolution).
+    are tracked coarse to fine; each one not given is the config's (cameraPixelNoise, trackingMinLevel,
+    trackingMaxLevel of config/lsd_slam.yaml).
     """
 
-    def __init__(self, pixel_noise: float, min_level: int = 1, max_level: int = 4):
-        self.var_i = float(pixel_noise) ** 2
-        self.min_level = min_level
-        self.max_level = max_level
+    def __init__(self, pixel_noise: float | None = None, min_level: int | None = None, max_level: int | None = None):
+        self.var_i = float(config_default("cameraPixelNoise") if pixel_noise is None else pixel_noise) ** 2
+        self.min_level = config_default("trackingMinLevel") if min_level is None else min_level
+        self.max_level = config_default("trackingMaxLevel") if max_level is None else max_level
         self.iterations: dict[int, int] = {}  # accepted-or-tried LM iterations per level (diagnostics)
 
     def _evaluate(self, lp: LevelPoints, frame: Frame, level: int, pose: np.ndarray, need_jacobian: bool):
