@@ -15,6 +15,9 @@ poll_period_s: 0.05                  # Ready and a pause poll for their end at t
 # Where the plant stands and where the camera looks from (base frame, m). home_pose, when given, is
 # the gripper pose [x y z qx qy qz qw] of the home position (the 2015 launch file's style); when
 # empty, home is computed: camera home_distance_m in front of the stem, at scan_height_m, facing it.
+# scene_file, when given, is a scene YAML (config/scenes/README.md) whose plant position and
+# robot_home replace plant_position_m and home_pose (the rostests pass the scene they simulate).
+scene_file: ""
 plant_position_m: [1.17, -0.50]
 approach_origin_m: [0.064, -0.259]   # right shoulder (s0 axis) seen from above
 home_pose: []

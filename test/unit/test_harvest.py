@@ -589,3 +589,16 @@ def test_triangulation_of_rays_to_a_point_and_its_refusals():
     assert triangulate(origins[:1].repeat(2, 0), [directions[0], directions[0] + [0, 0.001, 0]]) is None
     assert triangulate(origins[:1], directions[:1]) is None
     assert triangulate(origins, -directions) is None  # behind the cameras
+
+
+def test_the_scene_file_places_the_plant_and_home(tmp_path):
+    from eyeinhand.config import CONFIG_DIR
+    from eyeinhand.errors import ConfigError
+    cfg = settings.placed(settings.merged({"scene_file": str(CONFIG_DIR / "scenes" / "paper" / "loc05_medium.yaml")}))
+    assert cfg["plant_position_m"] == [1.1105, -0.8056]
+    assert cfg["home_pose"] == [0.6944, -0.598, 0.25, 0.1622, 0.6883, -0.1622, 0.6883]
+    assert settings.placed(settings.merged({})) == settings.defaults()  # no scene: as configured
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant: {position: [1.0, -0.5]}\n")
+    with pytest.raises(ConfigError, match="bad.yaml"):
+        settings.placed(settings.merged({"scene_file": str(bad)}))

@@ -1,8 +1,11 @@
 """The parameters of the application control node (defaults in config/application_control.yaml)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from eyeinhand import config
 from eyeinhand.config import Param
+from eyeinhand.sim.scene import Scene
 
 SPEC = [
     Param("transitions_file", str, "transition table; relative paths are under the package's config/"),
@@ -13,6 +16,8 @@ SPEC = [
     Param("coldboot_timeout_s", float, "ColdBoot gives up after this, naming what is missing, s", 0.5, 600.0),
     Param("coldboot_poll_s", float, "ColdBoot asks the master for what is missing at this period, s", 0.01, 5.0),
     Param("poll_period_s", float, "Ready and a pause poll for their end at this period, s", 0.001, 1.0),
+    Param("scene_file", str, "scene YAML whose plant position and robot_home replace plant_position_m and "
+          "home_pose; empty: those as given"),
     Param("plant_position_m", list, "stem position [x, y] in base, m (the operator places the plant there)"),
     Param("home_pose", list, "gripper home pose [x y z qx qy qz qw] in base; empty: computed from the plant"),
     Param("approach_origin_m", list, "[x, y] in base from which the plant is approached (right shoulder), m"),
@@ -78,3 +83,17 @@ def merged(overrides: dict) -> dict:
     values = dict(config.defaults("application_control"))
     values.update(overrides)
     return config.check(SPEC, values, where="application_control", allow_extra=True)
+
+
+def placed(cfg: dict) -> dict:
+    """``cfg`` with plant_position_m and home_pose from the scene named in ``scene_file`` (the same when empty).
+
+    The scene's robot_home, when it has none, leaves home_pose as it is. ConfigError names a bad scene.
+    """
+    if not cfg["scene_file"]:
+        return cfg
+    scene = Scene.load(Path(cfg["scene_file"]))
+    out = dict(cfg, plant_position_m=[float(v) for v in scene.plant.position[:2]])
+    if scene.robot_home is not None:
+        out["home_pose"] = [float(v) for v in scene.robot_home]
+    return out

@@ -324,7 +324,7 @@ class ApplicationControlNode:
     """The application control node; see the module docstring for its interface."""
 
     def __init__(self):
-        cfg = read_private("application_control", settings.SPEC)
+        cfg = settings.placed(read_private("application_control", settings.SPEC))
         self.cfg = cfg
         camera_frame = rospy.get_param("~camera_frame", "eih_camera_optical")
         tip_frame = rospy.get_param("~tip_frame", "right_gripper")
