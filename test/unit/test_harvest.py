@@ -86,6 +86,8 @@ class FakeWorld(HarvestPorts):
         self.stop = False
         self.pause_window = None
         self.detection_dead_after = None
+        self.detection_frozen = None  # (from, to): no new frames in this window
+        self.controller_dead_after = None  # the robot controller stops: no heartbeat, servo goals not followed
         self.hidden = lambda world: False  # occlusion model: True hides the fruit
         self.events = []  # (time, fn)
         self.move = None
@@ -116,7 +118,9 @@ class FakeWorld(HarvestPorts):
         for event in [e for e in self.events if e[0] <= self.t]:
             self.events.remove(event)
             event[1](self)
-        if self.move is not None:
+        if self.controller_dead():
+            pass
+        elif self.move is not None:
             self.move.step()
         elif self.servo_goal is not None:
             offset = self.servo_goal[:3, 3] - self.pose[:3, 3]
@@ -131,7 +135,8 @@ class FakeWorld(HarvestPorts):
         if self.t >= self.next_frame:
             self.next_frame = self.t + 0.05
             dead = self.detection_dead_after is not None and self.t >= self.detection_dead_after
-            if not dead:
+            frozen = self.detection_frozen is not None and self.detection_frozen[0] <= self.t < self.detection_frozen[1]
+            if not dead and not frozen:
                 self.features = self._render()
 
     def _render(self) -> Features:
@@ -193,6 +198,13 @@ class FakeWorld(HarvestPorts):
 
     def servo_status(self):
         return "ik_failed: beyond reach" if self.ik_failed else "tracking"
+
+    def controller_dead(self):
+        return self.controller_dead_after is not None and self.t >= self.controller_dead_after
+
+    def controller_heartbeat(self):  # the MoveArm server's status at 5 Hz, until the controller dies
+        last = min(self.t, self.controller_dead_after) if self.controller_dead_after is not None else self.t
+        return math.floor(last / 0.2 + 1e-9) * 0.2
 
     def latest_features(self):
         return self.features
@@ -602,3 +614,63 @@ def test_the_scene_file_places_the_plant_and_home(tmp_path):
     bad.write_text("plant: {position: [1.0, -0.5]}\n")
     with pytest.raises(ConfigError, match="bad.yaml"):
         settings.placed(settings.merged({"scene_file": str(bad)}))
+
+
+def servo_with_event(world, event, delay_s=3.0, cfg=None):
+    """Run one cycle; ``event(world)`` fires ``delay_s`` into the first VisualServo. Returns (machine, trace, t)."""
+    machine = build_machine(world, cfg or config())
+    trace = []
+    fired = {}
+
+    def on_start(label, ud):
+        trace.append((label, world.t))
+        if label == "VisualServo" and not fired:
+            fired["t"] = world.t + delay_s
+            world.events.append((fired["t"], event))
+        if label == "Ready" and fired:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    return machine, trace, fired["t"]
+
+
+def test_a_dead_robot_controller_mid_servo_is_an_error_naming_it_not_full_extension():
+    """Its latched servo status still says tracking and the arm stops: that is not the arm fully extended."""
+    world = FakeWorld()
+
+    def kill(w):
+        w.controller_dead_after = w.t
+
+    machine, trace, killed_at = servo_with_event(world, kill)
+    labels = [label for label, _ in trace]
+    assert labels[-3:] == ["VisualServo", "Error", "Ready"], labels
+    assert machine.userdata["servo_result"] is None  # no servo result claims the approach ended
+    errors = [m for level, m in world.logs if level == "error"]
+    assert len(errors) == 1 and "robot_control_right_arm" in errors[0]
+    t_error = next(t for label, t in trace if label == "Error")
+    assert t_error - killed_at < 2.0  # within controller_timeout_s plus its heartbeat period
+
+
+def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes_on():
+    """Features frozen for 1 s mid-approach (less than feature_timeout_s): the arm holds, then the fruit is reached."""
+    world = FakeWorld()
+    cfg = config()
+    freeze_s = 1.0
+
+    def freeze(w):
+        w.detection_frozen = (w.t, w.t + freeze_s)
+
+    machine, trace, frozen_at = servo_with_event(world, freeze, cfg=cfg)
+    assert [label for label, _ in trace][-2:] == ["VisualServo", "Ready"]
+    assert machine.userdata["servo_result"]["reason"].startswith("fruit reached")
+
+    def position(t):
+        return next(pose[:3, 3] for s, pose in world.history if s >= t - 1e-9)
+
+    # the last frame came at most one frame period before the freeze: the hold starts stale_features_s after it
+    travel = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at))
+    assert travel <= 0.005  # blind, the arm went on at the forward speed: 30 mm in the 1 s
+    held = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at + cfg["stale_features_s"] + 0.1))
+    assert held < 1e-6
+    assert any("the arm holds" in m for _, m in world.logs)

@@ -105,6 +105,14 @@ class HarvestPorts(ABC):
         """The robot control node's servo status: idle, tracking, or ik_failed: reason."""
 
     @abstractmethod
+    def controller_heartbeat(self) -> float | None:
+        """When the robot controller (robot_control_right_arm) last showed it is alive, robot clock, s; None before.
+
+        Its servo status is latched (it stays "tracking" after the node died), so liveness comes from a
+        stream the controller keeps publishing while it runs.
+        """
+
+    @abstractmethod
     def latest_features(self) -> Features | None:
         """The newest features received (None before the first)."""
 

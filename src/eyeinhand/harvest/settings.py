@@ -29,6 +29,10 @@ SPEC = [
     Param("feature_rate_hz", float, "rate at which features are taken during scan and servo, Hz", 1.0, 100.0),
     Param("feature_timeout_s", float, "no features for this long means the detection node is dead or slow, s",
           0.05, 10.0),
+    Param("stale_features_s", float, "servo: no new features for this long -> the goal holds at the measured pose "
+          "until they return, s", 0.01, 10.0),
+    Param("controller_timeout_s", float, "servo: robot_control_right_arm silent this long = dead -> Error, s",
+          0.05, 10.0),
     Param("min_fruit_area_px", int, "smaller regions are not fruit, px", 1, 1000000),
     Param("servo_rate_hz", float, "visual servo loop rate (paper: 20), Hz", 1.0, 100.0),
     Param("forward_speed_mps", float, "forward motion along the camera axis (paper: 0.03), m/s", 0.0, 0.2),

@@ -295,6 +295,7 @@ class ServoRun:
     progress: collections.deque = field(default_factory=collections.deque)  # (time, travelled, commanded)
     lost_since: float | None = None  # when the fruit went out of view
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
+    holding: bool = False  # the goal holds at the measured pose: no new features for stale_features_s
 
 
 class VisualServo(HarvestState):
@@ -340,6 +341,7 @@ class VisualServo(HarvestState):
                     return outcome
             else:
                 run.feed.check_alive("VisualServo", cfg["feature_timeout_s"])
+            self._check_controller(now)
             if measured is not None:
                 outcome = self._stop_test(ud, run, measured, run.feed.latest, now)
                 if outcome is not None:
@@ -349,6 +351,19 @@ class VisualServo(HarvestState):
                 ud.error_cause = f"VisualServo: not converged within {cfg['max_servo_time_s']:.0f} s"
                 return "goal not reached"
             ports.sleep(1.0 / cfg["servo_rate_hz"])
+
+    def _check_controller(self, now: float) -> None:
+        """HarvestFault naming robot_control_right_arm when it showed no sign of life for controller_timeout_s.
+
+        Without it a dead controller reads as full extension: the arm stops while the latched servo status
+        still says tracking.
+        """
+        heartbeat = self.ports.controller_heartbeat()
+        timeout = self.cfg["controller_timeout_s"]
+        if heartbeat is None or now - heartbeat > timeout:
+            silent = "never heard" if heartbeat is None else f"silent for {now - heartbeat:.1f} s"
+            raise HarvestFault(f"VisualServo: the robot controller robot_control_right_arm is {silent} "
+                               f"(more than {timeout:.1f} s; is it alive?)")
 
     def _hold_while_paused(self, run: ServoRun) -> bool:
         """Hold the measured pose while paused, then servo on from where the arm is; False when preempted."""
@@ -431,8 +446,22 @@ class VisualServo(HarvestState):
                 and travelled - travelled0 < max(cfg["extension_min_progress_m"], cfg["extension_min_ratio"] * asked))
 
     def _goal_step(self, run: ServoRun, measured: np.ndarray) -> None:
-        """Integrate the last velocity over one period into the streamed goal (kept near the measured pose)."""
+        """Integrate the last velocity over one period into the streamed goal (kept near the measured pose).
+
+        With no new features for stale_features_s the last velocity is not integrated any more: the goal
+        holds at the pose measured then (no blind travel) until a new frame arrives.
+        """
         cfg = self.cfg
+        stale = run.feed.silent_s() > cfg["stale_features_s"]
+        if stale != run.holding:
+            run.holding = stale
+            if stale:
+                run.goal = measured.copy()
+            self.ports.log("info", f"VisualServo: no new features for {run.feed.silent_s():.2f} s, the arm holds"
+                           if stale else "VisualServo: features again, servoing on")
+        if run.holding:
+            self.ports.send_servo_goal(run.goal)
+            return
         period = 1.0 / cfg["servo_rate_hz"]
         run.commanded += float(run.velocity[2]) * period
         goal = servo.camera_twist_to_ee_pose(run.goal, self.tip_T_cam, run.velocity, period)

@@ -12,7 +12,8 @@ Subscribed
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
     ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
     ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
-    ``robot_control_right_arm/servo_status`` (std_msgs/String).
+    ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
+    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat).
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -36,7 +37,7 @@ import numpy as np
 import rosgraph
 import rospy
 import tf2_ros
-from actionlib_msgs.msg import GoalStatus
+from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from baxter_core_msgs.msg import EndpointState
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import PointStamped, PoseStamped
@@ -107,6 +108,7 @@ class RosPorts(HarvestPorts):
         self._depth: tuple[float, float] | None = None  # (stamp, z)
         self._endpoints: collections.deque = collections.deque(maxlen=cfg["endpoint_history"])
         self._status = "idle"
+        self._controller_heartbeat: float | None = None
         self._hand_eye: np.ndarray | None = None
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -122,6 +124,8 @@ class RosPorts(HarvestPorts):
         rospy.Subscriber("fruit_depth", PointStamped, self._on_depth, queue_size=1)
         rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1)
         rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
+        # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
+        rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -164,6 +168,10 @@ class RosPorts(HarvestPorts):
     def _on_status(self, msg: String) -> None:
         with self._lock:
             self._status = msg.data
+
+    def _on_controller_status(self, msg: GoalStatusArray) -> None:
+        with self._lock:
+            self._controller_heartbeat = rospy.get_time()
 
     # --- control of the node ----------------------------------------------------------------------
     def request_start(self, text: str) -> None:
@@ -274,6 +282,10 @@ class RosPorts(HarvestPorts):
     def servo_status(self) -> str:
         with self._lock:
             return self._status
+
+    def controller_heartbeat(self) -> float | None:
+        with self._lock:
+            return self._controller_heartbeat
 
     def latest_features(self) -> Features | None:
         with self._lock:
