@@ -361,9 +361,9 @@ class VisualServo(HarvestState):
         heartbeat = self.ports.controller_heartbeat()
         timeout = self.cfg["controller_timeout_s"]
         if heartbeat is None or now - heartbeat > timeout:
-            silent = "never heard" if heartbeat is None else f"silent for {now - heartbeat:.1f} s"
-            raise HarvestFault(f"VisualServo: the robot controller robot_control_right_arm is {silent} "
-                               f"(more than {timeout:.1f} s; is it alive?)")
+            since = "ever" if heartbeat is None else f"for {now - heartbeat:.1f} s"
+            raise HarvestFault("VisualServo: no sign of life from the robot controller robot_control_right_arm "
+                               f"{since} (is it alive?)")
 
     def _hold_while_paused(self, run: ServoRun) -> bool:
         """Hold the measured pose while paused, then servo on from where the arm is; False when preempted."""
