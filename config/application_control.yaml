@@ -30,9 +30,10 @@ move_timeout_s: 40.0                 # a MoveArm goal without a result after thi
 feature_rate_hz: 20.0                # features taken at this rate during moves (paper: detection at 20 Hz), Hz
 feature_timeout_s: 1.5               # no new features this long = detection dead or slow -> Error, s
 stale_features_s: 0.1                # VisualServo: no new features this long (2 frames at 20 Hz) -> the goal holds
-                                     # at the measured pose (the arm stops) until they return, s
-controller_timeout_s: 1.0            # VisualServo: no sign of life (MoveArm action status, 5 Hz) from
-                                     # robot_control_right_arm this long -> Error naming it, s
+                                     # at the measured pose along the approach (the arm stops) until they return, s
+controller_timeout_s: 0.5            # VisualServo: no sign of life (MoveArm action status, 5 Hz) from
+                                     # robot_control_right_arm this long -> Error naming it, s (below the 0.9 s
+                                     # after which a stopped arm reads as fully extended)
 min_fruit_area_px: 150               # smaller regions are not fruit, px
 servo_rate_hz: 20.0                  # paper: 20 Hz servo loop
 forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis

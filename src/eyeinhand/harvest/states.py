@@ -295,7 +295,7 @@ class ServoRun:
     progress: collections.deque = field(default_factory=collections.deque)  # (time, travelled, commanded)
     lost_since: float | None = None  # when the fruit went out of view
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
-    holding: bool = False  # the goal holds at the measured pose: no new features for stale_features_s
+    holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
 
 
 class VisualServo(HarvestState):
@@ -449,14 +449,14 @@ class VisualServo(HarvestState):
         """Integrate the last velocity over one period into the streamed goal (kept near the measured pose).
 
         With no new features for stale_features_s the last velocity is not integrated any more: the goal
-        holds at the pose measured then (no blind travel) until a new frame arrives.
+        holds at the pose measured then (:meth:`_stopped_goal`; no blind travel) until a new frame arrives.
         """
         cfg = self.cfg
         stale = run.feed.silent_s() > cfg["stale_features_s"]
         if stale != run.holding:
             run.holding = stale
             if stale:
-                run.goal = measured.copy()
+                run.goal = self._stopped_goal(run, measured)
             self.ports.log("info", f"VisualServo: no new features for {run.feed.silent_s():.2f} s, the arm holds"
                            if stale else "VisualServo: features again, servoing on")
         if run.holding:
@@ -467,6 +467,18 @@ class VisualServo(HarvestState):
         goal = servo.camera_twist_to_ee_pose(run.goal, self.tip_T_cam, run.velocity, period)
         run.goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
         self.ports.send_servo_goal(run.goal)
+
+    @staticmethod
+    def _stopped_goal(run: ServoRun, measured: np.ndarray) -> np.ndarray:
+        """The goal moved back along the approach axis to the measured pose: the arm stops where it is.
+
+        Only its lead along the axis goes; its offset across the axis stays, as it carries the links' static
+        deflection (the series-elastic arm sags below a goal at the measured pose itself).
+        """
+        axis = run.start_cam[:3, 2]
+        goal = run.goal.copy()
+        goal[:3, 3] -= axis * float(np.dot(goal[:3, 3] - measured[:3, 3], axis))
+        return goal
 
     def _pixel_error(self, features: Features) -> float:
         """Distance of the fruit's centre of gravity from the image centre, px; -1 when no fruit is seen."""
