@@ -286,6 +286,9 @@ class ScanPlant(HarvestState):
 class ServoRun:
     """What one servo run carries from tick to tick."""
 
+    tip_T_cam: np.ndarray  # the hand-eye transform
+    fx: float  # the camera's focal length, px
+    centre: tuple[float, float]  # its principal point (cx, cy): where the fruit is servoed to, px
     start_cam: np.ndarray  # base_T_camera at the start: its z axis is the approach axis
     goal: np.ndarray  # the streamed base_T_tip goal
     t_start: float
@@ -320,13 +323,13 @@ class VisualServo(HarvestState):
     def _servo(self, ud) -> str:
         cfg, ports = self.cfg, self.ports
         ports.servo_initialize()
-        self.tip_T_cam = ports.hand_eye()
+        tip_T_cam = ports.hand_eye()
         fx, cx, cy = ports.camera_intrinsics()
-        self.fx, self.centre = fx, (cx, cy)
         start_pose = ports.endpoint()
         if start_pose is None:
             raise HarvestFault("VisualServo: no endpoint state")
-        run = ServoRun(start_pose @ self.tip_T_cam, start_pose.copy(), ports.now(), FrameFeed(ports))
+        run = ServoRun(tip_T_cam, fx, (cx, cy), start_pose @ tip_T_cam, start_pose.copy(), ports.now(),
+                       FrameFeed(ports))
         while True:
             if self.stopping():
                 return PREEMPTED
@@ -392,13 +395,13 @@ class VisualServo(HarvestState):
             return None
         run.lost_since = None
         ud.last_seen_pose = self.ports.endpoint_at(features.stamp_s)
-        err_px = self._pixel_error(features)
-        depth, source = self.depth_estimate(features, self.fx)
+        err_px = self._pixel_error(run, features)
+        depth, source = self.depth_estimate(features, run.fx)
         if err_px <= cfg["centre_tolerance_px"] and self._at_standoff(features, depth, source):
             return self._finish(ud, run, "fruit reached: centred at the stand-off", features, depth, source)
         velocity = np.asarray(self.ports.servo_velocity(features, depth), dtype=float)
         if cfg["translation_only"]:
-            velocity = rotation_as_translation(velocity, features, self.fx, self.centre, depth)
+            velocity = rotation_as_translation(velocity, features, run.fx, run.centre, depth)
         gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
         velocity[2] += cfg["forward_speed_mps"] * gate
         run.velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"], cfg["max_angular_speed_radps"])
@@ -414,7 +417,7 @@ class VisualServo(HarvestState):
                    now: float) -> str | None:
         """The outcome when the arm cannot go on (fully extended, or the maximum approach travelled), else None."""
         cfg = self.cfg
-        cam = measured @ self.tip_T_cam
+        cam = measured @ run.tip_T_cam
         travelled = float(np.dot(cam[:3, 3] - run.start_cam[:3, 3], run.start_cam[:3, 2]))
         run.progress.append((now, travelled, run.commanded))
         while run.progress and now - run.progress[0][0] > cfg["extension_window_s"]:
@@ -464,7 +467,7 @@ class VisualServo(HarvestState):
             return
         period = 1.0 / cfg["servo_rate_hz"]
         run.commanded += float(run.velocity[2]) * period
-        goal = servo.camera_twist_to_ee_pose(run.goal, self.tip_T_cam, run.velocity, period)
+        goal = servo.camera_twist_to_ee_pose(run.goal, run.tip_T_cam, run.velocity, period)
         run.goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
         self.ports.send_servo_goal(run.goal)
 
@@ -480,14 +483,15 @@ class VisualServo(HarvestState):
         goal[:3, 3] -= axis * float(np.dot(goal[:3, 3] - measured[:3, 3], axis))
         return goal
 
-    def _pixel_error(self, features: Features) -> float:
+    @staticmethod
+    def _pixel_error(run: ServoRun, features: Features) -> float:
         """Distance of the fruit's centre of gravity from the image centre, px; -1 when no fruit is seen."""
         if not features.found:
             return -1.0
-        return math.hypot(features.cog_x - self.centre[0], features.cog_y - self.centre[1])
+        return math.hypot(features.cog_x - run.centre[0], features.cog_y - run.centre[1])
 
     def _finish(self, ud, run: ServoRun, reason: str, features: Features, depth: float, source: str) -> str:
-        err_px = self._pixel_error(features)
+        err_px = self._pixel_error(run, features)
         ud.servo_result = {"reason": reason, "pixel_error_px": err_px, "coverage": features.coverage,
                            "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - run.t_start}
         self.ports.log("info", f"VisualServo: {reason} (pixel error {err_px:.1f} px, coverage "
