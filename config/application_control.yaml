@@ -72,6 +72,8 @@ candidate_spacing_m: 0.06            # m
 approach_step_m: 0.02                # m
 approach_steps: 5                    # the stand-off, then up to 80 mm short of it
 frontal_cone_deg: 15.0               # deg
+triangulation_min_spread_deg: 5.0    # the fruit is triangulated from the views' rays when one is at least this
+                                     # far from their mean direction (else each view's size-based estimate), deg
 # LookAndMove (config/transitions_look_and_move.yaml): the stand-off target backs off along the approach
 # line in these steps while the robot's IK rejects it (fruit near the reach), at most this far, m.
 look_and_move_backoff_step_m: 0.005

@@ -592,15 +592,15 @@ def test_triangulation_of_rays_to_a_point_and_its_refusals():
     point = np.array([1.0, -0.5, 0.2])
     origins = np.array([[0.6, -0.5, 0.2], [0.7, -0.2, 0.25], [0.7, -0.8, 0.2]])
     directions = point - origins
-    np.testing.assert_allclose(triangulate(origins, directions, [3.0, 1.0, 1.0]), point, atol=1e-9)
+    np.testing.assert_allclose(triangulate(origins, directions, [3.0, 1.0, 1.0], 5.0), point, atol=1e-9)
     # a ray bent by 1 cm at the point moves the answer by much less than that
     bent = directions.copy()
     bent[1] = point + [0.0, 0.0, 0.01] - origins[1]
-    assert np.linalg.norm(triangulate(origins, bent, [3.0, 1.0, 1.0]) - point) < 0.01
+    assert np.linalg.norm(triangulate(origins, bent, [3.0, 1.0, 1.0], 5.0) - point) < 0.01
     # rays from one place along nearly one direction: no stable point
-    assert triangulate(origins[:1].repeat(2, 0), [directions[0], directions[0] + [0, 0.001, 0]]) is None
-    assert triangulate(origins[:1], directions[:1]) is None
-    assert triangulate(origins, -directions) is None  # behind the cameras
+    assert triangulate(origins[:1].repeat(2, 0), [directions[0], directions[0] + [0, 0.001, 0]], None, 5.0) is None
+    assert triangulate(origins[:1], directions[:1], None, 5.0) is None
+    assert triangulate(origins, -directions, None, 5.0) is None  # behind the cameras
 
 
 def test_the_scene_file_places_the_plant_and_home(tmp_path):

@@ -72,8 +72,8 @@ def scan_angle_pair(entry) -> tuple[float, float]:
     return angle, elevation
 
 
-def triangulate(origins, directions, weights=None, min_spread_deg: float = 5.0) -> np.ndarray | None:
-    """The point nearest (weighted least squares) to the rays ``origins[i] + t directions[i]``.
+def triangulate(origins, directions, weights, min_spread_deg: float) -> np.ndarray | None:
+    """The point nearest (weighted least squares, ``weights`` None: equal) to the rays ``origins[i] + t directions[i]``.
 
     None when the rays are too close to parallel for a stable answer (every ray within ``min_spread_deg``
     of their mean direction) or when the point lies behind the rays' origins.

@@ -66,6 +66,8 @@ SPEC = [
     Param("approach_step_m", float, "choose_view: with no stand-off reachable, approaches are checked in steps of "
           "this back along the line, m", 0.001, 0.2),
     Param("approach_steps", int, "choose_view: ... that many checks counting the stand-off", 1, 100),
+    Param("triangulation_min_spread_deg", float, "choose_view: the fruit is triangulated from the views' rays when "
+          "one is at least this far from their mean direction, deg", 0.0, 90.0),
     Param("frontal_cone_deg", float, "choose_view: with nothing reachable, a view within this of the home axis is "
           "frontal and preferred, deg", 0.0, 90.0),
     Param("look_and_move_backoff_step_m", float, "look-and-move: back-off step when the stand-off is out of reach, m",

@@ -265,7 +265,8 @@ class ScanPlant(HarvestState):
             camera = view.camera(tip_T_cam)
             origins.append(camera[:3, 3])
             directions.append(camera[:3, :3] @ self._ray(view))
-        return geometry.triangulate(origins, directions, [v.area_px for v in views])
+        return geometry.triangulate(origins, directions, [v.area_px for v in views],
+                                    self.cfg["triangulation_min_spread_deg"])
 
     def _fruit_estimate(self, camera: np.ndarray, view: View) -> np.ndarray:
         """The fruit centre in base seen from ``camera``: the ray through the view's centre of gravity, depth from
