@@ -674,3 +674,22 @@ def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes
     held = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at + cfg["stale_features_s"] + 0.1))
     assert held < 1e-6
     assert any("the arm holds" in m for _, m in world.logs)
+
+
+def test_a_controller_dying_at_full_extension_is_an_error_not_a_stall():
+    """The controller dies as the arm reaches its limit: the stall test fires at once, but without a sign of life
+    from the controller after that, the outcome is the fault, not "arm fully extended"."""
+    world = FakeWorld(reach_x=0.90)
+    status = world.servo_status
+
+    def dying_status():
+        text = status()
+        if text.startswith("ik_failed") and world.controller_dead_after is None:
+            world.controller_dead_after = world.t  # its last word: the latched status stays ik_failed
+        return text
+
+    world.servo_status = dying_status
+    machine, states, _ = run_cycle(world, config(ik_failed_grace_s=0.1))  # decided before the controller times out
+    assert states[-3:] == ["VisualServo", "Error", "Ready"], states
+    assert machine.userdata["servo_result"] is None
+    assert any("robot_control_right_arm" in m for level, m in world.logs if level == "error")

@@ -299,6 +299,7 @@ class ServoRun:
     progress: collections.deque = field(default_factory=collections.deque)  # (time, travelled, commanded)
     lost_since: float | None = None  # when the fruit went out of view
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
+    extended_since: float | None = None  # since when the arm reads as fully extended (awaiting the controller)
     holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
 
 
@@ -430,7 +431,14 @@ class VisualServo(HarvestState):
         last = features if features is not None else Features(now, False)
         if (run.ik_failed_since is not None and now - run.ik_failed_since > cfg["ik_failed_grace_s"]) \
                 or self._stalled(run, travelled, now):
-            return self._finish(ud, run, "arm fully extended", last, float("nan"), "none")
+            # a dead controller stops the arm too (its latched status unchanged): only a sign of life from
+            # it after the arm stopped makes this full extension; without one _check_controller raises
+            run.extended_since = run.extended_since if run.extended_since is not None else now
+            heartbeat = self.ports.controller_heartbeat()
+            if heartbeat is not None and heartbeat > run.extended_since:
+                return self._finish(ud, run, "arm fully extended", last, float("nan"), "none")
+        else:
+            run.extended_since = None
         if travelled > cfg["max_approach_m"]:
             return self._finish(ud, run, f"maximum approach of {cfg['max_approach_m']:.2f} m travelled", last,
                                 float("nan"), "none")
