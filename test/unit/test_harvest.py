@@ -87,6 +87,8 @@ class FakeWorld(HarvestPorts):
         self.stop = False
         self.pause_window = None
         self.detection_dead_after = None
+        self.detection_frozen = None  # (from, to): no new frames in this window
+        self.controller_dead_after = None  # the robot controller stops: no heartbeat, servo goals not followed
         self.hidden = lambda world: False  # occlusion model: True hides the fruit
         self.events = []  # (time, fn)
         self.move = None
@@ -117,7 +119,9 @@ class FakeWorld(HarvestPorts):
         for event in [e for e in self.events if e[0] <= self.t]:
             self.events.remove(event)
             event[1](self)
-        if self.move is not None:
+        if self.controller_dead():
+            pass
+        elif self.move is not None:
             self.move.step()
         elif self.servo_goal is not None:
             offset = self.servo_goal[:3, 3] - self.pose[:3, 3]
@@ -132,7 +136,8 @@ class FakeWorld(HarvestPorts):
         if self.t >= self.next_frame:
             self.next_frame = self.t + 0.05
             dead = self.detection_dead_after is not None and self.t >= self.detection_dead_after
-            if not dead:
+            frozen = self.detection_frozen is not None and self.detection_frozen[0] <= self.t < self.detection_frozen[1]
+            if not dead and not frozen:
                 self.features = self._render()
 
     def _render(self) -> Features:
@@ -194,6 +199,13 @@ class FakeWorld(HarvestPorts):
 
     def servo_status(self):
         return "ik_failed: beyond reach" if self.ik_failed else "tracking"
+
+    def controller_dead(self):
+        return self.controller_dead_after is not None and self.t >= self.controller_dead_after
+
+    def controller_heartbeat(self):  # the MoveArm server's status at 5 Hz, until the controller dies
+        last = min(self.t, self.controller_dead_after) if self.controller_dead_after is not None else self.t
+        return math.floor(last / 0.2 + 1e-9) * 0.2
 
     def latest_features(self):
         return self.features
@@ -499,7 +511,7 @@ def test_rotation_as_translation_moves_the_image_point_alike():
 
 def test_partly_occluded_fruit_is_not_placed_far_behind_the_real_one():
     """A sliver's area underestimates the fruit's size; its extent does not, so the depth stays near the truth."""
-    from eyeinhand.harvest.states import apparent_radius_px, depth_from_size
+    from eyeinhand.harvest.base import apparent_radius_px, depth_from_size
     radius_m, depth_m = 0.045, 0.35
     true_radius_px = FX * radius_m / math.sqrt(depth_m ** 2 - radius_m ** 2)
     xs, ys = np.meshgrid(np.arange(W) - CX, np.arange(H) - CY)
@@ -535,7 +547,7 @@ def test_scan_waypoint_with_elevation_looks_down_at_the_stem_from_the_same_dista
 def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
     """Two views see the fruit; neither approach reaches the stand-off; the smaller one gets nearer and wins."""
     from eyeinhand.harvest import geometry
-    from eyeinhand.harvest.states import ScanPlant
+    from eyeinhand.harvest.states import ScanPlant, View
     world = FakeWorld(fruit=(1.10, -0.50, 0.20))
     cfg = config()
     tip_T_cam = world.tip_T_cam
@@ -560,14 +572,15 @@ def test_no_approach_reaching_the_standoff_takes_the_view_that_gets_nearest():
         rel = invert(cams[name]) @ np.append(world.fruit, 1.0)
         d = float(np.linalg.norm(rel[:3]))
         r_px = FX * world.radius / math.sqrt(d * d - world.radius ** 2)
-        views.append((area, FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY,
-                      cams[name] @ invert(tip_T_cam), r_px))
+        views.append(View(area, (FX * rel[0] / rel[2] + CX, FX * rel[1] / rel[2] + CY),
+                          cams[name] @ invert(tip_T_cam), r_px))
     area, start_tip = ScanPlant(world, cfg).choose_view(views, tip_T_cam)
     start = start_tip @ tip_T_cam
     # both reachable: the level view wins over the larger tilted one
     assert world.reach_checks == 2 + 4 + 2  # stand-off of both, then 20 mm steps back (pruned by the best so far)
     short_m.update(big=0.0, small=0.0)
-    assert ScanPlant(world, cfg).choose_view([(3000, *views[0][1:]), (9000, *views[1][1:])], tip_T_cam)[0] == 3000
+    assert ScanPlant(world, cfg).choose_view([views[0]._replace(area_px=3000), views[1]._replace(area_px=9000)],
+                                             tip_T_cam)[0] == 3000
     assert world.reach_checks == 8 + 1  # a view reaching the stand-off costs one IK check
     assert area == 3000 and np.allclose(start[:3, 3], cams["small"][:3, 3], atol=1e-9)
     axis_to_fruit = (world.fruit - start[:3, 3]) / np.linalg.norm(world.fruit - start[:3, 3])
@@ -580,12 +593,104 @@ def test_triangulation_of_rays_to_a_point_and_its_refusals():
     point = np.array([1.0, -0.5, 0.2])
     origins = np.array([[0.6, -0.5, 0.2], [0.7, -0.2, 0.25], [0.7, -0.8, 0.2]])
     directions = point - origins
-    np.testing.assert_allclose(triangulate(origins, directions, [3.0, 1.0, 1.0]), point, atol=1e-9)
+    np.testing.assert_allclose(triangulate(origins, directions, [3.0, 1.0, 1.0], 5.0), point, atol=1e-9)
     # a ray bent by 1 cm at the point moves the answer by much less than that
     bent = directions.copy()
     bent[1] = point + [0.0, 0.0, 0.01] - origins[1]
-    assert np.linalg.norm(triangulate(origins, bent, [3.0, 1.0, 1.0]) - point) < 0.01
+    assert np.linalg.norm(triangulate(origins, bent, [3.0, 1.0, 1.0], 5.0) - point) < 0.01
     # rays from one place along nearly one direction: no stable point
-    assert triangulate(origins[:1].repeat(2, 0), [directions[0], directions[0] + [0, 0.001, 0]]) is None
-    assert triangulate(origins[:1], directions[:1]) is None
-    assert triangulate(origins, -directions) is None  # behind the cameras
+    assert triangulate(origins[:1].repeat(2, 0), [directions[0], directions[0] + [0, 0.001, 0]], None, 5.0) is None
+    assert triangulate(origins[:1], directions[:1], None, 5.0) is None
+    assert triangulate(origins, -directions, None, 5.0) is None  # behind the cameras
+
+
+def test_the_scene_file_places_the_plant_and_home(tmp_path):
+    from eyeinhand.config import CONFIG_DIR
+    from eyeinhand.errors import ConfigError
+    cfg = settings.placed(settings.merged({"scene_file": str(CONFIG_DIR / "scenes" / "paper" / "loc05_medium.yaml")}))
+    assert cfg["plant_position_m"] == [1.1105, -0.8056]
+    assert cfg["home_pose"] == [0.6944, -0.598, 0.25, 0.1622, 0.6883, -0.1622, 0.6883]
+    assert settings.placed(settings.merged({})) == settings.defaults()  # no scene: as configured
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant: {position: [1.0, -0.5]}\n")
+    with pytest.raises(ConfigError, match="bad.yaml"):
+        settings.placed(settings.merged({"scene_file": str(bad)}))
+
+
+def servo_with_event(world, event, delay_s=3.0, cfg=None):
+    """Run one cycle; ``event(world)`` fires ``delay_s`` into the first VisualServo. Returns (machine, trace, t)."""
+    machine = build_machine(world, cfg or config())
+    trace = []
+    fired = {}
+
+    def on_start(label, ud):
+        trace.append((label, world.t))
+        if label == "VisualServo" and not fired:
+            fired["t"] = world.t + delay_s
+            world.events.append((fired["t"], event))
+        if label == "Ready" and fired:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    return machine, trace, fired["t"]
+
+
+def test_a_dead_robot_controller_mid_servo_is_an_error_naming_it_not_full_extension():
+    """Its latched servo status still says tracking and the arm stops: that is not the arm fully extended."""
+    world = FakeWorld()
+
+    def kill(w):
+        w.controller_dead_after = w.t
+
+    machine, trace, killed_at = servo_with_event(world, kill)
+    labels = [label for label, _ in trace]
+    assert labels[-3:] == ["VisualServo", "Error", "Ready"], labels
+    assert machine.userdata["servo_result"] is None  # no servo result claims the approach ended
+    errors = [m for level, m in world.logs if level == "error"]
+    assert len(errors) == 1 and "robot_control_right_arm" in errors[0]
+    t_error = next(t for label, t in trace if label == "Error")
+    assert t_error - killed_at < 2.0  # within controller_timeout_s plus its heartbeat period
+
+
+def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes_on():
+    """Features frozen for 1 s mid-approach (less than feature_timeout_s): the arm holds, then the fruit is reached."""
+    world = FakeWorld()
+    cfg = config()
+    freeze_s = 1.0
+
+    def freeze(w):
+        w.detection_frozen = (w.t, w.t + freeze_s)
+
+    machine, trace, frozen_at = servo_with_event(world, freeze, cfg=cfg)
+    assert [label for label, _ in trace][-2:] == ["VisualServo", "Ready"]
+    assert machine.userdata["servo_result"]["reason"].startswith("fruit reached")
+
+    def position(t):
+        return next(pose[:3, 3] for s, pose in world.history if s >= t - 1e-9)
+
+    # the last frame came at most one frame period before the freeze: the hold starts stale_features_s after it
+    travel = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at))
+    assert travel <= 0.005  # blind, the arm went on at the forward speed: 30 mm in the 1 s
+    held = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at + cfg["stale_features_s"] + 0.1))
+    assert held < 1e-6
+    assert any("the arm holds" in m for _, m in world.logs)
+
+
+def test_a_controller_dying_at_full_extension_is_an_error_not_a_stall():
+    """The controller dies as the arm reaches its limit: the stall test fires at once, but without a sign of life
+    from the controller after that, the outcome is the fault, not "arm fully extended"."""
+    world = FakeWorld(reach_x=0.90)
+    status = world.servo_status
+
+    def dying_status():
+        text = status()
+        if text.startswith("ik_failed") and world.controller_dead_after is None:
+            world.controller_dead_after = world.t  # its last word: the latched status stays ik_failed
+        return text
+
+    world.servo_status = dying_status
+    machine, states, _ = run_cycle(world, config(ik_failed_grace_s=0.1))  # decided before the controller times out
+    assert states[-3:] == ["VisualServo", "Error", "Ready"], states
+    assert machine.userdata["servo_result"] is None
+    assert any("robot_control_right_arm" in m for level, m in world.logs if level == "error")

@@ -12,7 +12,8 @@ Subscribed
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
     ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
     ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
-    ``robot_control_right_arm/servo_status`` (std_msgs/String).
+    ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
+    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat).
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -36,7 +37,7 @@ import numpy as np
 import rosgraph
 import rospy
 import tf2_ros
-from actionlib_msgs.msg import GoalStatus
+from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from baxter_core_msgs.msg import EndpointState
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import PointStamped, PoseStamped
@@ -103,8 +104,9 @@ class RosPorts(HarvestPorts):
         self._features: Features | None = None
         self._camera: tuple[float, float, float] | None = None
         self._depth: tuple[float, float] | None = None  # (stamp, z)
-        self._endpoints: collections.deque = collections.deque(maxlen=400)
+        self._endpoints: collections.deque = collections.deque(maxlen=cfg["endpoint_history"])
         self._status = "idle"
+        self._controller_heartbeat: float | None = None
         self._hand_eye: np.ndarray | None = None
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -120,6 +122,8 @@ class RosPorts(HarvestPorts):
         rospy.Subscriber("fruit_depth", PointStamped, self._on_depth, queue_size=1)
         rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1)
         rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
+        # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
+        rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -161,6 +165,10 @@ class RosPorts(HarvestPorts):
     def _on_status(self, msg: String) -> None:
         with self._lock:
             self._status = msg.data
+
+    def _on_controller_status(self, msg: GoalStatusArray) -> None:
+        with self._lock:
+            self._controller_heartbeat = rospy.get_time()
 
     # --- control of the node ----------------------------------------------------------------------
     def request_start(self, text: str) -> None:
@@ -226,7 +234,7 @@ class RosPorts(HarvestPorts):
         if self._hand_eye is None:
             try:
                 self._hand_eye = conversions.lookup_matrix(self.tf_buffer, self.tip_frame, self.camera_frame,
-                                                           rospy.Time(0), 0.2)
+                                                           rospy.Time(0), self.cfg["tf_timeout_s"])
             except InputError as err:
                 raise HarvestFault(f"hand-eye transform: {err}") from None
         return self._hand_eye
@@ -267,6 +275,10 @@ class RosPorts(HarvestPorts):
         with self._lock:
             return self._status
 
+    def controller_heartbeat(self) -> float | None:
+        with self._lock:
+            return self._controller_heartbeat
+
     def latest_features(self) -> Features | None:
         with self._lock:
             return self._features
@@ -303,7 +315,7 @@ class RosPorts(HarvestPorts):
     def fruit_depth(self) -> float | None:
         with self._lock:
             depth = self._depth
-        if depth is None or rospy.get_time() - depth[0] > 0.5:
+        if depth is None or rospy.get_time() - depth[0] > self.cfg["fruit_depth_timeout_s"]:
             return None
         return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
 
@@ -316,7 +328,7 @@ class ApplicationControlNode:
     """The application control node; see the module docstring for its interface."""
 
     def __init__(self):
-        cfg = read_private("application_control", settings.SPEC)
+        cfg = settings.placed(read_private("application_control", settings.SPEC))
         self.cfg = cfg
         camera_frame = rospy.get_param("~camera_frame", "eih_camera_optical")
         tip_frame = rospy.get_param("~tip_frame", "right_gripper")
