@@ -19,7 +19,8 @@ servo_goal_timeout_s: 0.3     # a servo goal or camera twist older than this is 
 max_linear_speed_mps: 0.08    # camera_twist saturation, m/s
 max_angular_speed_radps: 0.4  # camera_twist saturation, rad/s
 max_goal_lead_m: 0.03         # an integrated twist goal leads the measured gripper by at most this, m
-state_timeout_s: 0.5          # joint states older than this abort a move, s
+state_timeout_s: 0.5          # joint or endpoint states older than this abort a move, s
+start_state_wait_s: 10.0      # a MoveArm goal that arrives before fresh joint and endpoint states waits this long, s (wall)
 # Hand-eye transform of the paper's camera on top of the TCP. In simulation the URDF carries it
 # (robot_state_publisher); for the real robot set publish_hand_eye: true (harvest_baxter.launch does)
 # and measure hand_eye_pose on your mount. The default equals urdf/baxter.urdf: 5 cm from the gripper

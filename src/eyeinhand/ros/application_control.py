@@ -60,8 +60,14 @@ TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, Goal
             GoalStatus.RECALLED, GoalStatus.LOST)
 
 
+# actionlib servers publish their status at 5 Hz (actionlib_status_frequency): a MoveArm server whose status
+# stayed silent this long (5 missed heartbeats) while a goal is active is taken for dead, sim s.
+# TODO(lead): move into config/application_control.yaml with the config changes of this node.
+MOVE_SERVER_SILENCE_S = 1.0
+
+
 class RosMove(MoveHandle):
-    """A MoveArm goal sent through actionlib."""
+    """A MoveArm goal sent through actionlib; ``done`` raises HarvestFault when the server dies meanwhile."""
 
     def __init__(self, client: actionlib.SimpleActionClient, target: np.ndarray, frame: str):
         self.client = client
@@ -76,8 +82,29 @@ class RosMove(MoveHandle):
         self._state, self._result = state, result
         self._done.set()
 
+    def server_problem(self) -> str | None:
+        """Why the action server looks dead (its status connection closed, or no status heartbeat), or None."""
+        action_client = self.client.action_client
+        status = action_client.last_status_msg
+        if status is None:
+            return "it never published its status"
+        server = status._connection_header["callerid"]
+        if not any(c.callerid_pub == server for c in action_client.status_sub.impl.connections):
+            return f"its node {server} closed the connection"
+        silent = (rospy.Time.now() - status.header.stamp).to_sec()
+        if silent > MOVE_SERVER_SILENCE_S:
+            return f"no status heartbeat from {server} for {silent:.1f} s"
+        return None
+
     def done(self) -> bool:
-        return self._done.is_set()
+        if self._done.is_set():
+            return True
+        problem = self.server_problem()
+        if problem is not None:
+            self.client.cancel_goal()  # in case it was only frozen: it must not resume the move
+            raise HarvestFault(f"MoveArm server {rospy.resolve_name(self.client.action_client.ns)} died during "
+                               f"the move: {problem}")
+        return False
 
     def outcome(self) -> MoveOutcome:
         result = self._result
@@ -88,7 +115,7 @@ class RosMove(MoveHandle):
                            preempted=self._state in (GoalStatus.PREEMPTED, GoalStatus.RECALLED))
 
     def cancel(self) -> None:
-        if not self.done():
+        if not self._done.is_set():
             self.client.cancel_goal()
 
 

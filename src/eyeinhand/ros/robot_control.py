@@ -25,6 +25,7 @@ Parameters
 from __future__ import annotations
 
 import threading
+import time
 
 import actionlib
 import numpy as np
@@ -68,6 +69,8 @@ SPEC = [
     Param("max_goal_lead_m", float, "an integrated twist goal leads the measured pose by at most this, m",
           0.001, 0.5),
     Param("state_timeout_s", float, "joint/endpoint states older than this make the arm hold, s", 0.05, 5.0),
+    Param("start_state_wait_s", float, "a MoveArm goal waits this long for the first fresh joint and endpoint "
+          "states, s (wall)", 0.1, 120.0),
     Param("publish_hand_eye", bool, "publish tip_frame -> camera_frame on /tf_static (real robot)"),
     Param("camera_frame", str, "the eye-in-hand camera's optical frame"),
     Param("hand_eye_pose", list, "camera_frame in tip_frame: [x y z qx qy qz qw], m"),
@@ -91,6 +94,7 @@ class RobotControlNode:
         self.names = list(self.cfg["joint_names"])
         self.limits = np.asarray(self.cfg["velocity_limits_radps"], dtype=float)
         self._lock = threading.Lock()
+        self._state_arrived = threading.Condition(self._lock)  # notified on every joint/endpoint state
         self._joints: np.ndarray | None = None
         self._joints_stamp = rospy.Time(0)
         self._endpoint: np.ndarray | None = None  # base_T_tip 4x4
@@ -164,6 +168,7 @@ class RobotControlNode:
             self._joints_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
             if self._command is None:
                 self._command = q.copy()  # start by holding where the arm is
+            self._state_arrived.notify_all()
 
     def _on_endpoint(self, msg: EndpointState) -> None:
         try:
@@ -176,6 +181,7 @@ class RobotControlNode:
             self._endpoint = transform
             self._endpoint_twist = msg.twist
             self._endpoint_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
+            self._state_arrived.notify_all()
 
     def _on_servo_goal(self, msg: PoseStamped) -> None:
         try:
@@ -282,6 +288,41 @@ class RobotControlNode:
             age = (rospy.Time.now() - self._joints_stamp).to_sec()
         return joints, endpoint, age
 
+    def _state_problem(self) -> str | None:
+        """What keeps the robot state from being usable (missing or stale input), None when it is fresh.
+
+        Called with ``self._lock`` held.
+        """
+        now, timeout = rospy.Time.now(), self.cfg["state_timeout_s"]
+        if self._joints is None:
+            return "no joint_states received yet"
+        if self._endpoint is None:
+            return "no endpoint_state received yet"
+        for topic, stamp in (("joint_states", self._joints_stamp), ("endpoint_state", self._endpoint_stamp)):
+            age = (now - stamp).to_sec()
+            if age > timeout:
+                return f"{topic} {age:.2f} s old (at most {timeout:.2f} s)"
+        return None
+
+    def _wait_for_state(self) -> str | None:
+        """Wait (``start_state_wait_s``, wall) until joint and endpoint states are fresh: a goal may arrive
+        before the first state at start-up. Returns None when they are, else what was still missing."""
+        deadline = time.monotonic() + self.cfg["start_state_wait_s"]
+        logged = False
+        with self._lock:
+            problem = self._state_problem()
+            while problem is not None and not rospy.is_shutdown():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                if not logged:
+                    rospy.loginfo("%s: MoveArm goal waits up to %.1f s for the robot state: %s", rospy.get_name(),
+                                  left, problem)
+                    logged = True
+                self._state_arrived.wait(min(left, 0.1))  # also re-checks ages as sim time advances
+                problem = self._state_problem()
+        return problem
+
     def _endpoint_speed(self) -> float:
         """The gripper's linear speed from the last endpoint_state, m/s (inf before the first one)."""
         with self._lock:
@@ -368,21 +409,14 @@ class RobotControlNode:
     def _execute_move(self, goal_msg) -> None:
         result = MoveArmResult(goal_reached=False, message="")
         name = rospy.get_name()
-        # a goal may arrive before the first endpoint state (start-up): give the state one timeout to arrive
-        timeout = self.cfg["state_timeout_s"]
-        deadline = rospy.get_time() + timeout
-        joints, endpoint, age = self._state()
-        while (joints is None or endpoint is None or age > timeout) and rospy.get_time() < deadline:
-            if rospy.is_shutdown():
-                return
-            rospy.sleep(0.01)
-            joints, endpoint, age = self._state()
-        if joints is None or endpoint is None or age > timeout:
-            result.message = (f"no fresh robot state (joint_states {age:.2f} s old); is the robot or "
-                              "the simulator running?")
+        problem = self._wait_for_state()
+        if problem is not None:
+            result.message = (f"no fresh robot state after {self.cfg['start_state_wait_s']:.1f} s: {problem}; "
+                              "is the robot or the simulator running?")
             rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
             self.server.set_aborted(result, result.message)
             return
+        joints, _, _ = self._state()
         try:
             goal = self._to_base(goal_msg.goal_pose)
             q_goal = self._solve_ik(goal, joints)
