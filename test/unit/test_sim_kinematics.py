@@ -105,3 +105,60 @@ def test_seed_types_are_reported(kin):
     p, quat = kin.fk(target_q)
     assert kin.ik(p, quat, user_seed=target_q, current=np.zeros(7)).result_type == SEED_USER
     assert kin.ik(p, quat, current=target_q).result_type == SEED_CURRENT
+
+
+# --- reachable shell, budget, batched seeds -------------------------------------------------------------
+@pytest.mark.parametrize("link", ["right_gripper", "eih_camera_optical"])
+def test_reach_shell_never_rejects_a_reachable_pose(kin, link):
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        t = kin.transform(rng.uniform(kin.lower, kin.upper), link)
+        assert kin.outside_reach(t[:3, 3], t[:3, :3], link) is None
+    # also at full stretch (s1 through w1 in line), where the shell is tightest
+    for _ in range(300):
+        q = rng.uniform(kin.lower, kin.upper)
+        q[3] = q[5] = 0.0
+        t = kin.transform(q, link)
+        assert kin.outside_reach(t[:3, 3], t[:3, :3], link) is None
+
+
+def test_reach_shell_is_tight_at_full_stretch(kin):
+    """1 cm beyond the straight arm along its own direction is outside the shell."""
+    q = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    t = kin.transform(q)
+    shoulder = kin.transform(q, "right_lower_shoulder")[:3, 3]
+    out = t[:3, 3] + 0.01 * (t[:3, 3] - shoulder) / np.linalg.norm(t[:3, 3] - shoulder)
+    assert kin.outside_reach(out, t[:3, :3]) is not None
+
+
+@pytest.mark.parametrize("position", [(1.6, -0.5, 0.2), (0.0, -0.3, 2.0), (1.10, -0.50, 0.20), (-1.0, -1.0, 0.3)])
+def test_far_poses_are_rejected_without_solving(kin, position, monkeypatch):
+    monkeypatch.setattr(kin, "_solve", lambda *a, **k: pytest.fail("a pose outside the shell was solved"))
+    res = kin.ik(position, (0.0, 0.7071068, 0.0, 0.7071068), current=np.zeros(7))
+    assert not res.valid and res.result_type == RESULT_INVALID and "outside the arm's reach" in res.reason
+
+
+def test_budget_ends_a_solve_as_invalid(kin):
+    # inside the shell but beyond the joint limits: every seed runs until it is stuck, unless the budget ends it
+    position, quaternion = (0.1, -0.3, 0.25), (0.0, 0.7071068, 0.0, 0.7071068)
+    assert kin.outside_reach(position, quat_to_matrix(quaternion)) is None
+    res = kin.ik(position, quaternion, current=np.zeros(7), budget_s=1e-4)
+    assert not res.valid and res.result_type == RESULT_INVALID and "budget" in res.reason
+    assert "budget" not in kin.ik(position, quaternion, current=np.zeros(7)).reason
+
+
+def test_batched_seeds_answer_as_if_tried_in_turn(kin):
+    """SEED_AUTO's answer is the first seed in order that alone gives a valid solution."""
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        p, quat = kin.fk(rng.uniform(kin.lower, kin.upper))
+        rot = quat_to_matrix(quat)
+        seeds = kin.fallback_seeds(12)
+        alone = [kin._solve(p, rot, [(3, s)], "right_gripper", None) for s in seeds]
+        first = next((r for r in alone if r.valid), None)
+        together = kin.ik(p, quat, seed_mode=3)
+        if first is None:
+            assert not together.valid
+        else:
+            assert together.valid
+            np.testing.assert_allclose(together.q, first.q, atol=1e-12)

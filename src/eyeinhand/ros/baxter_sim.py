@@ -28,7 +28,9 @@ Subscribes:
     this offset in base, m).
 
 Services:
-    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
+    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK), solved in a
+    child process (``eyeinhand.sim.ik_process``) so that the loop keeps the GIL; ``~ik_budget_s`` CPU per
+    pose, ``~ik_max_poses`` per request, poses outside the arm's reach rejected at once.
 
 Bad input (NaN, unknown joints, length mismatch, out-of-limit targets, bad quaternions, unknown frames)
 is rejected or clamped with a throttled warning naming the problem; the arm never jumps.
@@ -55,6 +57,7 @@ from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
 from eyeinhand.ros.params import read_private
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
+from eyeinhand.sim.ik_process import IKProcess
 from eyeinhand.sim.kinematics import RESULT_INVALID, matrix_to_quat
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
@@ -113,6 +116,7 @@ class BaxterSimNode:
         rospy.Subscriber("/robot/set_super_reset", Empty, self._on_reset, queue_size=1)
         rospy.Subscriber(self.node_params["state_topic"], State, self._on_state, queue_size=10)
         rospy.Subscriber("/sim/push_fruit", Vector3, self._on_push, queue_size=10)
+        self.ik_solver = IKProcess(self.sim.kin)
         self.ik_service = rospy.Service("/ExternalTools/right/PositionKinematicsNode/IKService", SolvePositionIK,
                                         self._on_ik)
         rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, real_time_factor %.2f",
@@ -175,25 +179,40 @@ class BaxterSimNode:
 
     # --- IK service --------------------------------------------------------------------------------
     def _on_ik(self, req):
+        """SolvePositionIK, one answer per pose as on the robot: solved in the IK child process (the loop
+        keeps the GIL), ``ik_budget_s`` of CPU per pose, at most ``ik_max_poses`` poses per request (Baxter
+        documents no cap; the later poses get RESULT_INVALID, isValid false and no positions)."""
         with self._lock:
             current = self._q_snapshot.copy()
         resp = SolvePositionIKResponse()
         result_types = []
+        cap = self.params["ik_max_poses"]
+        if len(req.pose_stamp) > cap:
+            self._warn("ik_cap", f"IK request with {len(req.pose_stamp)} poses: the poses after the first {cap} "
+                                 "(ik_max_poses) are RESULT_INVALID")
         for i, ps in enumerate(req.pose_stamp):
             js = JointState(name=list(RIGHT_ARM_JOINTS))
             valid, kind = False, RESULT_INVALID
             frame = ps.header.frame_id
-            if frame not in IK_FRAMES and frame != "":
+            if i >= cap:
+                pass
+            elif frame not in IK_FRAMES and frame != "":
                 self._warn("ik_frame", f"IK pose {i}: unknown frame {frame!r} (use 'base'): RESULT_INVALID")
             else:
                 position, quaternion = pose_to_arrays(ps.pose)
                 seed = self._seed(req.seed_angles[i]) if i < len(req.seed_angles) else None
-                result = self.sim.kin.ik(position, quaternion, user_seed=seed, current=current,
-                                         seed_mode=int(req.seed_mode), fallback_count=self.params["ik_fallback_seeds"])
-                if result.valid:
+                try:
+                    result = self.ik_solver.ik(position, quaternion, user_seed=seed, current=current,
+                                               seed_mode=int(req.seed_mode),
+                                               fallback_count=self.params["ik_fallback_seeds"],
+                                               budget_s=self.params["ik_budget_s"])
+                except InputError as err:
+                    self._warn("ik_process", f"IK pose {i}: {err}: RESULT_INVALID")
+                    result = None
+                if result is not None and result.valid:
                     valid, kind = True, result.result_type
                     js.position = [float(v) for v in result.q]
-                elif "quaternion" in result.reason or "position must" in result.reason:
+                elif result is not None and ("quaternion" in result.reason or "position must" in result.reason):
                     self._warn("ik_input", f"IK pose {i}: {result.reason}: RESULT_INVALID")
             resp.joints.append(js)
             resp.isValid.append(valid)
@@ -342,6 +361,7 @@ class BaxterSimNode:
         self._stop = True
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
+        self.ik_solver.close()
 
 
 def build() -> BaxterSimNode:

@@ -66,6 +66,8 @@ SPEC = [
     Param("ik_position_tolerance_m", float, "IK position tolerance, m", 1e-6, 0.01),
     Param("ik_orientation_tolerance_rad", float, "IK orientation tolerance, rad", 1e-6, 0.2),
     Param("ik_fallback_seeds", int, "extra seeds tried by SEED_AUTO", 0, 200),
+    Param("ik_budget_s", float, "IK service: CPU time allowed per pose, s (then RESULT_INVALID)", 0.001, 10.0),
+    Param("ik_max_poses", int, "IK service: poses solved per request; later poses are RESULT_INVALID", 1, 10000),
     Param("camera_rate_hz", float, "hand camera frame rate, Hz (sim time)", 0.1, 120.0),
     Param("camera_width", int, "image width, px", 16, 4096),
     Param("camera_height", int, "image height, px", 16, 4096),
