@@ -31,12 +31,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import rospy
 from baxter_core_msgs.srv import SolvePositionIKRequest
-from geometry_msgs.msg import PoseStamped
 
 from eyeinhand import config
 from eyeinhand.config import PACKAGE_ROOT
 from eyeinhand.ros.baxter_sim import BaxterSimNode
+from eyeinhand.ros.conversions import arrays_to_pose_stamped
 from eyeinhand.sim import Scene, Simulator
 from eyeinhand.sim.ik_process import IKProcess
 from eyeinhand.sim.kinematics import Kinematics, quat_to_matrix
@@ -59,14 +60,6 @@ def baseline_module():
     return module
 
 
-def pose_msg(p, q):
-    msg = PoseStamped()
-    msg.header.frame_id = "base"
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = p
-    msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = q
-    return msg
-
-
 def service(kin: Kinematics, solver) -> BaxterSimNode:
     node = BaxterSimNode.__new__(BaxterSimNode)  # the handler and what it reads; no simulator, no master
     node._lock, node._q_snapshot, node._warned = threading.Lock(), UNTUCK.copy(), {}
@@ -77,7 +70,7 @@ def service(kin: Kinematics, solver) -> BaxterSimNode:
 
 def request(poses) -> SolvePositionIKRequest:
     req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)
-    req.pose_stamp = [pose_msg(p, q) for p, q in poses]
+    req.pose_stamp = [arrays_to_pose_stamped(p, q, "base", rospy.Time()) for p, q in poses]
     return req
 
 

@@ -3,12 +3,13 @@ import threading
 
 import numpy as np
 import pytest
+import rospy
 from baxter_core_msgs.srv import SolvePositionIKRequest
-from geometry_msgs.msg import PoseStamped
 
 from eyeinhand import config
 from eyeinhand.errors import InputError
 from eyeinhand.ros.baxter_sim import BaxterSimNode
+from eyeinhand.ros.conversions import arrays_to_pose_stamped
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
 from eyeinhand.sim.ik_process import IKProcess
 from eyeinhand.sim.kinematics import RESULT_INVALID, SEED_CURRENT, Kinematics
@@ -19,14 +20,6 @@ UNTUCK = np.array([0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.5])
 @pytest.fixture(scope="module")
 def kin():
     return Kinematics.from_urdf()
-
-
-def pose(p, q):
-    msg = PoseStamped()
-    msg.header.frame_id = "base"
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = p
-    msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = q
-    return msg
 
 
 class CountingSolver:
@@ -52,7 +45,7 @@ def test_poses_beyond_the_cap_are_result_invalid_with_no_positions(kin):
     node = handler(kin, ik_max_poses=3)
     p, q = kin.fk(UNTUCK)
     req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)
-    req.pose_stamp = [pose(p, q) for _ in range(5)]
+    req.pose_stamp = [arrays_to_pose_stamped(p, q, "base", rospy.Time()) for _ in range(5)]
     resp = node._on_ik(req)
     assert node.ik_solver.calls == 3
     assert list(resp.isValid) == [True, True, True, False, False]
@@ -67,7 +60,8 @@ def test_unreachable_pose_is_invalid_and_the_next_one_still_solved(kin):
     node = handler(kin)
     p, q = kin.fk(UNTUCK)
     req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)
-    req.pose_stamp = [pose((1.6, -0.5, 0.2), (0.0, 0.7071068, 0.0, 0.7071068)), pose(p, q)]
+    req.pose_stamp = [arrays_to_pose_stamped(pos, q_, "base", rospy.Time()) for pos, q_ in
+                      (((1.6, -0.5, 0.2), (0.0, 0.7071068, 0.0, 0.7071068)), (p, q))]
     resp = node._on_ik(req)
     assert list(resp.isValid) == [False, True]
     assert not resp.joints[0].position and len(resp.joints[1].position) == 7
