@@ -58,7 +58,7 @@ from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_c
 from eyeinhand.ros.params import read_private
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
 from eyeinhand.sim.ik_process import IKProcess
-from eyeinhand.sim.kinematics import RESULT_INVALID, matrix_to_quat
+from eyeinhand.sim.kinematics import RESULT_INVALID, Kinematics, matrix_to_quat
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
 
@@ -73,6 +73,10 @@ class BaxterSimNode:
 
     def __init__(self):
         self.params = read_private("baxter_sim", SPEC)
+        # the IK child first, before pybullet and its renderer load into this process
+        self.ik_solver = IKProcess(Kinematics.from_urdf(
+            position_tolerance_m=self.params["ik_position_tolerance_m"],
+            orientation_tolerance_rad=self.params["ik_orientation_tolerance_rad"]))
         self.node_params = read_private("baxter_sim", NODE_SPEC)
         scene_path = self.params["scene"]
         if scene_path and not Path(scene_path).is_absolute():
@@ -116,7 +120,6 @@ class BaxterSimNode:
         rospy.Subscriber("/robot/set_super_reset", Empty, self._on_reset, queue_size=1)
         rospy.Subscriber(self.node_params["state_topic"], State, self._on_state, queue_size=10)
         rospy.Subscriber("/sim/push_fruit", Vector3, self._on_push, queue_size=10)
-        self.ik_solver = IKProcess(self.sim.kin)
         self.ik_service = rospy.Service("/ExternalTools/right/PositionKinematicsNode/IKService", SolvePositionIK,
                                         self._on_ik)
         rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, real_time_factor %.2f",
