@@ -217,6 +217,8 @@ class BaxterSimNode:
                     js.position = [float(v) for v in result.q]
                 elif result is not None and ("quaternion" in result.reason or "position must" in result.reason):
                     self._warn("ik_input", f"IK pose {i}: {result.reason}: RESULT_INVALID")
+                elif result is not None and "budget" in result.reason:
+                    self._warn("ik_budget", f"IK pose {i}: {result.reason} (ik_budget_s): RESULT_INVALID")
             resp.joints.append(js)
             resp.isValid.append(valid)
             result_types.append(kind)
