@@ -8,7 +8,8 @@
 * ``ik(position, quaternion, seeds)`` -> :class:`IKResult` with the real Baxter service's semantics:
   a solution within the joint limits whose position error is at most ``position_tolerance_m`` and whose
   orientation error is at most ``orientation_tolerance_rad``, or ``valid=False``. Never a silently wrong
-  solution: every returned solution is re-checked by forward kinematics.
+  solution: every returned solution is re-checked by forward kinematics. Poses outside the arm's
+  reachable shell (``outside_reach``) are invalid at once; ``budget_s`` bounds a solve's CPU time.
 
 ``q`` is always the 7 right-arm joints in Baxter's order (``RIGHT_ARM_JOINTS``) unless another chain
 is requested with ``joints=``.
@@ -277,9 +278,11 @@ class Kinematics:
         return t_end[0], self._batch_jacobian(t_end, frames, link)[0]
 
     # --- inverse kinematics ------------------------------------------------------------------------
-    def within_limits(self, q, margin: float = 1e-9) -> bool:
+    def within_limits(self, q, margin: float = 1e-9):
+        """Whether joint vector ``q`` (n,) is within the limits; for (S, n), one bool per row."""
         q = np.asarray(q, float)
-        return bool(np.all(q >= self.lower - margin) and np.all(q <= self.upper + margin))
+        inside = np.all((q >= self.lower - margin) & (q <= self.upper + margin), axis=-1)
+        return bool(inside) if q.ndim == 1 else inside
 
     def outside_reach(self, position, rotation, link: str = "right_gripper") -> str | None:
         """Why (``position``, ``rotation``) of ``link`` is outside the arm's reachable shell, or None.
@@ -420,8 +423,7 @@ class Kinematics:
                 q[done], pos_err[done], rot_err[done] = qa[finished], p_norm[finished], r_norm[finished]
                 valid[done] = ((p_norm[finished] <= self.position_tolerance_m)
                                & (r_norm[finished] <= self.orientation_tolerance_rad)
-                               & np.all((qa[finished] >= self.lower - 1e-9) & (qa[finished] <= self.upper + 1e-9),
-                                        axis=1))
+                               & self.within_limits(qa[finished]))
                 active[done] = False
                 first = next((k for k in range(count) if active[k] or valid[k]), None)
                 if first is None or not active[first]:
