@@ -11,9 +11,10 @@ Prints and ends with one JSON line:
                    extrapolated from its first 10 poses (the whole would take minutes)
   reachable        80 reachable poses (40 anywhere, 40 near untuck): total s old / new, the largest
                    joint difference of the solutions, rad, and how many answers differ
-  real_time_factor of a simulator loop paced like baxter_sim's (real time, camera frames): alone, while
-                   the old solver runs unreachable poses in a thread of the same process (the service
-                   of 845f9ea), and while the service solves them in its child process
+  sim_loop         a simulator loop paced like baxter_sim's (real time, no camera): real-time
+                   factor and p95 lateness of its wake-ups, alone, while the old solver runs unreachable
+                   poses in a thread of the same process (the service of 845f9ea), and while the
+                   service solves them in its child process
 
 Run: scripts/eyeinhand exec python bench/bench_ik.py [--seconds S]
 """
@@ -96,10 +97,11 @@ def unreachable_poses(kin: Kinematics, rng, far: int, inside: int) -> list:
     return poses + [inside_poses[k % len(inside_poses)] for k in range(inside)]
 
 
-def real_time_factor(seconds: float, load=None) -> float:
-    """Sim seconds per wall second of a simulator loop paced at real time as baxter_sim paces it (step, a
-    camera frame every 1/camera_rate_hz, then sleep until the wall clock catches up), with ``load``
-    running in a thread meanwhile."""
+def paced_loop(seconds: float, load=None) -> dict:
+    """A simulator loop paced at real time as baxter_sim paces it (step, then sleep until the wall clock
+    catches up; no camera, so that it has time to sleep on a loaded machine), with ``load`` running in a
+    thread meanwhile: its real-time factor and how late it woke from its sleeps (95th percentile, ms; a
+    thread of the same process that computes holds the GIL for up to the 5 ms switch interval)."""
     sim = Simulator(Scene.load(None), {"real_time_factor": 1.0})
     stop = threading.Event()
     worker = None
@@ -107,17 +109,15 @@ def real_time_factor(seconds: float, load=None) -> float:
         worker = threading.Thread(target=lambda: [load() for _ in iter(stop.is_set, True)], daemon=True)
         worker.start()
     try:
-        dt, frame, wall0, sim0 = sim.params["step_s"], 1.0 / sim.params["camera_rate_hz"], time.monotonic(), sim.time_s
-        next_frame = sim0
+        dt, wall0, sim0, late = sim.params["step_s"], time.monotonic(), sim.time_s, []
         while time.monotonic() - wall0 < seconds:
             sim.step(dt)
-            if sim.time_s >= next_frame:
-                next_frame += frame
-                sim.render()
-            ahead = wall0 + (sim.time_s - sim0) - time.monotonic()
-            if ahead > 0:
-                time.sleep(ahead)
-        return (sim.time_s - sim0) / (time.monotonic() - wall0)
+            wake = wall0 + (sim.time_s - sim0)
+            if wake > time.monotonic():
+                time.sleep(wake - time.monotonic())
+                late.append(time.monotonic() - wake)
+        return {"rtf": (sim.time_s - sim0) / (time.monotonic() - wall0),
+                "late_p95_ms": 1000 * float(np.percentile(late, 95)) if late else float("nan")}
     finally:
         stop.set()
         if worker is not None:
@@ -170,22 +170,23 @@ def main() -> int:
                 diff = max(diff, float(np.abs(a.q - b.q).max()))
         out["reachable"] = {"old_s": t_old, "new_s": t_new, "max_joint_diff_rad": diff, "answers_differ": differ,
                             "poses": len(cases)}
-        out["real_time_factor"] = {
-            "alone": real_time_factor(args.seconds),
-            "old_in_thread": real_time_factor(args.seconds, lambda: old.ik(*inside[0], current=UNTUCK)),
-            "service_child": real_time_factor(args.seconds, lambda: node._on_ik(request([inside[0]])))}
+        out["sim_loop"] = {
+            "alone": paced_loop(args.seconds),
+            "old_in_thread": paced_loop(args.seconds, lambda: old.ik(*inside[0], current=UNTUCK)),
+            "service_child": paced_loop(args.seconds, lambda: node._on_ik(request([inside[0]])))}
     finally:
         solver.close()
-    u, i, r, f, s = (out["unreachable_ms"], out["inside_ms"], out["request_200_s"], out["reachable"],
-                     out["real_time_factor"])
+    u, i, r, f, s = out["unreachable_ms"], out["inside_ms"], out["request_200_s"], out["reachable"], out["sim_loop"]
     print(f"unreachable pose: old {u['old']:.0f} ms, new {u['new']:.2f} ms, service {u['service']:.2f} ms")
     print(f"inside the shell, unreachable: old {i['old']:.0f} ms, new {i['new']:.0f} ms, service {i['service']:.0f} ms")
     print(f"200-pose request: service {r['service']:.2f} s ({r['valid']} valid, cap {r['cap']}); "
           f"old about {r['old_extrapolated']:.0f} s (10 poses x 20)")
     print(f"80 reachable poses: old {f['old_s']:.2f} s, new {f['new_s']:.2f} s; solutions differ by at most "
           f"{f['max_joint_diff_rad']:.1e} rad, {f['answers_differ']} answers differ")
-    print(f"simulator real-time factor alone {s['alone']:.2f}; while the old solver runs in a thread of its process "
-          f"{s['old_in_thread']:.2f}, while the service solves in its child process {s['service_child']:.2f}")
+    for key, what in (("alone", "alone"), ("old_in_thread", "old solver in a thread"),
+                      ("service_child", "service, child process")):
+        print(f"simulator loop, {what}: real-time factor {s[key]['rtf']:.2f}, "
+              f"wakes late by {s[key]['late_p95_ms']:.1f} ms (p95)")
     print(json.dumps(out))
     return 0
 
