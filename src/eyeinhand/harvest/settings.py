@@ -31,7 +31,8 @@ SPEC = [
           0.05, 10.0),
     Param("stale_features_s", float, "servo: no new features for this long -> the goal holds at the measured pose "
           "until they return, s", 0.01, 10.0),
-    Param("controller_timeout_s", float, "servo: robot_control_right_arm silent this long = dead -> Error, s",
+    Param("controller_timeout_s", float, "servo and moves: robot_control_right_arm silent this long = dead -> "
+          "Error, s",
           0.05, 10.0),
     Param("min_fruit_area_px", int, "smaller regions are not fruit, px", 1, 1000000),
     Param("servo_rate_hz", float, "visual servo loop rate (paper: 20), Hz", 1.0, 100.0),

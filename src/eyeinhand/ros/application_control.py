@@ -61,10 +61,14 @@ TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, Goal
 
 
 class RosMove(MoveHandle):
-    """A MoveArm goal sent through actionlib."""
+    """A MoveArm goal sent through actionlib; ``done`` raises HarvestFault when the server dies meanwhile.
 
-    def __init__(self, client: actionlib.SimpleActionClient, target: np.ndarray, frame: str):
+    actionlib servers publish their status at 5 Hz (actionlib_status_frequency): a server whose status was
+    silent for ``silence_s`` (ROS time, s: controller_timeout_s) while the goal is active is taken for dead."""
+
+    def __init__(self, client: actionlib.SimpleActionClient, target: np.ndarray, frame: str, silence_s: float):
         self.client = client
+        self.silence_s = silence_s
         goal = MoveArmGoal(goal_pose=conversions.matrix_to_pose_stamped(target, frame, rospy.Time.now()))
         self._done = threading.Event()
         self._result = None
@@ -75,8 +79,29 @@ class RosMove(MoveHandle):
         self._state, self._result = state, result
         self._done.set()
 
+    def server_problem(self) -> str | None:
+        """Why the action server looks dead (its status connection closed, or no status heartbeat), or None."""
+        action_client = self.client.action_client
+        status = action_client.last_status_msg
+        if status is None:
+            return "it never published its status"
+        server = status._connection_header["callerid"]
+        if not any(c.callerid_pub == server for c in action_client.status_sub.impl.connections):
+            return f"its node {server} closed the connection"
+        silent = (rospy.Time.now() - status.header.stamp).to_sec()
+        if silent > self.silence_s:
+            return f"no status heartbeat from {server} for {silent:.1f} s"
+        return None
+
     def done(self) -> bool:
-        return self._done.is_set()
+        if self._done.is_set():
+            return True
+        problem = self.server_problem()
+        if problem is not None:
+            self.client.cancel_goal()  # in case it was only frozen: it must not resume the move
+            raise HarvestFault(f"MoveArm server {rospy.resolve_name(self.client.action_client.ns)} died during "
+                               f"the move: {problem}")
+        return False
 
     def outcome(self) -> MoveOutcome:
         result = self._result
@@ -87,7 +112,7 @@ class RosMove(MoveHandle):
                            preempted=self._state in (GoalStatus.PREEMPTED, GoalStatus.RECALLED))
 
     def cancel(self) -> None:
-        if not self.done():
+        if not self._done.is_set():
             self.client.cancel_goal()
 
 
@@ -254,7 +279,7 @@ class RosPorts(HarvestPorts):
     def move_to(self, base_T_tip: np.ndarray) -> MoveHandle:
         if not self.move_client.wait_for_server(rospy.Duration(2.0)):
             raise HarvestFault("MoveArm action server robot_control_right_arm is not available")
-        return RosMove(self.move_client, base_T_tip, self.base_frame)
+        return RosMove(self.move_client, base_T_tip, self.base_frame, self.cfg["controller_timeout_s"])
 
     def reachable(self, base_T_tip: np.ndarray) -> bool:
         req = SolvePositionIKRequest(seed_mode=SolvePositionIKRequest.SEED_AUTO)

@@ -30,7 +30,9 @@ Subscribes:
     this offset in base, m).
 
 Services:
-    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
+    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK), solved in a
+    child process (``eyeinhand.sim.ik_process``) so that the loop keeps the GIL; ``~ik_budget_s`` CPU per
+    pose, ``~ik_max_poses`` per request, poses outside the arm's reach rejected at once.
 
 Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
 cause (one line per kind of problem per 2 s wall); a rejected command or value changes nothing and the
@@ -64,7 +66,8 @@ from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_c
 from eyeinhand.ros.params import read_private
 from eyeinhand.sim.commands import Notice, Rejected
 from eyeinhand.sim.description import RIGHT_ARM_JOINTS
-from eyeinhand.sim.kinematics import RESULT_INVALID
+from eyeinhand.sim.ik_process import IKProcess
+from eyeinhand.sim.kinematics import RESULT_INVALID, Kinematics
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
 
@@ -79,6 +82,10 @@ class BaxterSimNode:
 
     def __init__(self):
         self.params = read_private("baxter_sim", SPEC)
+        # the IK child first, before pybullet and its renderer load into this process
+        self.ik_solver = IKProcess(Kinematics.from_urdf(
+            position_tolerance_m=self.params["ik_position_tolerance_m"],
+            orientation_tolerance_rad=self.params["ik_orientation_tolerance_rad"]))
         self.node_params = read_private("baxter_sim", NODE_SPEC)
         scene_path = self.params["scene"]
         if scene_path and not Path(scene_path).is_absolute():
@@ -184,26 +191,43 @@ class BaxterSimNode:
 
     # --- IK service --------------------------------------------------------------------------------
     def _on_ik(self, req):
+        """SolvePositionIK, one answer per pose as on the robot: solved in the IK child process (the loop
+        keeps the GIL), ``ik_budget_s`` of CPU per pose, at most ``ik_max_poses`` poses per request (Baxter
+        documents no cap; the later poses get RESULT_INVALID, isValid false and no positions)."""
         with self._lock:
             current = self._q_snapshot.copy()
         resp = SolvePositionIKResponse()
         result_types = []
+        cap = self.params["ik_max_poses"]
+        if len(req.pose_stamp) > cap:
+            self._warn("ik_cap", f"IK request with {len(req.pose_stamp)} poses: the poses after the first {cap} "
+                                 "(ik_max_poses) are RESULT_INVALID")
         for i, ps in enumerate(req.pose_stamp):
             js = JointState(name=list(RIGHT_ARM_JOINTS))
             valid, kind = False, RESULT_INVALID
             frame = ps.header.frame_id
-            if frame not in IK_FRAMES and frame != "":
+            if i >= cap:
+                pass
+            elif frame not in IK_FRAMES and frame != "":
                 self._warn("ik_frame", f"IK pose {i}: unknown frame {frame!r} (use 'base'): RESULT_INVALID")
             else:
                 position, quaternion = pose_to_arrays(ps.pose)
                 seed = self._seed(req.seed_angles[i]) if i < len(req.seed_angles) else None
-                result = self.sim.kin.ik(position, quaternion, user_seed=seed, current=current,
-                                         seed_mode=int(req.seed_mode), fallback_count=self.params["ik_fallback_seeds"])
-                if result.valid:
+                try:
+                    result = self.ik_solver.ik(position, quaternion, user_seed=seed, current=current,
+                                               seed_mode=int(req.seed_mode),
+                                               fallback_count=self.params["ik_fallback_seeds"],
+                                               budget_s=self.params["ik_budget_s"])
+                except InputError as err:
+                    self._warn("ik_process", f"IK pose {i}: {err}: RESULT_INVALID")
+                    result = None
+                if result is not None and result.valid:
                     valid, kind = True, result.result_type
                     js.position = [float(v) for v in result.q]
-                elif "quaternion" in result.reason or "position must" in result.reason:
+                elif result is not None and ("quaternion" in result.reason or "position must" in result.reason):
                     self._warn("ik_input", f"IK pose {i}: {result.reason}: RESULT_INVALID")
+                elif result is not None and "budget" in result.reason:
+                    self._warn("ik_budget", f"IK pose {i}: {result.reason} (ik_budget_s): RESULT_INVALID")
             resp.joints.append(js)
             resp.isValid.append(valid)
             result_types.append(kind)
@@ -359,6 +383,7 @@ class BaxterSimNode:
         self._stop = True
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
+        self.ik_solver.close()
 
 
 def build() -> BaxterSimNode:
