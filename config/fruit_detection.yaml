@@ -17,6 +17,11 @@ detectors:
     a_max: 70.0               # upper bound of the a channel, inclusive; range [-200, 200]
     opening_diameter_px: 5    # diameter of the round opening element, px; [1, 51] (1 = no opening)
     min_region_px: 1          # ignore regions smaller than this after the opening, px; >= 1
+    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
+    max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
+    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # Hexcone HSV ranges. Defaults pick a yellow fruit; a red one is hue_min_deg 340, hue_max_deg 20 (wraps).
   hsv_range:
@@ -28,6 +33,11 @@ detectors:
     value_max: 1.0            # [0, 1]
     opening_diameter_px: 5
     min_region_px: 1
+    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
+    max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
+    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # HSI ranges (the paper: "for other use cases or colours ... the HSI colourspace might be more suitable").
   hsi_range:
@@ -39,3 +49,8 @@ detectors:
     intensity_max: 1.0
     opening_diameter_px: 5
     min_region_px: 1
+    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
+    max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
+    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off

@@ -10,7 +10,8 @@ uint32 bbox_width      # px
 uint32 bbox_height     # px
 uint32 image_width     # width of the analysed image, px
 uint32 image_height    # height of the analysed image, px
-uint32 num_regions     # regions left after the opening (the largest one is reported)
+uint32 num_regions     # regions left after the opening and the shape priors (the largest one is reported)
 float32 time_ms        # detection time of this image, ms
 string detector        # name of the detector that produced the features
 string error           # empty on success, else why the image was rejected (found is false then)
+string rejected        # regions the shape priors refused, largest first, '; '-separated (reason, size, position)

@@ -20,6 +20,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "harvest": ("eyeinhand.eval.harvest", "one simulated harvest cycle on a scene, scored from ground truth (--json)"),
     "score": ("eyeinhand.eval.score", "re-score a recorded harvest cycle (.bag) offline, like the live run (--json)"),
     "detect": ("eyeinhand.detection.cli", "fruit features of image files (the paper's CIELab blob by default)"),
+    "calibrate-detector": ("eyeinhand.detection.calibrate", "fit a detector's colour ranges to labelled pixels "
+                           "(--mask or --roi), write a --params YAML"),
     "calibrate-gains": ("eyeinhand.camera.cli_gains", "colour gains from an image of a grey reference"),
     "calibrate-camera": ("eyeinhand.camera.cli_calibrate", "camera_info YAML from chessboard images"),
     "bench": ("eyeinhand.bench.cli", "the quantitative study: micro-benchmarks, harvest trials, report"),

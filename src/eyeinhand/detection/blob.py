@@ -1,8 +1,10 @@
 """The blob stage shared by every detector: opening, labelling, largest region -> features (paper 3.3.3).
 
 A binary segmentation is cleaned by an opening (erosion then dilation) with a round element, the
-connected regions (8-neighbourhood) are labelled, and the largest one gives the features: centre of
-gravity (mean column and row of its pixels), size (pixel count) and bounding box. Pixels outside
+connected regions (8-neighbourhood) are labelled, regions refused by the shape priors
+(:class:`ShapePriors`: elongated like a stem or peduncle, or thinner than a fruit) are set aside with
+their reason, and the largest remaining one gives the features: centre of gravity (mean column and
+row of its pixels), size (pixel count) and bounding box. Pixels outside
 the image count as background for the opening, so a region touching the border is eroded there too
 (Halcon's region semantics). Two implementations: :func:`blob_features` (OpenCV, the fast path)
 and :func:`blob_features_reference` (scipy.ndimage, straightforward); they give identical results.
@@ -25,7 +27,8 @@ class BlobFeatures:
 
     ``found`` is False when no region survived; the numbers are then 0. ``bbox`` is (x, y, w, h) in
     px. ``mask`` (the chosen region) and ``segmentation`` (all regions after the opening) are
-    (H, W) bool arrays when the caller asked for them, else None.
+    (H, W) bool arrays when the caller asked for them, else None; ``segmentation`` holds the regions
+    the shape priors accepted. ``rejected`` gives one reason per refused region, largest first.
     """
 
     found: bool
@@ -40,12 +43,46 @@ class BlobFeatures:
     detector: str = ""
     mask: np.ndarray | None = field(default=None, repr=False, compare=False)
     segmentation: np.ndarray | None = field(default=None, repr=False, compare=False)
+    rejected: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
         """JSON-ready dict of the scalar features (no masks)."""
         return {"found": self.found, "cog_x": self.cog_x, "cog_y": self.cog_y, "size_px": self.size_px,
                 "bbox": list(self.bbox), "num_regions": self.num_regions, "image_width": self.image_width,
-                "image_height": self.image_height, "time_ms": self.time_ms, "detector": self.detector}
+                "image_height": self.image_height, "time_ms": self.time_ms, "detector": self.detector,
+                "rejected": list(self.rejected)}
+
+
+@dataclass(frozen=True)
+class ShapePriors:
+    """What a fruit region looks like, from the second moments of its pixels (equivalent ellipse).
+
+    ``max_elongation``: largest ratio of the ellipse's major to minor axis (a round fruit is about 1,
+    a stem seen along its length many times that); 0 = no limit. ``min_width_px``: smallest minor
+    axis, px (4 sqrt of the smaller moment eigenvalue; a W px wide bar gives 1.15 W); 0 = no limit.
+    """
+
+    max_elongation: float = 0.0
+    min_width_px: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self.max_elongation > 0 or self.min_width_px > 0
+
+    def reason(self, area: int, mu20: float, mu02: float, mu11: float, cog_x: float, cog_y: float) -> str:
+        """Why a region with these central moments is not a fruit; "" when it may be one."""
+        cxx, cyy, cxy = mu20 / area, mu02 / area, mu11 / area
+        half_sum, root = 0.5 * (cxx + cyy), float(np.hypot(0.5 * (cxx - cyy), cxy))
+        major, minor = half_sum + root, max(half_sum - root, 0.0)
+        width = 4.0 * np.sqrt(minor)
+        where = f"{area} px at ({cog_x:.0f}, {cog_y:.0f})"
+        if self.max_elongation > 0:
+            elongation = np.sqrt(major / minor) if minor > 0 else np.inf
+            if elongation > self.max_elongation:
+                return f"elongated (aspect {elongation:.1f} > {self.max_elongation:g}), {where}"
+        if self.min_width_px > 0 and width < self.min_width_px:
+            return f"thin (width {width:.1f} px < {self.min_width_px:g} px), {where}"
+        return ""
 
 
 def disc(diameter_px: int) -> np.ndarray:
@@ -82,11 +119,49 @@ def check_rgb(rgb) -> np.ndarray:
     return np.ascontiguousarray(rgb)
 
 
+def _result(found_label: int, rejected: list[str], num_regions: int, width: int, height: int, start: float,
+            labels_fn, accepted_labels, features_fn) -> BlobFeatures:
+    """Assemble BlobFeatures; ``features_fn()`` -> (cog_x, cog_y, area, bbox) of ``found_label``."""
+    masks = {}
+    if found_label == 0:
+        if labels_fn is not None:
+            masks = {"mask": np.zeros((height, width), bool), "segmentation": np.zeros((height, width), bool)}
+        return BlobFeatures(False, image_width=width, image_height=height, num_regions=0,
+                            time_ms=(time.perf_counter() - start) * 1e3, rejected=tuple(rejected), **masks)
+    cog_x, cog_y, area, bbox = features_fn()
+    if labels_fn is not None:
+        labels = labels_fn()
+        masks = {"mask": labels == found_label, "segmentation": np.isin(labels, accepted_labels)}
+    return BlobFeatures(True, cog_x, cog_y, area, bbox, num_regions, width, height,
+                        (time.perf_counter() - start) * 1e3, rejected=tuple(rejected), **masks)
+
+
+def _choose(areas: np.ndarray, min_region_px: int, priors: ShapePriors | None,
+            reason_of) -> tuple[int, np.ndarray, list]:
+    """(chosen label or 0, accepted labels, reasons of refused regions largest first).
+
+    ``reason_of(index)`` -> the priors' verdict on region ``index + 1``; called only for regions of at
+    least ``min_region_px``."""
+    keep = areas >= min_region_px
+    rejected = []
+    if priors is not None and priors.active:
+        for index in np.flatnonzero(keep)[np.argsort(-areas[keep], kind="stable")]:
+            reason = reason_of(int(index))
+            if reason:
+                keep[index] = False
+                rejected.append(reason)
+    if not keep.any():
+        return 0, np.zeros(0, int), rejected
+    label = 1 + int(np.argmax(np.where(keep, areas, -1)))  # first of equal areas = first in raster order
+    return label, 1 + np.flatnonzero(keep), rejected
+
+
 def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-                  want_masks: bool = False) -> BlobFeatures:
+                  want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
     """Fast path: (H, W) uint8/bool segmentation -> features of the largest region after the opening.
 
-    Regions smaller than ``min_region_px`` after the opening are ignored (1 keeps all).
+    Regions smaller than ``min_region_px`` after the opening are ignored (1 keeps all); regions the
+    ``priors`` refuse are listed in ``rejected`` and not chosen.
     """
     start = time.perf_counter()
     mask = segmented.view(np.uint8) if segmented.dtype == np.bool_ else segmented
@@ -96,24 +171,24 @@ def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px
                                 borderType=cv2.BORDER_CONSTANT, borderValue=0)
     count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
     areas = stats[1:, cv2.CC_STAT_AREA]
-    keep = areas >= min_region_px
-    num_regions = int(np.count_nonzero(keep))
-    masks = {}
-    if num_regions == 0:
-        if want_masks:
-            masks = {"mask": np.zeros((height, width), bool), "segmentation": np.zeros((height, width), bool)}
-        return BlobFeatures(False, image_width=width, image_height=height, num_regions=0,
-                            time_ms=(time.perf_counter() - start) * 1e3, **masks)
-    label = 1 + int(np.argmax(np.where(keep, areas, -1)))  # first of equal areas = first in raster order
-    x, y, w, h, area = (int(v) for v in stats[label])
-    if want_masks:
-        masks = {"mask": labels == label, "segmentation": np.isin(labels, 1 + np.flatnonzero(keep))}
-    return BlobFeatures(True, float(centroids[label, 0]), float(centroids[label, 1]), area, (x, y, w, h),
-                        num_regions, width, height, (time.perf_counter() - start) * 1e3, **masks)
+
+    def reason_of(index: int) -> str:
+        x, y, w, h, area = (int(v) for v in stats[index + 1])
+        m = cv2.moments((labels[y:y + h, x:x + w] == index + 1).view(np.uint8), binaryImage=True)
+        return priors.reason(area, m["mu20"], m["mu02"], m["mu11"], *centroids[index + 1])
+
+    label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
+
+    def features():
+        x, y, w, h, area = (int(v) for v in stats[label])
+        return float(centroids[label, 0]), float(centroids[label, 1]), area, (x, y, w, h)
+
+    return _result(label, rejected, len(accepted), width, height, start, (lambda: labels) if want_masks else None,
+                   accepted, features)
 
 
 def blob_features_reference(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-                            want_masks: bool = False) -> BlobFeatures:
+                            want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
     """Reference: the same blob stage with scipy.ndimage (binary_opening, label, bincount)."""
     start = time.perf_counter()
     mask = np.asarray(segmented, dtype=bool)
@@ -122,18 +197,22 @@ def blob_features_reference(segmented: np.ndarray, opening_diameter_px: int, min
         mask = ndimage.binary_opening(mask, structure=disc(opening_diameter_px).astype(bool), border_value=0)
     labels, count = ndimage.label(mask, structure=np.ones((3, 3), bool))
     areas = np.bincount(labels.ravel(), minlength=count + 1)[1:]
-    keep = areas >= min_region_px
-    num_regions = int(np.count_nonzero(keep))
-    masks = {}
-    if num_regions == 0:
-        if want_masks:
-            masks = {"mask": np.zeros((height, width), bool), "segmentation": np.zeros((height, width), bool)}
-        return BlobFeatures(False, image_width=width, image_height=height,
-                            time_ms=(time.perf_counter() - start) * 1e3, **masks)
-    label = 1 + int(np.argmax(np.where(keep, areas, -1)))
-    rows, cols = np.nonzero(labels == label)
-    bbox = (int(cols.min()), int(rows.min()), int(cols.max() - cols.min() + 1), int(rows.max() - rows.min() + 1))
-    if want_masks:
-        masks = {"mask": labels == label, "segmentation": np.isin(labels, 1 + np.flatnonzero(keep))}
-    return BlobFeatures(True, float(cols.mean()), float(rows.mean()), int(rows.size), bbox, num_regions,
-                        width, height, (time.perf_counter() - start) * 1e3, **masks)
+
+    def pixels(label: int):
+        rows, cols = np.nonzero(labels == label)
+        return rows.astype(np.float64), cols.astype(np.float64)
+
+    def reason_of(index: int) -> str:
+        rows, cols = pixels(index + 1)
+        dx, dy = cols - cols.mean(), rows - rows.mean()
+        return priors.reason(rows.size, float(dx @ dx), float(dy @ dy), float(dx @ dy), cols.mean(), rows.mean())
+
+    label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
+
+    def features():
+        rows, cols = pixels(label)
+        bbox = (int(cols.min()), int(rows.min()), int(cols.max() - cols.min() + 1), int(rows.max() - rows.min() + 1))
+        return float(cols.mean()), float(rows.mean()), int(rows.size), bbox
+
+    return _result(label, rejected, len(accepted), width, height, start, (lambda: labels) if want_masks else None,
+                   accepted, features)

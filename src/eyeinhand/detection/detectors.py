@@ -1,6 +1,7 @@
 """The detectors: the paper's CIELab blob (default) and HSV / HSI colour ranges (paper 3.3.3).
 
-Every detector is a per-pixel colour classifier followed by the shared blob stage
+Every detector is colour constancy (:mod:`eyeinhand.detection.constancy`, ``colour_constancy``), a
+per-pixel colour classifier and the shared blob stage with its shape priors
 (:mod:`eyeinhand.detection.blob`). The classifier has a literal numpy reference
 (:mod:`eyeinhand.detection.colour`) and a fast path: the same reference tabulated over all 2^24
 colours (:class:`~eyeinhand.detection.colour.ColourTable`), so fast and reference segmentations are
@@ -14,8 +15,8 @@ import time
 import numpy as np
 
 from eyeinhand.config import Param
-from eyeinhand.detection import colour
-from eyeinhand.detection.blob import BlobFeatures, blob_features, blob_features_reference, check_rgb
+from eyeinhand.detection import colour, constancy
+from eyeinhand.detection.blob import BlobFeatures, ShapePriors, blob_features, blob_features_reference, check_rgb
 from eyeinhand.errors import ConfigError
 
 _TABLES: dict[str, colour.ColourTable] = {}
@@ -23,6 +24,12 @@ _TABLES: dict[str, colour.ColourTable] = {}
 BLOB_PARAMS = (
     Param("opening_diameter_px", int, "diameter of the round element of the opening, px (paper: 5)", 1, 51),
     Param("min_region_px", int, "regions smaller than this after the opening are ignored, px", 1, None),
+    Param("colour_constancy", str, "per-channel gains before segmentation", choices=constancy.METHODS),
+    Param("white_patch_percentile", float, "white_patch: channel percentile taken as white, %", 50, 100),
+    Param("max_gain", float, "colour constancy gains are clamped to [1/max_gain, max_gain]", 1, 16),
+    Param("max_elongation", float, "regions with a longer major/minor axis ratio are refused; 0 = off", 0, None),
+    Param("min_width_px", float, "regions with a narrower equivalent-ellipse minor axis are refused, px; 0 = off",
+          0, None),
 )
 
 
@@ -33,7 +40,7 @@ def _table(key: str, function) -> colour.ColourTable:
 
 
 class ColourBlobDetector:
-    """Base: subclasses define ``name``, ``classify(colours (N, 3) uint8) -> bool (N,)`` and ``table_key``."""
+    """Base: subclasses define ``name``, ``channels``, ``in_range`` and ``table_key``."""
 
     name = "colour_blob"
 
@@ -41,11 +48,23 @@ class ColourBlobDetector:
         self.params = dict(params)
         self.opening_diameter_px = int(params["opening_diameter_px"])
         self.min_region_px = int(params["min_region_px"])
+        self.constancy = str(params["colour_constancy"])
+        self.percentile, self.max_gain = float(params["white_patch_percentile"]), float(params["max_gain"])
+        self.priors = ShapePriors(float(params["max_elongation"]), float(params["min_width_px"]))
         self._lut: colour.ColourTable | None = None
 
     # --- to be provided by subclasses -------------------------------------------------------------
-    def classify(self, colours: np.ndarray) -> np.ndarray:
+    def channels(self, colours: np.ndarray) -> np.ndarray:
+        """The colour space the ranges are in: (..., 3) uint8 RGB -> (..., k) float."""
         raise NotImplementedError
+
+    def in_range(self, channels: np.ndarray) -> np.ndarray:
+        """bool (...,): which of the :meth:`channels` values lie in the detector's ranges."""
+        raise NotImplementedError
+
+    def classify(self, colours: np.ndarray) -> np.ndarray:
+        """bool (...,): which (..., 3) uint8 RGB colours are fruit colours."""
+        return self.in_range(self.channels(colours))
 
     @property
     def table_key(self) -> str:
@@ -68,17 +87,22 @@ class ColourBlobDetector:
         """Reference per-pixel segmentation computed directly with numpy: (H, W) bool."""
         return np.asarray(self.classify(check_rgb(rgb)), dtype=bool)
 
+    def normalise(self, rgb: np.ndarray) -> np.ndarray:
+        """The image the classifier sees: checked, then colour-corrected by ``colour_constancy``."""
+        return constancy.correct(check_rgb(rgb), self.constancy, self.percentile, self.max_gain)
+
     def detect(self, rgb: np.ndarray, want_masks: bool = False) -> BlobFeatures:
         """Features of the largest fruit region of an (H, W, 3) RGB image; time_ms covers the whole pipeline."""
         start = time.perf_counter()
-        features = blob_features(self.segment(rgb), self.opening_diameter_px, self.min_region_px, want_masks)
+        features = blob_features(self.segment(self.normalise(rgb)), self.opening_diameter_px, self.min_region_px,
+                                 want_masks, self.priors)
         return _stamp(features, self.name, start)
 
     def detect_reference(self, rgb: np.ndarray, want_masks: bool = False) -> BlobFeatures:
         """The same features through the literal numpy conversion and scipy.ndimage."""
         start = time.perf_counter()
-        features = blob_features_reference(self.segment_reference(rgb), self.opening_diameter_px,
-                                           self.min_region_px, want_masks)
+        features = blob_features_reference(self.segment_reference(self.normalise(rgb)), self.opening_diameter_px,
+                                           self.min_region_px, want_masks, self.priors)
         return _stamp(features, self.name, start)
 
 
@@ -102,8 +126,10 @@ class CielabBlobDetector(ColourBlobDetector):
         if self.a_min > self.a_max:
             raise ConfigError(f"cielab_blob: a_min ({self.a_min}) must not exceed a_max ({self.a_max})")
 
-    def classify(self, colours: np.ndarray) -> np.ndarray:
-        a = colour.lab_a_reference(colours)
+    def channels(self, colours: np.ndarray) -> np.ndarray:
+        return colour.lab_a_reference(colours)
+
+    def in_range(self, a: np.ndarray) -> np.ndarray:
         return (a >= self.a_min) & (a <= self.a_max)
 
     @property
@@ -140,8 +166,10 @@ class _HueRangeDetector(ColourBlobDetector):
             if low > high:
                 raise ConfigError(f"{self.name}: {label}_min ({low}) must not exceed {label}_max ({high})")
 
-    def classify(self, colours: np.ndarray) -> np.ndarray:
-        channels = self.convert(colours)
+    def channels(self, colours: np.ndarray) -> np.ndarray:
+        return self.convert(colours)
+
+    def in_range(self, channels: np.ndarray) -> np.ndarray:
         hue, sat, third = channels[..., 0], channels[..., 1], channels[..., 2]
         low, high = self.hue
         in_hue = (hue >= low) & (hue <= high) if low <= high else (hue >= low) | (hue <= high)

@@ -9,7 +9,8 @@ Subscribes
     image (sensor_msgs/Image, rgb8/bgr8/mono8): remap to the rectified camera stream.
 
 Publishes
-    ~features (eyeinhand/FruitFeatures): one per streamed image, header copied from the image.
+    ~features (eyeinhand/FruitFeatures): one per streamed image, header copied from the image;
+    ``rejected`` lists the regions the shape priors refused (stems, peduncles, slivers) with the reason.
     ~segmentation (sensor_msgs/Image, rgb8): the image with the segmentation tinted and the chosen
     region outlined (paper Fig. 6/9); only computed while someone subscribes.
 
@@ -57,7 +58,8 @@ def features_to_msg(features: BlobFeatures, header) -> FruitFeatures:
     return FruitFeatures(header=header, found=features.found, cog_x=features.cog_x, cog_y=features.cog_y,
                          size_px=features.size_px, bbox_x=x, bbox_y=y, bbox_width=w, bbox_height=h,
                          image_width=features.image_width, image_height=features.image_height,
-                         num_regions=features.num_regions, time_ms=features.time_ms, detector=features.detector)
+                         num_regions=features.num_regions, time_ms=features.time_ms, detector=features.detector,
+                         rejected="; ".join(features.rejected))
 
 
 class FruitDetectionNode:
