@@ -6,6 +6,7 @@ micro:
     ibvs: [--calls, 500]
     sim: [--seconds, 5]
     slam: [--frames, 60]
+    perception: [--quick]
 harvest:
   scenes: config/scenes/paper/*.yaml   # the paper's 10 locations x 3 occlusion levels
   seeds: [1, 2, 3]          # full run: every scene with every seed (>= 90 trials)

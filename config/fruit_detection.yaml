@@ -11,17 +11,21 @@ publish_segmentation: true
 
 detectors:
   # The paper's pipeline: RGB -> CIELab by eq. (2)-(6) (no gamma, no white point), a in [a_min, a_max],
-  # opening with a round element, largest region.
+  # opening with a round element, largest region; before it a 3x3 box smoothing and white-patch colour
+  # constancy, and shape priors that refuse stem-like and thin regions (the paper's own pipeline is
+  # smoothing_px 1, colour_constancy none, max_elongation 0, min_width_px 0, min_region_px 1). Chosen
+  # on bench/bench_perception.py's training scenes (paper locations 01-05), see README "Perception".
   cielab_blob:
     a_min: 25.0               # lower bound of the a channel, inclusive; range [-200, 200]
     a_max: 70.0               # upper bound of the a channel, inclusive; range [-200, 200]
     opening_diameter_px: 5    # diameter of the round opening element, px; [1, 51] (1 = no opening)
-    min_region_px: 1          # ignore regions smaller than this after the opening, px; >= 1
-    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    min_region_px: 50         # ignore regions smaller than this after the opening, px; >= 1
+    smoothing_px: 3           # box filter over the image before the colour rule (sensor noise), px, odd; 1 = off
+    colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
-    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # Hexcone HSV ranges. Defaults pick a yellow fruit; a red one is hue_min_deg 340, hue_max_deg 20 (wraps).
   hsv_range:
@@ -32,12 +36,13 @@ detectors:
     value_min: 0.25           # [0, 1]
     value_max: 1.0            # [0, 1]
     opening_diameter_px: 5
-    min_region_px: 1
-    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    min_region_px: 50
+    smoothing_px: 3           # box filter over the image before the colour rule (sensor noise), px, odd; 1 = off
+    colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
-    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # HSI ranges (the paper: "for other use cases or colours ... the HSI colourspace might be more suitable").
   hsi_range:
@@ -48,9 +53,10 @@ detectors:
     intensity_min: 0.12       # (R + G + B) / 3, [0, 1]
     intensity_max: 1.0
     opening_diameter_px: 5
-    min_region_px: 1
-    colour_constancy: none    # none, grey_world or white_patch: per-channel gains before segmentation
+    min_region_px: 50
+    smoothing_px: 3           # box filter over the image before the colour rule (sensor noise), px, odd; 1 = off
+    colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 0.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
-    min_width_px: 0.0         # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off

@@ -28,9 +28,14 @@ def disc_mask(shape, cx, cy, radius):
     return (cols - cx) ** 2 + (rows - cy) ** 2 <= radius ** 2
 
 
+# the paper's pipeline as printed: no smoothing, colour constancy or shape priors (the defaults add them)
+PAPER_ONLY = {"smoothing_px": 1, "colour_constancy": "none", "max_elongation": 0.0, "min_width_px": 0.0,
+              "min_region_px": 1}
+
+
 @pytest.fixture(scope="module")
 def paper():
-    detector = create("cielab_blob")
+    detector = create("cielab_blob", PAPER_ONLY)
     detector.prepare()
     return detector
 

@@ -267,4 +267,7 @@ SECTIONS = {
     "harvest": harvest,
     "displacement": displacement,
     "slam": slam,
+    "perception": lambda opts: _micro("perception", {f"perception.{k}": f"perception.{k}" for k in (
+        "precision", "recall", "wrong_object_frames", "baseline_precision", "baseline_recall",
+        "baseline_wrong_object_frames", "detection_ms", "baseline_detection_ms")}, opts),
 }

@@ -28,9 +28,9 @@ SATURATED_LEVEL = 254
 
 def _samples(rgb: np.ndarray) -> np.ndarray:
     """(N, 3) uint8 of the subsampled pixels that are neither saturated nor near black."""
-    sub = rgb[::STRIDE, ::STRIDE].reshape(-1, 3)
-    usable = (sub.max(axis=1) < SATURATED_LEVEL) & (sub.max(axis=1) >= DARK_LEVEL)
-    return sub[usable]
+    sub = np.ascontiguousarray(rgb[::STRIDE, ::STRIDE]).reshape(-1, 3)
+    brightest = sub.max(axis=1)
+    return sub[(brightest < SATURATED_LEVEL) & (brightest >= DARK_LEVEL)]
 
 
 def estimate_gains(rgb: np.ndarray, method: str, percentile: float = 99.0, max_gain: float = 4.0) -> np.ndarray:

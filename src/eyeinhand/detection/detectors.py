@@ -1,8 +1,9 @@
 """The detectors: the paper's CIELab blob (default) and HSV / HSI colour ranges (paper 3.3.3).
 
-Every detector is colour constancy (:mod:`eyeinhand.detection.constancy`, ``colour_constancy``), a
-per-pixel colour classifier and the shared blob stage with its shape priors
-(:mod:`eyeinhand.detection.blob`). The classifier has a literal numpy reference
+Every detector is an optional box smoothing against sensor noise (``smoothing_px``), colour
+constancy (:mod:`eyeinhand.detection.constancy`, ``colour_constancy``), a per-pixel colour
+classifier and the shared blob stage with its shape priors (:mod:`eyeinhand.detection.blob`).
+The classifier has a literal numpy reference
 (:mod:`eyeinhand.detection.colour`) and a fast path: the same reference tabulated over all 2^24
 colours (:class:`~eyeinhand.detection.colour.ColourTable`), so fast and reference segmentations are
 bit-identical. ``detect()`` is the fast pipeline, ``detect_reference()`` the straightforward one.
@@ -12,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
+import cv2
 import numpy as np
 
 from eyeinhand.config import Param
@@ -24,6 +26,7 @@ _TABLES: dict[str, colour.ColourTable] = {}
 BLOB_PARAMS = (
     Param("opening_diameter_px", int, "diameter of the round element of the opening, px (paper: 5)", 1, 51),
     Param("min_region_px", int, "regions smaller than this after the opening are ignored, px", 1, None),
+    Param("smoothing_px", int, "box filter over the image before the colour rule, px, odd; 1 = off", 1, 15),
     Param("colour_constancy", str, "per-channel gains before segmentation", choices=constancy.METHODS),
     Param("white_patch_percentile", float, "white_patch: channel percentile taken as white, %", 50, 100),
     Param("max_gain", float, "colour constancy gains are clamped to [1/max_gain, max_gain]", 1, 16),
@@ -48,6 +51,9 @@ class ColourBlobDetector:
         self.params = dict(params)
         self.opening_diameter_px = int(params["opening_diameter_px"])
         self.min_region_px = int(params["min_region_px"])
+        self.smoothing_px = int(params["smoothing_px"])
+        if self.smoothing_px % 2 == 0:
+            raise ConfigError(f"{self.name}: smoothing_px must be odd, got {self.smoothing_px}")
         self.constancy = str(params["colour_constancy"])
         self.percentile, self.max_gain = float(params["white_patch_percentile"]), float(params["max_gain"])
         self.priors = ShapePriors(float(params["max_elongation"]), float(params["min_width_px"]))
@@ -88,8 +94,11 @@ class ColourBlobDetector:
         return np.asarray(self.classify(check_rgb(rgb)), dtype=bool)
 
     def normalise(self, rgb: np.ndarray) -> np.ndarray:
-        """The image the classifier sees: checked, then colour-corrected by ``colour_constancy``."""
-        return constancy.correct(check_rgb(rgb), self.constancy, self.percentile, self.max_gain)
+        """The image the classifier sees: checked, smoothed (sensor noise) and colour-corrected."""
+        rgb = check_rgb(rgb)
+        if self.smoothing_px > 1:
+            rgb = cv2.blur(rgb, (self.smoothing_px, self.smoothing_px), borderType=cv2.BORDER_REFLECT)
+        return constancy.correct(rgb, self.constancy, self.percentile, self.max_gain)
 
     def detect(self, rgb: np.ndarray, want_masks: bool = False) -> BlobFeatures:
         """Features of the largest fruit region of an (H, W, 3) RGB image; time_ms covers the whole pipeline."""

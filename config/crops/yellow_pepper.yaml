@@ -1,0 +1,21 @@
+# Crop profile: yellow sweet pepper. HSV ranges fitted by `eyeinhand calibrate-detector` to the
+# simulator's fruit masks on the training scenes (paper locations 01-05, fruit colour 0.85 0.62 0.04)
+# under the lighting sweep of bench/bench_perception.py. --params file (shape of config/fruit_detection.yaml).
+detector: hsv_range
+detectors:
+  hsv_range:
+    hue_min_deg: 31.0         # deg
+    hue_max_deg: 73.0         # deg
+    saturation_min: 0.56
+    saturation_max: 1.0
+    value_min: 0.22
+    value_max: 1.0
+    opening_diameter_px: 5    # px
+    smoothing_px: 3           # px
+    colour_constancy: white_patch
+    white_patch_percentile: 99.0
+    max_gain: 4.0
+    # fruit size limits as for the red pepper (8-10 cm fruit, 0.1-0.6 m away)
+    min_region_px: 50         # px
+    min_width_px: 10.0        # px
+    max_elongation: 4.0
