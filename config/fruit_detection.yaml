@@ -24,7 +24,7 @@ detectors:
     colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # Hexcone HSV ranges. Defaults pick a yellow fruit; a red one is hue_min_deg 340, hue_max_deg 20 (wraps).
@@ -41,7 +41,7 @@ detectors:
     colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
 
   # HSI ranges (the paper: "for other use cases or colours ... the HSI colourspace might be more suitable").
@@ -58,5 +58,5 @@ detectors:
     colour_constancy: white_patch  # none, grey_world or white_patch: per-channel gains before segmentation
     white_patch_percentile: 99.0  # white_patch: this percentile of each channel is taken as white, %; [50, 100]
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
-    max_elongation: 4.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
+    max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off

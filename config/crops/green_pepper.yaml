@@ -19,4 +19,4 @@ detectors:
     # fruit size limits as for the red pepper (8-10 cm fruit, 0.1-0.6 m away)
     min_region_px: 50         # px
     min_width_px: 10.0        # px
-    max_elongation: 4.0
+    max_elongation: 8.0

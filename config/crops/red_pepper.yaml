@@ -12,7 +12,7 @@ detectors:
     white_patch_percentile: 99.0
     max_gain: 4.0
     # fruit size limits: peppers of 8-10 cm seen from 0.1-0.6 m span 70 px and more, so a region of
-    # under 50 px or narrower than 10 px is no pepper; a stem or peduncle is longer than 4x its width
+    # under 50 px or narrower than 10 px is no pepper; a stem seen along its length is longer than 8x its width
     min_region_px: 50         # px
     min_width_px: 10.0        # px
-    max_elongation: 4.0
+    max_elongation: 8.0

@@ -12,7 +12,7 @@ detectors:
     white_patch_percentile: 99.0
     max_gain: 4.0
     # fruit size limits: a 6 cm tomato 0.6 m away spans 50 px, so under 30 px area or 8 px width is no
-    # tomato; a truss stem is longer than 4x its width
+    # tomato; a truss stem is longer than 8x its width
     min_region_px: 30         # px
     min_width_px: 8.0         # px
-    max_elongation: 4.0
+    max_elongation: 8.0
