@@ -9,8 +9,8 @@ applied as one 8-bit look-up (out = min(255, round(g_c * in))):
     The brightest surfaces are white: g_c = 255 / p_c, p_c the ``percentile`` of channel c. Also
     normalises brightness, so a dim light or a short exposure is stretched back to full scale.
 
-Gains are clamped to [1 / max_gain, max_gain]. Statistics are taken on every ``STRIDE``-th row and
-column (the estimate does not need every pixel), skipping pixels saturated in any channel (their
+Gains are clamped to [1 / max_gain, max_gain]. Statistics are taken on the image shrunk by ``STRIDE``
+in each direction (nearest pixel; the estimate does not need every pixel), skipping pixels saturated in any channel (their
 true colour is unknown) and near-black ones (noise). ``none`` leaves the image untouched.
 """
 from __future__ import annotations
@@ -28,8 +28,10 @@ SATURATED_LEVEL = 254
 
 def _samples(rgb: np.ndarray) -> np.ndarray:
     """(N, 3) uint8 of the subsampled pixels that are neither saturated nor near black."""
-    sub = np.ascontiguousarray(rgb[::STRIDE, ::STRIDE]).reshape(-1, 3)
-    brightest = sub.max(axis=1)
+    height, width = rgb.shape[:2]
+    size = (max(1, width // STRIDE), max(1, height // STRIDE))
+    sub = cv2.resize(rgb, size, interpolation=cv2.INTER_NEAREST).reshape(-1, 3)
+    brightest = np.maximum(np.maximum(sub[:, 0], sub[:, 1]), sub[:, 2])
     return sub[(brightest < SATURATED_LEVEL) & (brightest >= DARK_LEVEL)]
 
 
