@@ -83,3 +83,17 @@ def test_script_prints_no_traceback(tmp_path):
                           text=True, timeout=120)
     assert proc.returncode == 1
     assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr and "empty file" in proc.stderr
+
+
+def test_refused_regions_are_named(tmp_path, capsys):
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    rgb[:] = (40, 120, 30)
+    rgb[:, 300:330] = (180, 20, 20)  # a red, stem-like strip across the image and nothing else
+    path = tmp_path / "strip.png"
+    assert cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    assert cli.main(["detect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "no fruit" in out and "refused: elongated (aspect" in out
+    assert cli.main(["detect", str(path), "--json"]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert not line["found"] and line["rejected"][0].startswith("elongated")

@@ -3,8 +3,8 @@
 ``--params`` takes a YAML of the shape of config/fruit_detection.yaml (what the node loads), merged
 over it. With ``--json`` each image gives one JSON object on one line: found, cog_x, cog_y, size_px,
 bbox [x, y, w, h], num_regions, image_width, image_height, time_ms (detection only, not reading the
-file), detector and image. An unreadable image is one line on stderr; the others are still
-processed and the exit status is 1.
+file), detector, rejected (the regions the shape priors refused, with the reason) and image. An
+unreadable image is one line on stderr; the others are still processed and the exit status is 1.
 """
 from __future__ import annotations
 
@@ -57,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}: fruit at ({features.cog_x:.1f}, {features.cog_y:.1f}) px, {features.size_px} px, "
                   f"bbox x={x} y={y} w={w} h={h}, {features.num_regions} region(s), {features.time_ms:.2f} ms")
         else:
-            print(f"{name}: no fruit ({features.time_ms:.2f} ms)")
+            refused = f"; refused: {'; '.join(features.rejected)}" if features.rejected else ""
+            print(f"{name}: no fruit ({features.time_ms:.2f} ms){refused}")
         if overlay_dir is not None:
             out = overlay_dir / f"{Path(name).stem}_overlay.png"
             if not cv2.imwrite(str(out), cv2.cvtColor(draw_overlay(rgb, features), cv2.COLOR_RGB2BGR)):

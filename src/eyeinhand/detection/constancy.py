@@ -9,9 +9,10 @@ applied as one 8-bit look-up (out = min(255, round(g_c * in))):
     The brightest surfaces are white: g_c = 255 / p_c, p_c the ``percentile`` of channel c. Also
     normalises brightness, so a dim light or a short exposure is stretched back to full scale.
 
-Gains are clamped to [1 / max_gain, max_gain]. Statistics are taken on the image shrunk by ``STRIDE``
-in each direction (nearest pixel; the estimate does not need every pixel), skipping pixels saturated in any channel (their
-true colour is unknown) and near-black ones (noise). ``none`` leaves the image untouched.
+Gains are clamped to [1 / max_gain, max_gain]. Statistics are taken on the image shrunk by
+``STRIDE`` in each direction (nearest pixel; the estimate does not need every pixel), skipping
+pixels saturated in any channel (their true colour is unknown) and near-black ones (noise).
+``none`` leaves the image untouched.
 """
 from __future__ import annotations
 
