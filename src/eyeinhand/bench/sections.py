@@ -76,6 +76,12 @@ def render(opts: Options) -> SectionResult:
         "render_cpu_ms_pybullet", "render_cpu_ms_gl", "render_speedup_vs_pybullet", "seg_agreement_min")}, opts)
 
 
+def perception(opts: Options) -> SectionResult:
+    return _micro("perception", {f"perception.{k}": f"perception.{k}" for k in (
+        "precision", "recall", "wrong_object_frames", "baseline_precision", "baseline_recall",
+        "baseline_wrong_object_frames", "detection_ms", "baseline_detection_ms")}, opts)
+
+
 def slam(opts: Options) -> SectionResult:
     keys = {f"slam.{k}": f"slam_{k}" for k in (
         "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic",
@@ -273,7 +279,5 @@ SECTIONS = {
     "harvest": harvest,
     "displacement": displacement,
     "slam": slam,
-    "perception": lambda opts: _micro("perception", {f"perception.{k}": f"perception.{k}" for k in (
-        "precision", "recall", "wrong_object_frames", "baseline_precision", "baseline_recall",
-        "baseline_wrong_object_frames", "detection_ms", "baseline_detection_ms")}, opts),
+    "perception": perception,
 }
