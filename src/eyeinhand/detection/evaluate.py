@@ -42,18 +42,17 @@ def labels_from_segmentation(seg: np.ndarray, bodies: dict[int, list[int]]) -> n
 def sim_bodies(sim, target: int | None = None) -> dict[int, list[int]]:
     """Body ids of a :class:`~eyeinhand.sim.Simulator` by label (``target``: fruit index, default the scene's)."""
     target = sim.scene.target_index if target is None else target
-    return {FRUIT: [sim.fruit_bodies[target]],
-            OTHER_FRUIT: [b for k, b in enumerate(sim.fruit_bodies) if k != target],
-            STEM: [sim.stem, *sim.peduncle_bodies], LEAF: list(sim.leaf_bodies), ROBOT: [sim.robot]}
+    world = sim.world
+    return {FRUIT: [world.fruit_bodies[target]],
+            OTHER_FRUIT: [b for k, b in enumerate(world.fruit_bodies) if k != target],
+            STEM: [world.stem, *world.peduncle_bodies], LEAF: list(world.leaf_bodies), ROBOT: [world.robot]}
 
 
 def sim_labels(sim, pose, target: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Render ``sim``'s hand camera from ``pose`` without exposure and noise: (rgb, labels).
 
-    The labels come from the segmentation buffer of the same render (``render_from(...,
-    segmentation=True)`` keeps it as the simulator's last segmentation)."""
-    rgb, _ = sim.render_from(pose, effects=False, segmentation=True)
-    seg = sim._last_seg[1]  # the simulator's ground-truth buffer of this render
+    The labels come from the segmentation buffer (body id per pixel) of the same render."""
+    rgb, _, seg = sim.renderer.render(np.asarray(pose, float), sim.camera, segmentation=True)
     return rgb, labels_from_segmentation(seg, sim_bodies(sim, target))
 
 
