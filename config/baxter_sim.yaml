@@ -14,7 +14,7 @@ renderer: auto                  # hand camera renderer: auto = pybullet's EGL pl
 # --- publishing (sim-time rates) ---
 clock_rate_hz: 100.0            # /clock, Hz: every other step (every node receives it; none loops above 50 Hz)
 joint_state_rate_hz: 100.0      # /robot/joint_states and /robot/limb/right/endpoint_state
-robot_state_rate_hz: 20.0       # /robot/state
+robot_state_rate_hz: 20.0       # /robot/state and the gripper, head, digital IO and navigator states
 ground_truth_rate_hz: 5.0       # /sim/ground_truth (evaluation only)
 
 # --- robot ---
@@ -49,3 +49,9 @@ camera_noise_seed: 1
 
 # --- node only ---
 state_topic: /application_control_node/current_state   # eyeinhand/State; entering a state starts scene events
+clock: sim                      # time base of the node: sim = its own clock, published on /clock, every stamp in
+                                # sim time, paced by real_time_factor (needs /use_sim_time true; lets a cycle
+                                # run slower or faster than real time); wall = paced to real time, stamps from
+                                # the wall clock, no /clock (needs /use_sim_time false and real_time_factor
+                                # 1.0), as a real Baxter: the SDK's start-up deadlines from rospy time hold.
+                                # baxter_sim.launch sets it from its clock arg (default wall)

@@ -14,7 +14,9 @@
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
 
+  <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
   <include file="$(find eyeinhand)/launch/baxter_sim.launch">
+    <arg name="clock" value="sim" />
     <arg name="scene" value="$(arg scene)" />
     <arg name="real_time_factor" value="$(arg real_time_factor)" />
     <arg name="renderer" value="$(arg renderer)" />

@@ -1,20 +1,30 @@
 """baxter_sim: the pybullet Baxter shim with Baxter's own ROS interface (RSDK 1.2.0) and its hand camera.
 
-The simulation runs in one thread; it owns the sim clock and publishes ``/clock`` at ``~clock_rate_hz``
-(launch files set ``/use_sim_time``). Callbacks only store the latest message under a lock; the loop applies
-them at the next step. Every stamp is sim time.
+The simulation runs in one thread. ``~clock`` picks its time base: ``sim`` (it owns the clock, publishes
+``/clock`` at ``~clock_rate_hz`` and stamps with sim time; needs ``/use_sim_time`` true; runs at
+``~real_time_factor``) or ``wall`` (paced to real time, stamps from the wall clock, no ``/clock``; needs
+``/use_sim_time`` false, as on a real Baxter, so the SDK's start-up deadlines hold on a fresh node). On the
+wall clock a camera frame due while the loop lags real time by more than a frame period is dropped.
+Arm callbacks only store the latest message under a lock; the loop applies them at the next step; the
+gripper and digital IO commands change their state under the lock at once.
 
 Parameters (``~name``, defaults and ranges in ``config/baxter_sim.yaml`` / ``eyeinhand.sim.simulator.SPEC``):
     ``~scene`` (str, scene YAML), ``~real_time_factor`` (1.0 = real time, 0 = as fast as possible),
     ``~step_s``, ``~renderer``, rates ``~clock_rate_hz``, ``~joint_state_rate_hz``, ``~robot_state_rate_hz``,
     ``~camera_rate_hz``, ``~ground_truth_rate_hz``, robot ``~start_enabled``, ``~command_timeout_s``,
     ``~speed_ratio``, ``~series_elastic``, ``~sea_stiffness``, ``~sea_damping``, camera ``~camera_*``, IK
-    ``~ik_*``; ``~state_topic`` (str, the application's State topic that starts timed scene events).
+    ``~ik_*``; ``~state_topic`` (str, the application's State topic that starts timed scene events), ``~clock``
+    (sim or wall).
 
 Publishes:
-    ``/clock`` (rosgraph_msgs/Clock), ``/robot/joint_states`` (sensor_msgs/JointState: position rad,
-    velocity rad/s, effort Nm = 0), ``/robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState
-    of right_gripper in base), ``/robot/state`` (baxter_core_msgs/AssemblyState),
+    ``/clock`` (rosgraph_msgs/Clock; sim clock only), ``/robot/joint_states`` (sensor_msgs/JointState of
+    both arms and head_pan: position rad, velocity rad/s, effort Nm = 0), ``/robot/limb/right/endpoint_state``
+    and ``/robot/limb/left/endpoint_state`` (baxter_core_msgs/EndpointState of <side>_gripper in base; the left
+    arm is parked), at ``~robot_state_rate_hz``: ``/robot/state`` (baxter_core_msgs/AssemblyState: ready only
+    while enabled and not stopped; a software stop sets estop_button and estop_source UNKNOWN),
+    ``/robot/end_effector/right_gripper/state`` and ``properties`` (the stand-in gripper of
+    :mod:`eyeinhand.sim.peripherals`), ``/robot/head/head_state`` (pan 0, the head does not move),
+    ``/robot/digital_io/<name>/state`` and ``/robot/navigators/<location>_navigator/state``,
     ``/cameras/right_hand_camera/image`` (sensor_msgs/Image rgb8, frame eih_camera_optical) and
     ``/cameras/right_hand_camera/camera_info`` (sensor_msgs/CameraInfo), ``/robot/sim/started``
     (std_msgs/Empty, latched), ``/sim/ground_truth`` (eyeinhand/SimGroundTruth; evaluation only).
@@ -27,10 +37,14 @@ Subscribes:
     ``command_timeout_s``), ``/robot/set_super_enable``
     (std_msgs/Bool), ``/robot/set_super_stop`` and ``/robot/set_super_reset`` (std_msgs/Empty),
     ``~state_topic`` (eyeinhand/State), ``/sim/push_fruit`` (geometry_msgs/Vector3: move the target fruit by
-    this offset in base, m).
+    this offset in base, m), ``/robot/end_effector/right_gripper/command`` (EndEffectorCommand),
+    ``/robot/digital_io/command`` (DigitalOutputCommand: the navigator lights).
 
 Services:
-    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
+    ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK),
+    ``/ExternalTools/left/PositionKinematicsNode/IKService`` (stand-in: the parked left arm answers
+    RESULT_INVALID), ``/cameras/list`` (right_hand_camera only), ``/cameras/open`` and ``/cameras/close``
+    (start and stop its images; requested settings are not applied), ``/cameras/reset`` (std_srvs/Empty).
 
 Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
 cause (one line per kind of problem per 2 s wall); a rejected command or value changes nothing and the
@@ -49,12 +63,34 @@ from pathlib import Path
 
 import numpy as np
 import rospy
-from baxter_core_msgs.msg import AssemblyState, EndpointState, JointCommand
-from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKResponse
+from baxter_core_msgs.msg import (
+    AssemblyState,
+    DigitalIOState,
+    DigitalOutputCommand,
+    EndEffectorCommand,
+    EndEffectorProperties,
+    EndEffectorState,
+    EndpointState,
+    HeadState,
+    JointCommand,
+    NavigatorState,
+)
+from baxter_core_msgs.srv import (
+    CloseCamera,
+    CloseCameraResponse,
+    ListCameras,
+    ListCamerasResponse,
+    OpenCamera,
+    OpenCameraResponse,
+    SolvePositionIK,
+    SolvePositionIKResponse,
+)
 from geometry_msgs.msg import Point, Twist, Vector3
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Bool, Empty, Float64, Header
+from std_srvs.srv import Empty as EmptyService
+from std_srvs.srv import EmptyResponse
 
 from eyeinhand.config import PACKAGE_ROOT, Param
 from eyeinhand.errors import ConfigError, InputError
@@ -63,12 +99,16 @@ from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
 from eyeinhand.ros.params import read_private
 from eyeinhand.sim.commands import Notice, Rejected
-from eyeinhand.sim.description import RIGHT_ARM_JOINTS
+from eyeinhand.sim.description import LEFT_ARM_JOINTS, RIGHT_ARM_JOINTS
 from eyeinhand.sim.kinematics import RESULT_INVALID
+from eyeinhand.sim.peripherals import NAVIGATORS, DigitalIO, EStop, StandInGripper
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
 
-NODE_SPEC = [Param("state_topic", str, "application State topic that starts timed scene events")]
+NODE_SPEC = [Param("state_topic", str, "application State topic that starts timed scene events"),
+             Param("clock", str, "time base: sim (own clock on /clock) or wall (real time)", choices=("sim", "wall"))]
+CAMERA = "right_hand_camera"   # the one camera of this simulator (Baxter also has left_hand_camera, head_camera)
+ENODEV = 19                    # OpenCamera/CloseCamera err for a camera that is not there
 IK_FRAMES = ("base", "/base", "torso", "/torso")  # torso_t0 is a fixed identity joint: torso == base
 MODES = {JointCommand.POSITION_MODE: "position", JointCommand.RAW_POSITION_MODE: "position",
          JointCommand.VELOCITY_MODE: "velocity"}
@@ -80,6 +120,8 @@ class BaxterSimNode:
     def __init__(self):
         self.params = read_private("baxter_sim", SPEC)
         self.node_params = read_private("baxter_sim", NODE_SPEC)
+        self.wall_clock = self.node_params["clock"] == "wall"
+        self._check_clock(rospy.get_param("/use_sim_time", False))
         scene_path = self.params["scene"]
         if scene_path and not Path(scene_path).is_absolute():
             scene_path = str(PACKAGE_ROOT / scene_path)
@@ -104,12 +146,24 @@ class BaxterSimNode:
         self._pending_pushes: list[np.ndarray] = []
         self._q_snapshot = self.sim.joint_positions()
         self._warned: dict[str, float] = {}
-        self._stopped_estop = False
+        self.estop = EStop()
+        self.gripper = StandInGripper()
+        self.digital_io = DigitalIO()
+        self.camera_open = True
         self.camera_info = model_to_camera_info(self.sim.camera)
 
-        self.pub_clock = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.pub_clock = None if self.wall_clock else rospy.Publisher("/clock", Clock, queue_size=10)
         self.pub_joints = rospy.Publisher("/robot/joint_states", JointState, queue_size=10)
         self.pub_endpoint = rospy.Publisher("/robot/limb/right/endpoint_state", EndpointState, queue_size=10)
+        self.pub_left_endpoint = rospy.Publisher("/robot/limb/left/endpoint_state", EndpointState, queue_size=10)
+        gripper_ns = "/robot/end_effector/right_gripper/"
+        self.pub_gripper_state = rospy.Publisher(gripper_ns + "state", EndEffectorState, queue_size=10)
+        self.pub_gripper_properties = rospy.Publisher(gripper_ns + "properties", EndEffectorProperties, queue_size=10)
+        self.pub_head = rospy.Publisher("/robot/head/head_state", HeadState, queue_size=10)
+        self.pub_io = {name: rospy.Publisher(f"/robot/digital_io/{name}/state", DigitalIOState, queue_size=10)
+                       for name, _, _ in self.digital_io.states()}
+        self.pub_navigators = {loc: rospy.Publisher(f"/robot/navigators/{loc}_navigator/state", NavigatorState,
+                                                    queue_size=10) for loc in NAVIGATORS}
         self.pub_state = rospy.Publisher("/robot/state", AssemblyState, queue_size=10)
         self.pub_image = rospy.Publisher("/cameras/right_hand_camera/image", Image, queue_size=2)
         self.pub_info = rospy.Publisher("/cameras/right_hand_camera/camera_info", CameraInfo, queue_size=2)
@@ -124,14 +178,35 @@ class BaxterSimNode:
         rospy.Subscriber("/robot/set_super_reset", Empty, self._on_reset, queue_size=1)
         rospy.Subscriber(self.node_params["state_topic"], State, self._on_state, queue_size=10)
         rospy.Subscriber("/sim/push_fruit", Vector3, self._on_push, queue_size=10)
+        rospy.Subscriber(gripper_ns + "command", EndEffectorCommand, self._on_gripper_command, queue_size=10)
+        rospy.Subscriber("/robot/digital_io/command", DigitalOutputCommand, self._on_digital_output, queue_size=10)
         self.ik_service = rospy.Service("/ExternalTools/right/PositionKinematicsNode/IKService", SolvePositionIK,
                                         self._on_ik)
-        rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, real_time_factor %.2f",
+        self.left_ik_service = rospy.Service("/ExternalTools/left/PositionKinematicsNode/IKService", SolvePositionIK,
+                                             self._on_left_ik)
+        self.camera_services = [rospy.Service("/cameras/list", ListCameras, lambda _req: ListCamerasResponse([CAMERA])),
+                                rospy.Service("/cameras/open", OpenCamera, self._on_open_camera),
+                                rospy.Service("/cameras/close", CloseCamera, self._on_close_camera),
+                                rospy.Service("/cameras/reset", EmptyService, lambda _req: EmptyResponse())]
+        rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, %s",
                       self.scene.name, self.sim.renderer_name, self.sim.camera.width, self.sim.camera.height,
-                      self.params["camera_rate_hz"], self.params["real_time_factor"])
+                      self.params["camera_rate_hz"], "wall clock (real time, no /clock)" if self.wall_clock
+                      else f"sim clock on /clock, real_time_factor {self.params['real_time_factor']:.2f}")
         self._go.set()
 
     # --- helpers ----------------------------------------------------------------------------------
+    def _check_clock(self, use_sim_time) -> None:
+        """The clock mode must agree with /use_sim_time, else every other node would wait or misread stamps."""
+        if self.wall_clock and use_sim_time:
+            raise ConfigError("baxter_sim: clock 'wall' publishes no /clock, but /use_sim_time is true: set "
+                              "/use_sim_time false or clock sim (baxter_sim.launch clock:=sim)")
+        if not self.wall_clock and not use_sim_time:
+            raise ConfigError("baxter_sim: clock 'sim' stamps everything with sim time from 0 s, but /use_sim_time "
+                              "is not true: set /use_sim_time true or clock wall (baxter_sim.launch clock:=wall)")
+        if self.wall_clock and self.params["real_time_factor"] != 1.0:
+            raise ConfigError(f"baxter_sim: clock 'wall' runs at real time; real_time_factor must be 1.0, got "
+                              f"{self.params['real_time_factor']} (use clock sim to run slower or faster)")
+
     def _warn(self, cause: str, text: str, period_s: float = 2.0) -> None:
         """One warning per cause (kind of problem) per ``period_s`` of wall time."""
         now = time.monotonic()
@@ -162,12 +237,12 @@ class BaxterSimNode:
 
     def _on_stop(self, _msg) -> None:
         with self._lock:
-            self._stopped_estop = True
+            self.estop.stop()
             self._pending_enable = False
 
     def _on_reset(self, _msg) -> None:
         with self._lock:
-            self._stopped_estop = False
+            self.estop.reset()
             self._pending_enable = False
 
     def _on_state(self, msg: State) -> None:
@@ -181,6 +256,49 @@ class BaxterSimNode:
             return
         with self._lock:
             self._pending_pushes.append(offset)
+
+    # peripherals: applied under the lock at once (the loop only reads them)
+    def _on_gripper_command(self, msg: EndEffectorCommand) -> None:
+        try:
+            with self._lock:
+                notices = self.gripper.handle(msg.command, msg.args, msg.sender, msg.sequence)
+            self._report("gripper command", notices)
+        except Rejected as err:
+            self._warn(f"gripper {err.cause}", f"gripper command ignored: {err}")
+
+    def _on_digital_output(self, msg: DigitalOutputCommand) -> None:
+        try:
+            with self._lock:
+                self.digital_io.set_output(msg.name, msg.value)
+        except Rejected as err:
+            self._warn(err.cause, str(err))
+
+    def _on_open_camera(self, req):
+        """The hand camera streams at its configured mode (config/baxter_sim.yaml): the requested
+        resolution, rate and controls are not applied (a warning says so)."""
+        if req.name != CAMERA:
+            self._warn("open camera", f"/cameras/open: no camera {req.name!r} in this simulator (only {CAMERA})")
+            return OpenCameraResponse(err=ENODEV)
+        s = req.settings
+        if (s.width, s.height) != (self.sim.camera.width, self.sim.camera.height) or s.controls:
+            self._warn("open camera settings", f"/cameras/open {CAMERA}: {s.width}x{s.height} at {s.fps} fps with "
+                       f"{len(s.controls)} control(s) not applied; it streams {self.sim.camera.width}x"
+                       f"{self.sim.camera.height} at {self.params['camera_rate_hz']} Hz")
+        self.camera_open = True
+        return OpenCameraResponse(err=0)
+
+    def _on_close_camera(self, req):
+        if req.name != CAMERA:
+            return CloseCameraResponse(err=ENODEV)
+        self.camera_open = False   # no images until /cameras/open
+        return CloseCameraResponse(err=0)
+
+    def _on_left_ik(self, req):
+        """The left arm is parked (nothing commands it): its IK service answers RESULT_INVALID for every pose."""
+        self._warn("left ik", "left IK service: the left arm is parked in this simulator, every pose RESULT_INVALID")
+        n = len(req.pose_stamp)
+        return SolvePositionIKResponse(joints=[JointState(name=list(LEFT_ARM_JOINTS)) for _ in range(n)],
+                                       isValid=[False] * n, result_type=[RESULT_INVALID] * n)
 
     # --- IK service --------------------------------------------------------------------------------
     def _on_ik(self, req):
@@ -233,9 +351,9 @@ class BaxterSimNode:
             enable, self._pending_enable = self._pending_enable, None
             states, self._pending_states = self._pending_states, []
             pushes, self._pending_pushes = self._pending_pushes, []
-            estop = self._stopped_estop
+            stopped = self.estop.stopped
         if enable is not None:
-            self.sim.set_enabled(enable and not estop)
+            self.sim.set_enabled(enable and not stopped)
         for name in states:
             self.sim.notify_state(name)
         for offset in pushes:
@@ -284,14 +402,16 @@ class BaxterSimNode:
                    "truth": 1.0 / p["ground_truth_rate_hz"]}
         due = dict.fromkeys(periods, 0.0)
         self.pub_started.publish(Empty())
+        rtf = 1.0 if self.wall_clock else self.params["real_time_factor"]
         wall0, sim0 = time.monotonic(), self.sim.time_s
+        epoch = time.time() - self.sim.time_s   # wall clock: stamp = epoch + sim time, re-anchored on a slip
         while not rospy.is_shutdown() and not self._stop:
             try:
                 self._apply_pending()
                 self.sim.step(dt)
                 t = self.sim.time_s
-                stamp = rospy.Time.from_sec(t)
-                if t + 1e-9 >= due["clock"]:
+                stamp = rospy.Time.from_sec(epoch + t if self.wall_clock else t)
+                if not self.wall_clock and t + 1e-9 >= due["clock"]:
                     due["clock"] = t + periods["clock"]
                     self.pub_clock.publish(Clock(clock=stamp))
                 with self._lock:
@@ -301,27 +421,31 @@ class BaxterSimNode:
                     self._publish_joints(stamp)
                 if t + 1e-9 >= due["state"]:
                     due["state"] = t + periods["state"]
-                    self._publish_state()
+                    self._publish_state(stamp)
                 rendered = False
                 truth_due = t + 1e-9 >= due["truth"] and self.pub_truth.get_num_connections() > 0
                 if t + 1e-9 >= due["camera"]:
                     due["camera"] += periods["camera"]
                     if due["camera"] < t:   # never fall behind by more than one frame
                         due["camera"] = t + periods["camera"]
-                    self._publish_image(stamp, segmentation=truth_due)
-                    rendered = True
+                    # on the wall clock a frame due while the loop lags real time by more than a frame period
+                    # is dropped (as a loaded camera driver drops frames), so the arm keeps real time
+                    lagging = self.wall_clock and time.monotonic() - (wall0 + t - sim0) > periods["camera"]
+                    if self.camera_open and not lagging:
+                        self._publish_image(stamp, segmentation=truth_due)
+                        rendered = True
                 if truth_due and (rendered or t - due["truth"] > periods["camera"]):
                     due["truth"] = t + periods["truth"]
                     self._publish_truth(stamp)
             except InputError as err:
                 self._warn("loop", f"simulation step skipped: {err}")
-            rtf = self.params["real_time_factor"]
             if rtf > 0:
                 ahead = wall0 + (self.sim.time_s - sim0) / rtf - time.monotonic()
                 if ahead > 0:
                     time.sleep(ahead)
                 elif ahead < -0.5:  # far behind (slow machine): do not try to catch up in a burst
                     wall0, sim0 = time.monotonic(), self.sim.time_s
+                    epoch = time.time() - self.sim.time_s
 
     def _publish_joints(self, stamp) -> None:
         names, pos, vel, eff = self.sim.joint_state()
@@ -332,12 +456,26 @@ class BaxterSimNode:
         msg = EndpointState(header=Header(stamp=stamp, frame_id="base"), pose=arrays_to_pose(p, q))
         msg.twist = Twist(linear=Vector3(*twist[:3]), angular=Vector3(*twist[3:]))
         self.pub_endpoint.publish(msg)
+        self.pub_left_endpoint.publish(EndpointState(header=Header(stamp=stamp, frame_id="base"),
+                                                     pose=arrays_to_pose(*self.sim.left_endpoint)))
 
-    def _publish_state(self) -> None:
-        self.pub_state.publish(AssemblyState(ready=True, enabled=self.sim.enabled, stopped=self._stopped_estop,
-                                             error=False, estop_button=AssemblyState.ESTOP_BUTTON_UNPRESSED,
-                                             estop_source=AssemblyState.ESTOP_SOURCE_UNKNOWN if self._stopped_estop
-                                             else AssemblyState.ESTOP_SOURCE_NONE))
+    def _publish_state(self, stamp) -> None:
+        """/robot/state and the other parts' states (gripper, head, digital IO, navigators)."""
+        with self._lock:
+            state = self.estop.fields(self.sim.enabled)
+            gripper = self.gripper.state()
+            io = self.digital_io.states()
+            navigators = {loc: self.digital_io.navigator(loc) for loc in NAVIGATORS}
+        self.pub_state.publish(AssemblyState(**state))
+        self.pub_gripper_state.publish(EndEffectorState(timestamp=stamp, **gripper))
+        self.pub_gripper_properties.publish(EndEffectorProperties(**self.gripper.properties()))
+        # the head does not move here: pan stays at head_pan's 0 rad and panning is not enabled
+        self.pub_head.publish(HeadState(pan=0.0, isTurning=False, isNodding=False, isPanEnabled=False))
+        for name, value, input_only in io:
+            self.pub_io[name].publish(DigitalIOState(state=DigitalIOState.ON if value else DigitalIOState.OFF,
+                                                     isInputOnly=input_only))
+        for loc, fields in navigators.items():
+            self.pub_navigators[loc].publish(NavigatorState(**fields))
 
     def _publish_image(self, stamp, segmentation: bool = False) -> None:
         rgb, _ = self.sim.render(segmentation=segmentation)  # the mask is kept for the ground truth

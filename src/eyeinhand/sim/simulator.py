@@ -146,6 +146,9 @@ class Simulator:
                                  self.params["camera_noise_seed"])
         self._last_seg = None   # (sim time, segmentation, pose) of the last render that kept its mask
         self._fk_cache: dict[str, tuple] = {}
+        # the left arm is parked (never commanded): its gripper pose is computed once
+        self.left_endpoint = Kinematics.from_urdf(urdf, joints=LEFT_ARM_JOINTS).fk(self.params["left_positions"],
+                                                                                   "left_gripper")
         self._sync_robot()
 
     # --- joints -----------------------------------------------------------------------------------
