@@ -49,9 +49,9 @@ camera_noise_seed: 1
 
 # --- node only ---
 state_topic: /application_control_node/current_state   # eyeinhand/State; entering a state starts scene events
-clock: sim                      # time base of the node: sim = its own clock, published on /clock, every stamp in
+clock: wall                     # time base of the node: sim = its own clock, published on /clock, every stamp in
                                 # sim time, paced by real_time_factor (needs /use_sim_time true; lets a cycle
                                 # run slower or faster than real time); wall = paced to real time, stamps from
                                 # the wall clock, no /clock (needs /use_sim_time false and real_time_factor
                                 # 1.0), as a real Baxter: the SDK's start-up deadlines from rospy time hold.
-                                # baxter_sim.launch sets it from its clock arg (default wall)
+                                # baxter_sim.launch sets it from its clock arg (default wall; harvest_sim.launch: sim)
