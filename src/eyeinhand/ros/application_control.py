@@ -288,10 +288,7 @@ class RosPorts(HarvestPorts):
             resp = self.ik_service(req)
         except (rospy.ServiceException, rospy.ROSException) as err:
             raise HarvestFault(f"IK service {rospy.resolve_name(self.ik_service_name)} failed: {err}") from None
-        result = resp.result_type[0] if len(resp.result_type) else 0
-        if isinstance(result, (bytes, str)):
-            result = ord(result)
-        return bool(resp.joints) and result != 0 and bool(resp.joints[0].position)
+        return conversions.ik_first_solution(resp) is not None
 
     def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
         self.goal_pub.publish(conversions.matrix_to_pose_stamped(base_T_tip, self.base_frame, rospy.Time.now()))

@@ -177,3 +177,14 @@ def arrays_to_transform_stamped(position, quaternion, frame_id: str, child_frame
     msg.transform.translation = Vector3(*(float(v) for v in position))
     msg.transform.rotation = Quaternion(*(float(v) for v in quaternion))
     return msg
+
+
+def ik_first_solution(response):
+    """The joints (sensor_msgs/JointState) of the first pose of a baxter_core_msgs/SolvePositionIK
+    response, or None when Baxter's IK found none (result_type RESULT_INVALID = 0, or no positions)."""
+    result = response.result_type[0] if len(response.result_type) else 0
+    if isinstance(result, (bytes, str)):  # uint8[] arrives as bytes
+        result = ord(result)
+    if not response.joints or result == 0 or not response.joints[0].position:
+        return None
+    return response.joints[0]

@@ -255,14 +255,12 @@ class RobotControlNode:
             resp = self.ik(req)
         except (rospy.ServiceException, rospy.ROSException) as err:
             raise InputError(f"IK service {rospy.resolve_name(self.ik_name)} failed: {err}") from None
-        result = resp.result_type[0] if len(resp.result_type) else 0
-        if isinstance(result, (bytes, str)):
-            result = ord(result)
-        if not resp.joints or result == 0 or not resp.joints[0].position:
+        joints = conversions.ik_first_solution(resp)
+        if joints is None:
             raise InputError(f"IK found no solution for position ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, "
                              f"orientation ({q[0]:.3f}, {q[1]:.3f}, {q[2]:.3f}, {q[3]:.3f}) in "
                              f"{self.cfg['base_frame']}")
-        solution = dict(zip(resp.joints[0].name, resp.joints[0].position))
+        solution = dict(zip(joints.name, joints.position))
         missing = [n for n in self.names if n not in solution]
         if missing:
             raise InputError(f"IK answer lacks joint(s) {', '.join(missing)}")
