@@ -21,3 +21,5 @@ displacement:
   workers: 2
   trial_timeout_s: 300
   push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; scene k with seed s uses push_cm[(k + s) % 3]
+cluster:                    # eyeinhand bench --scheduler ADDRESS (a Dask distributed scheduler)
+  connect_timeout_s: 10     # wall clock to reach the scheduler, s

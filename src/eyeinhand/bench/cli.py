@@ -1,15 +1,16 @@
-"""``eyeinhand bench [--quick] [--only SECTION] [--seeds N...] [--out DIR] [--json] [--rewrite | --update]``: the
-quantitative study."""
+"""``eyeinhand bench [--quick] [--only SECTION] [--seeds N...] [--out DIR] [--json] [--rewrite | --update]
+[--scheduler ADDRESS]``: the quantitative study."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
 from pathlib import Path
 
 from eyeinhand import config
-from eyeinhand.bench import report
+from eyeinhand.bench import cluster, report
 from eyeinhand.bench.sections import FROM_TRIALS, SECTIONS, Options
 from eyeinhand.errors import EyeInHandError
 
@@ -21,6 +22,7 @@ SPEC = [
     config.Param("harvest", dict, "harvest trials: scenes (glob), seeds, quick_seeds, quick_scenes, workers, "
                  "trial_timeout_s"),
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
+    config.Param("cluster", dict, "--scheduler: connect_timeout_s"),
 ]
 
 
@@ -40,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--update", action="store_true",
                         help="run the --only sections and replace just them in DIR's stored run (results.json), "
                              "keeping the other sections; the report names the sections re-run and when")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the harvest and displacement trials on the workers of the Dask scheduler at ADDRESS "
+                             "(e.g. tcp://127.0.0.1:8786), each trial with its own roscore; default: local processes")
 
 
 def rewrite(out_dir: Path) -> tuple[list, str, str]:
@@ -68,7 +73,11 @@ def run(args: argparse.Namespace) -> int:
     if args.rewrite:
         results, label, date = stored
     else:
-        results, names, label = run_sections(args, out_dir)
+        try:
+            results, names, label = run_sections(args, out_dir)
+        except EyeInHandError as err:  # the cluster could not be reached
+            print(f"eyeinhand bench: {err}", file=sys.stderr)
+            return 2
         date = None
         if stored is not None:  # --update: the fresh sections replace theirs in the stored run
             previous, previous_label, date = stored
@@ -97,13 +106,21 @@ def run_sections(args: argparse.Namespace, out_dir: Path) -> tuple[list, list[st
     opts = Options(quick=args.quick, out_dir=out_dir, settings=settings,
                    seeds=tuple(args.seeds) if args.seeds else None)
     results = []
-    for name in names:
-        started = time.monotonic()
-        try:
-            res = SECTIONS[name](opts)
-        except EyeInHandError as err:
-            res = report.SectionResult(name, error=str(err))
-        res.seconds = time.monotonic() - started
-        print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
-        results.append(res)
+    with contextlib.ExitStack() as stack:
+        if args.scheduler:
+            stack.enter_context(cluster.connect(args.scheduler, settings["cluster"]["connect_timeout_s"]))
+        for name in names:
+            results.append(run_section(name, opts))
     return results, names, opts.label()
+
+
+def run_section(name: str, opts: Options) -> report.SectionResult:
+    """One section's result, timed; its EyeInHandError becomes the section's error."""
+    started = time.monotonic()
+    try:
+        res = SECTIONS[name](opts)
+    except EyeInHandError as err:
+        res = report.SectionResult(name, error=str(err))
+    res.seconds = time.monotonic() - started
+    print(f"bench: {name}: {'error: ' + res.error if res.error else 'done'} ({res.seconds:.0f} s)", flush=True)
+    return res

@@ -1,6 +1,7 @@
 """Running the benchmark sections and collecting their numbers into one ``bench.json`` mapping.
 
-The trials run as subprocesses from a thread pool (:func:`parallel_map`, :data:`CHILDREN`). On SIGTERM
+The trials run as subprocesses from a thread pool (:func:`parallel_map`, :data:`CHILDREN`), or on a Dask
+cluster's workers while :func:`eyeinhand.bench.cluster.connect` is open (``eyeinhand bench --scheduler``). On SIGTERM
 or SIGINT (:class:`eyeinhand.processes.Interrupted` in the main thread) no further trial starts and
 every running one gets SIGTERM, on which ``eyeinhand harvest`` stops its own ROS graph; what has not
 exited after :func:`stop_grace_s` is killed.
@@ -74,8 +75,9 @@ class Children:
             proc.kill()
             proc.communicate()
 
-    def stop(self) -> None:
-        """No new child starts; every running one gets SIGTERM, then SIGKILL after :func:`stop_grace_s`."""
+    def stop(self) -> int:
+        """No new child starts; every running one gets SIGTERM, then SIGKILL after :func:`stop_grace_s`.
+        Returns how many were running."""
         with self._lock:
             self.stopping.set()
             procs = list(self._procs)
@@ -90,9 +92,12 @@ class Children:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+        return len(procs)
 
 
 CHILDREN = Children()
+# the cluster the trials go to (eyeinhand.bench.cluster.Cluster), None for the local thread pool
+cluster = None
 
 
 class Progress:
@@ -161,7 +166,10 @@ def run_script(args: list[str], timeout_s: float, source: str) -> dict:
 
 def parallel_map(func: Callable, items: Iterable, workers: int, progress: Progress | None = None) -> list:
     """``[func(item) ...]`` on a thread pool (the work itself runs in subprocesses, :data:`CHILDREN`), in input
-    order. Interrupted, it starts no further item and stops the running ones before it re-raises."""
+    order. Interrupted, it starts no further item and stops the running ones before it re-raises. While a
+    :data:`cluster` is connected, the items go to its workers instead (``workers`` is then the cluster's)."""
+    if cluster is not None:
+        return cluster.map(func, items, progress)
     items = list(items)
     results: list = [None] * len(items)
 
