@@ -90,6 +90,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_camera_calibration
     test/integration/test_harvest_signals
     test/integration/test_world_model
+    test/integration/test_bag_playback
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
   # the .test files and their data, at the same place under share/ so that $(find eyeinhand)/test/...
@@ -114,4 +115,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/slam_sim_time.test)
   add_rostest(test/integration/camera_calibration.test)
   add_rostest(test/integration/world_model.test)
+  add_rostest(test/integration/bag_playback.test)
 endif()

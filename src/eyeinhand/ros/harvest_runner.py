@@ -34,8 +34,10 @@ RECORD_IMAGE_TOPIC = "/camera/image_rect_color/throttled"
 RECORD_IMAGE_HZ = 1.0
 RECORD_TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INFO_TOPIC, messages.SERVO_RESULT_TOPIC,
                  "/robot/limb/right/endpoint_state", messages.FEATURES_TOPIC, "/servo_set_goal",
-                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/clock", "/rosout_agg",
+                 "/robot/limb/right/joint_command", "/tf", "/tf_static", "/rosout_agg",
                  messages.RUN_INFO_TOPIC, RECORD_IMAGE_TOPIC)
+# no /clock: `rosbag play --clock` makes its own from the bag's times, and a recorded one would
+# interleave with it and run time backwards (tf2 listeners clear their buffers on that)
 ROS_ENV = ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_HOME")
 
 
@@ -83,6 +85,11 @@ def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout
     return False
 
 
+def record_command(path: Path, name: str, topics: tuple[str, ...] = RECORD_TOPICS) -> list[str]:
+    """The ``rosbag record`` command line that writes ``topics`` to ``path`` as node ``name``."""
+    return ["rosbag", "record", "-O", str(path), f"__name:={name}", *topics]
+
+
 def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None:
     """Publish the run info (latched) and record RECORD_TOPICS to ``record``, images throttled."""
     import rospy
@@ -94,7 +101,7 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None
     record_path.parent.mkdir(parents=True, exist_ok=True)
     run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
                            str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
-    run.start("rosbag", ["rosbag", "record", "-O", str(record_path), "__name:=harvest_recorder", *RECORD_TOPICS])
+    run.start("rosbag", record_command(record_path, "harvest_recorder"))
     if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], timeout_s)
             and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), timeout_s)):
         raise EyeInHandError(f"rosbag record or the image throttle did not subscribe within {timeout_s:.0f} s")
