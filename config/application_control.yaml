@@ -36,7 +36,13 @@ controller_timeout_s: 0.5            # VisualServo: no sign of life (MoveArm act
                                      # after which a stopped arm reads as fully extended)
 min_fruit_area_px: 150               # smaller regions are not fruit, px
 servo_rate_hz: 20.0                  # paper: 20 Hz servo loop
-forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis
+forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis; the speed near the stand-off, m/s
+# Approach speed scheduled by the distance d left to the stand-off (fruit depth - nominal_fruit_radius_m -
+# standoff_m, metric from fruit_depth, else size-based): v = clamp(approach_gain_per_s x d, forward_speed_mps,
+# approach_max_speed_mps), faded by forward_gate_px; max_linear_speed_mps grows by v - forward_speed_mps.
+# approach_gain_per_s 0.0 or approach_max_speed_mps = forward_speed_mps: the paper's constant speed.
+approach_gain_per_s: 1.5             # 1/s
+approach_max_speed_mps: 0.15         # m/s
 forward_gate_px: 60.0                # forward speed fades out as the centring error grows to this, px
 centre_tolerance_px: 15.0            # "centred" within this of the image centre, px
 stop_coverage: 0.85                  # fruit covers this fraction of the image = at the stand-off (~40 mm for a 9 cm fruit)
@@ -57,7 +63,7 @@ ik_failed_grace_s: 0.5               # s
 translation_only: true               # realise the IBVS rotation by translation: the gripper keeps the view's
                                      # orientation, so the approach stays reachable near the arm's limit
 max_goal_lead_m: 0.03                # the streamed servo goal leads the measured gripper by at most this, m
-max_linear_speed_mps: 0.06           # camera velocity limits of the servo loop, m/s
+max_linear_speed_mps: 0.06           # camera velocity limits of the servo loop (linear: at forward_speed_mps), m/s
 max_angular_speed_radps: 0.35        # rad/s
 # ScanPlant's choice of the servo start view (ScanPlant.choose_view): level views (optical axis within
 # level_tilt_deg of horizontal) are tried before tilted ones; per group, of the max_views_checked largest

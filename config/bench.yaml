@@ -20,4 +20,13 @@ displacement:
   quick_scenes: 2
   workers: 2
   trial_timeout_s: 300
-  push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; scene k with seed s uses push_cm[(k + s) % 3]
+  push_cm: [2.0, 3.5, 5.0]
+speed:                      # the approach speed trade-off: cycle time vs centring and overshoot
+  scenes: config/scenes/paper/loc0[1-5]_medium.yaml   # training scenes only (loc06-loc10 are the test set)
+  seeds: [1]                # full run: each scene once per speed (15 trials)
+  quick_seeds: [1]
+  quick_scenes: 2           # --quick: 2 scenes x 3 speeds = 6 trials
+  workers: 2
+  trial_timeout_s: 300
+  approach_max_speeds_mps: [0.03, 0.10, 0.15]  # --approach-max-speed of each variant, m/s, slowest first
+                                               # (0.03 = forward_speed_mps: the paper's constant speed)  # fruit push during the approach, cm; scene k with seed s uses push_cm[(k + s) % 3]

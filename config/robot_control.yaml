@@ -3,7 +3,7 @@
 joint_names: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
 velocity_limits_radps: [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0]  # Baxter URDF limits, rad/s
 speed_ratio: 0.3              # MoveArm peak joint speed = speed_ratio x limit; Baxter oversteers when fast (paper 3.3.1)
-servo_speed_ratio: 0.15       # joint speed cap while servo streaming, fraction of the limits
+servo_speed_ratio: 0.3        # joint speed cap while servo streaming, fraction of the limits
 command_rate_hz: 50.0         # JointCommand rate, Hz (the robot holds 0.2 s after the last command)
 feedback_rate_hz: 20.0        # MoveArm feedback (distance_to_goal) rate, Hz (>= 10)
 position_tolerance_m: 0.005   # goal reached within 5 mm (the 2015 code's tolerance), m

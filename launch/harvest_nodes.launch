@@ -7,6 +7,7 @@
   <arg name="home_pose" default="" doc="gripper home [x y z qx qy qz qw] in base; empty = config" />
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
   <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
+  <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; empty = config" />
   <arg name="publish_hand_eye" default="false" doc="robot_control publishes right_gripper -> eih_camera_optical" />
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
@@ -42,6 +43,7 @@
     <rosparam command="load" file="$(find eyeinhand)/config/application_control.yaml" />
     <param name="auto_start" value="$(arg auto_start)" />
     <param name="transitions_file" value="$(arg transitions)" if="$(eval arg('transitions') != '')" />
+    <param name="approach_max_speed_mps" type="double" value="$(arg approach_max_speed)" if="$(eval arg('approach_max_speed') != '')" />
     <rosparam param="plant_position_m" subst_value="true" if="$(eval arg('plant_position') != '')">$(arg plant_position)</rosparam>
     <rosparam param="home_pose" subst_value="true" if="$(eval arg('home_pose') != '')">$(arg home_pose)</rosparam>
     <remap from="features" to="fruit_detection_node/features" />

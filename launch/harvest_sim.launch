@@ -9,6 +9,7 @@
   <arg name="home_pose" default="" doc="gripper home [x y z qx qy qz qw]; empty = config/application_control.yaml" />
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
   <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
+  <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; 0.03 = the paper's constant speed; empty = config/application_control.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
@@ -27,6 +28,7 @@
     <arg name="home_pose" value="$(arg home_pose)" />
     <arg name="auto_start" value="$(arg auto_start)" />
     <arg name="transitions" value="$(arg transitions)" />
+    <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
     <arg name="output" value="$(arg output)" />
   </include>
 

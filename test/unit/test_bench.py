@@ -232,3 +232,23 @@ def test_an_interrupted_bench_stops_its_trials_and_starts_no_more():
     os.kill(proc.pid, signal.SIGTERM)
     assert proc.wait(timeout=15.0) == 128 + signal.SIGTERM
     assert not any(Path(f"/proc/{pid}").exists() for pid in started)
+
+
+def test_speed_section_quick_fits_six_trials_and_overshoot_is_against_the_slowest_speed(tmp_path, monkeypatch):
+    import yaml
+    cfg = yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["speed"]
+    monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: t)
+    opts = sections.Options(quick=True, out_dir=tmp_path / "out", settings={"speed": cfg})
+    trials = sections.speed(opts).details["trials"]
+    assert len(trials) <= 6 and {t["extra_args"][0] for t in trials} == {"--approach-max-speed"}
+    assert all("loc0" in t["scene"] and int(t["scene"].split("loc")[1][:2]) <= 5 for t in trials)  # training only
+    slow, fast = "0.03mps", "0.15mps"
+    runs = [{"scene": s, "seed": 1, "variant": v, "success": True, "lateral_error_mm": 2.0, "cycle_time_s": c,
+             "stop_distance_mm": d, "servo_result": {"servo_time_s": c - 6.0}}
+            for s, v, c, d in (("a", slow, 20.0, 45.0), ("b", slow, 21.0, 48.0),
+                               ("a", fast, 11.0, 42.0), ("b", fast, 12.0, 47.0))]
+    result = sections.speed_result(runs)
+    assert result.values[f"speed.{fast}.overshoot_mm_max"] == pytest.approx(3.0)
+    assert result.details["by_speed"][fast]["overshoot_mm_median"] == pytest.approx(2.0)
+    assert result.values[f"speed.{slow}.overshoot_mm_max"] == 0.0
+    assert result.values[f"speed.{fast}.servo_time_s_median"] == pytest.approx(5.5)

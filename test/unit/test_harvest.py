@@ -275,12 +275,13 @@ def test_full_cycle_reaches_the_fruit_centred_at_the_standoff():
     assert result["reason"].startswith("fruit reached")
     assert world.lateral_error_m() <= 0.010
     assert 0.0 <= world.stop_distance_m() <= 0.060
-    # the streamed goals never ask for more than the configured camera speed
+    # the streamed goals never ask for more than the configured camera speed (its cap grows with the schedule)
     cfg = config()
     goals = np.array([g[:3, 3] for g in world.servo_goals])
     step = np.linalg.norm(np.diff(goals, axis=0), axis=1)
     lever = 0.06 * cfg["max_angular_speed_radps"]  # gripper displacement from camera rotation (5 cm offset)
-    assert step.max() <= (cfg["max_linear_speed_mps"] + lever) / cfg["servo_rate_hz"] + 1e-9
+    cap = cfg["max_linear_speed_mps"] + cfg["approach_max_speed_mps"] - cfg["forward_speed_mps"]
+    assert step.max() <= (cap + lever) / cfg["servo_rate_hz"] + 1e-9
 
 
 def test_computed_home_is_040_m_in_front_of_the_plant():
@@ -411,7 +412,7 @@ def test_pushed_fruit_is_followed():
     def on_start(label, ud):
         if label == "VisualServo" and not pushed:
             pushed["t"] = world.t
-            world.events.append((world.t + 5.0, lambda w: w.fruit.__iadd__(np.array([0.0, 0.04, 0.02]))))
+            world.events.append((world.t + 2.0, lambda w: w.fruit.__iadd__(np.array([0.0, 0.04, 0.02]))))
         if label == "Ready" and pushed:
             world.stop = True
 
@@ -656,7 +657,7 @@ def test_a_dead_robot_controller_mid_servo_is_an_error_naming_it_not_full_extens
 def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes_on():
     """Features frozen for 1 s mid-approach (less than feature_timeout_s): the arm holds, then the fruit is reached."""
     world = FakeWorld()
-    cfg = config()
+    cfg = config(approach_gain_per_s=0.0)  # the paper's constant speed: blind travel would be 30 mm in the 1 s
     freeze_s = 1.0
 
     def freeze(w):
@@ -694,3 +695,39 @@ def test_a_controller_dying_at_full_extension_is_an_error_not_a_stall():
     assert states[-3:] == ["VisualServo", "Error", "Ready"], states
     assert machine.userdata["servo_result"] is None
     assert any("robot_control_right_arm" in m for level, m in world.logs if level == "error")
+
+
+def test_approach_speed_is_fast_far_away_the_paper_speed_near_the_standoff_and_never_above_the_cap():
+    from eyeinhand.harvest.states import approach_speed
+    cfg = config(approach_gain_per_s=1.0, approach_max_speed_mps=0.10, forward_speed_mps=0.03)
+    assert approach_speed(0.30, cfg) == pytest.approx(0.10)  # far: the cap
+    assert approach_speed(0.06, cfg) == pytest.approx(0.06)  # in between: gain x distance left
+    assert approach_speed(0.01, cfg) == pytest.approx(0.03)  # near the stand-off: the paper's speed
+    assert approach_speed(-0.02, cfg) == pytest.approx(0.03)  # past it (the stop test ends the servo)
+    assert approach_speed(float("nan"), cfg) == pytest.approx(0.03)  # no depth: the slow speed
+    assert max(approach_speed(d, cfg) for d in np.linspace(-0.1, 5.0, 200)) <= 0.10
+
+
+def test_a_gain_of_zero_gives_the_paper_constant_speed_at_any_distance():
+    from eyeinhand.harvest.states import approach_speed
+    cfg = config(approach_gain_per_s=0.0, approach_max_speed_mps=0.20)
+    assert {approach_speed(d, cfg) for d in (0.0, 0.05, 0.3, 2.0)} == {cfg["forward_speed_mps"]}
+
+
+def test_the_scheduled_approach_is_faster_and_still_stops_centred_at_the_standoff():
+    """Fake world: the scheduled approach servoes for less time than the paper's constant speed, same outcome."""
+    times = {}
+    for name, gain in (("paper", 0.0), ("scheduled", 1.5)):
+        world = FakeWorld()
+        cfg = config(approach_gain_per_s=gain, approach_max_speed_mps=0.08)
+        machine, states, _ = run_cycle(world, cfg)
+        result = machine.userdata["servo_result"]
+        assert states[-2:] == ["VisualServo", "Ready"] and result["reason"].startswith("fruit reached"), name
+        assert world.lateral_error_m() <= 0.010 and 0.0 <= world.stop_distance_m() <= 0.060, name
+        goals = np.array([g[:3, 3] for g in world.servo_goals])
+        step = np.linalg.norm(np.diff(goals, axis=0), axis=1)
+        lever = 0.06 * cfg["max_angular_speed_radps"]
+        cap = cfg["max_linear_speed_mps"] + (0.08 - cfg["forward_speed_mps"] if gain else 0.0)
+        assert step.max() <= (cap + lever) / cfg["servo_rate_hz"] + 1e-9, name
+        times[name] = result["servo_time_s"]
+    assert times["scheduled"] < 0.7 * times["paper"], times

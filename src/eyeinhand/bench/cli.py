@@ -21,6 +21,7 @@ SPEC = [
     config.Param("harvest", dict, "harvest trials: scenes (glob), seeds, quick_seeds, quick_scenes, workers, "
                  "trial_timeout_s"),
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
+    config.Param("speed", dict, "approach speed trials: the harvest keys plus approach_max_speeds_mps"),
 ]
 
 
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--only", action="append", choices=sorted(SECTIONS) + sorted(ALIASES), metavar="SECTION",
                         help=f"run only this section (repeatable): {', '.join(list(SECTIONS) + list(ALIASES))}")
     parser.add_argument("--seeds", type=int, nargs="+", metavar="N",
-                        help="the trial sections (harvest, displacement) use these seeds instead of "
+                        help="the trial sections (harvest, displacement, speed) use these seeds instead of "
                              "config/bench.yaml's (with every scene unless --quick)")
     parser.add_argument("--out", type=Path, default=config.PACKAGE_ROOT / "bench" / "out",
                         help="output folder for report.md, plots and bench.json (default bench/out/)")

@@ -197,6 +197,21 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
         lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED --strategy "
                   "STRATEGY --push-cm CM --json`):", ""]
         lines += _trial_table(disp.details["trials"])
+    spd = by_name.get("speed")
+    if spd and spd.details:
+        lines += ["## Approach speed: cycle time vs centring and overshoot", "",
+                  "Overshoot: how much nearer the servo stopped than at the slowest speed, same scene and seed.", "",
+                  "| largest approach speed | trials | success | cycle s (median) | servo s (median) | "
+                  "lateral mm (median / p90) | stop mm (median) | overshoot mm (median / max) |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for name, g in spd.details["by_speed"].items():
+            lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['cycle_time_s_median'])} | "
+                         f"{_fmt(g['servo_time_s_median'])} | {_fmt(g['lateral_error_mm_median'])} / "
+                         f"{_fmt(g['lateral_error_mm_p90'])} | {_fmt(g['stop_distance_mm_median'])} | "
+                         f"{_fmt(g['overshoot_mm_median'])} / {_fmt(g['overshoot_mm_max'])} |")
+        lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED "
+                  "--approach-max-speed MPS --json`):", ""]
+        lines += _trial_table(spd.details["trials"])
     for name in ("detection", "ibvs", "sim", "slam"):
         r = by_name.get(name)
         if r and r.details:

@@ -262,8 +262,40 @@ def displacement_result(trials: list[dict]) -> SectionResult:
                                                                 "trials": trials})
 
 
+def speed(opts: Options) -> SectionResult:
+    speeds = opts.settings["speed"]["approach_max_speeds_mps"]
+    return speed_result(_trials(opts, "speed", lambda seed, k: [
+        (f"{v:g}mps", ["--approach-max-speed", str(v)]) for v in speeds]))
+
+
+def speed_result(trials: list[dict]) -> SectionResult:
+    """Cycle time, centring and stop distance against the approach speed (also when re-rendering a stored run).
+
+    The overshoot of a speed is how much nearer than at the slowest speed its servo stopped, on the same scene and
+    seed (the first variant is the slowest: the paper's constant speed when it is forward_speed_mps).
+    """
+    variants = list(dict.fromkeys(t["variant"] for t in trials))
+    stop = {(t["scene"], t["seed"], t["variant"]): t.get("stop_distance_mm") for t in trials}
+    per, values = {}, {}
+    for name in variants:
+        group = [t for t in trials if t["variant"] == name]
+        summary = summarise(group)
+        servo_s = [float(t["servo_result"]["servo_time_s"]) for t in group
+                   if t.get("success") and t.get("servo_result")]
+        pairs = [(stop[(t["scene"], t["seed"], variants[0])], t.get("stop_distance_mm")) for t in group]
+        nearer = [slow - this for slow, this in pairs if slow is not None and this is not None]
+        summary["servo_time_s_median"] = statistics.median(servo_s) if servo_s else None
+        summary["overshoot_mm_median"] = statistics.median(nearer) if nearer else None
+        summary["overshoot_mm_max"] = max(nearer) if nearer else None
+        per[name] = summary
+        for key in ("success_rate", "cycle_time_s_median", "servo_time_s_median", "lateral_error_mm_median",
+                    "overshoot_mm_max"):
+            values[f"speed.{name}.{key}"] = summary[key]
+    return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
+
+
 # sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``
-FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result}
+FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result}
 
 SECTIONS = {
     "detection": detection,
@@ -272,5 +304,6 @@ SECTIONS = {
     "render": render,
     "harvest": harvest,
     "displacement": displacement,
+    "speed": speed,
     "slam": slam,
 }

@@ -28,6 +28,7 @@ STRATEGIES = {"servo": "transitions.yaml", "look-and-move": "transitions_look_an
 # the state that approaches the fruit in each strategy: --push-cm events start when it is entered
 APPROACH_STATE = {"servo": "VisualServo", "look-and-move": "LookAndMove"}
 MAX_PUSH_CM = 20.0
+MAX_APPROACH_SPEED_MPS = 0.5  # the range of approach_max_speed_mps (harvest/settings.py)
 
 SPEC = [
     config.Param("cycle_timeout_s", float, "wall-clock limit of one cycle, s", 1.0, 86400.0),
@@ -54,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="approach: visual servo (the paper) or look-and-move (one look, one open-loop move)")
     parser.add_argument("--push-cm", type=float, default=None, metavar="X",
                         help="push the target fruit X cm sideways (+y) during the approach (config/harvest.yaml)")
+    parser.add_argument("--approach-max-speed", type=float, default=None, metavar="MPS",
+                        help="largest scheduled approach speed, m/s (forward_speed_mps, 0.03, gives the paper's "
+                             "constant speed; default config/application_control.yaml)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_timeout_argument(parser)
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -135,8 +139,12 @@ def summary_lines(result: dict) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from eyeinhand.ros.harvest_runner import run_cycle  # the ROS layer, only when a cycle is run
 
+    speed = args.approach_max_speed
+    if speed is not None and not 0.0 <= speed <= MAX_APPROACH_SPEED_MPS:
+        raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
+
     result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
-                       args.push_cm)
+                       args.push_cm, args.approach_max_speed)
     if args.json:
         print(json.dumps(result))
     else:

@@ -36,6 +36,10 @@ SPEC = [
     Param("min_fruit_area_px", int, "smaller regions are not fruit, px", 1, 1000000),
     Param("servo_rate_hz", float, "visual servo loop rate (paper: 20), Hz", 1.0, 100.0),
     Param("forward_speed_mps", float, "forward motion along the camera axis (paper: 0.03), m/s", 0.0, 0.2),
+    Param("approach_gain_per_s", float, "forward speed = this x the distance left to the stand-off (at least "
+          "forward_speed_mps, at most approach_max_speed_mps); 0: forward_speed_mps throughout (paper), 1/s",
+          0.0, 20.0),
+    Param("approach_max_speed_mps", float, "largest scheduled forward speed, m/s", 0.0, 0.5),
     Param("forward_gate_px", float, "forward speed fades to 0 as the pixel error grows to this, px", 1.0, 1000.0),
     Param("centre_tolerance_px", float, "centred when the fruit's centre is this close to the image centre, px",
           1.0, 300.0),

@@ -303,6 +303,17 @@ class ServoRun:
     holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
 
 
+def approach_speed(remaining_m: float, cfg: dict) -> float:
+    """Forward speed along the camera axis, m/s, with ``remaining_m`` left to the stand-off.
+
+    approach_gain_per_s x remaining, between forward_speed_mps (the paper's constant speed, near the
+    stand-off) and approach_max_speed_mps; a gain of 0 gives forward_speed_mps everywhere.
+    """
+    slow = cfg["forward_speed_mps"]
+    scheduled = cfg["approach_gain_per_s"] * remaining_m if math.isfinite(remaining_m) else 0.0
+    return max(slow, min(scheduled, cfg["approach_max_speed_mps"]))
+
+
 class VisualServo(HarvestState):
     """Moves to the best scan pose, then servos at 20 Hz with forward motion until the fruit is reached."""
 
@@ -405,8 +416,11 @@ class VisualServo(HarvestState):
         if cfg["translation_only"]:
             velocity = rotation_as_translation(velocity, features, run.fx, run.centre, depth)
         gate = min(max(1.0 - err_px / cfg["forward_gate_px"], 0.0), 1.0)
-        velocity[2] += cfg["forward_speed_mps"] * gate
-        run.velocity = servo.saturate_twist(velocity, cfg["max_linear_speed_mps"], cfg["max_angular_speed_radps"])
+        forward = approach_speed(depth - cfg["nominal_fruit_radius_m"] - cfg["standoff_m"], cfg)
+        velocity[2] += forward * gate
+        # the linear cap holds at the paper's speed and grows by what the schedule adds to it
+        cap = cfg["max_linear_speed_mps"] + forward - cfg["forward_speed_mps"]
+        run.velocity = servo.saturate_twist(velocity, cap, cfg["max_angular_speed_radps"])
         return None
 
     def _at_standoff(self, features: Features, depth: float, source: str) -> bool:
