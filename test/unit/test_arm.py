@@ -97,3 +97,17 @@ def test_look_rotation_is_a_rotation_with_z_forward_and_y_down():
     assert np.isclose(np.linalg.det(rot), 1.0)
     np.testing.assert_allclose(rot[:, 2], np.array([1.0, 0.2, 0.0]) / np.hypot(1.0, 0.2))
     assert rot[2, 1] < 0  # image y points down
+
+
+def test_stopping_travel_decelerates_linearly_to_rest():
+    """From the speed to rest over the period: half of it at the end, a continuous speed, nothing when instant."""
+    speed, period = np.array([0.2, -0.1]), 0.2
+    assert np.allclose(trajectory.stopping_travel(speed, 0.0, period), 0.0)
+    assert np.allclose(trajectory.stopping_travel(speed, period, period), speed * period / 2)
+    assert np.allclose(trajectory.stopping_travel(speed, 5.0, period), speed * period / 2)  # at rest after it
+    h = 1e-4
+    start_speed = (trajectory.stopping_travel(speed, h, period) - 0.0) / h
+    end_speed = (trajectory.stopping_travel(speed, period, period) - trajectory.stopping_travel(speed, period - h,
+                                                                                                  period)) / h
+    assert np.allclose(start_speed, speed, rtol=1e-3) and np.allclose(end_speed, 0.0, atol=1e-4)
+    assert trajectory.stopping_travel(0.03, 0.1, 0.0) == 0.0

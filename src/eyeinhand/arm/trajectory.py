@@ -81,3 +81,15 @@ def limit_step(current: Sequence[float], target: Sequence[float], max_velocity: 
     if ratio > 1.0:
         delta = delta / ratio
     return q + delta
+
+
+def stopping_travel(speed, elapsed_s: float, period_s: float):
+    """How far a stop has gone ``elapsed_s`` into it, decelerating linearly from ``speed`` to rest over ``period_s``.
+
+    ``speed * (s - s^2 / (2 period_s))`` with s = min(elapsed_s, period_s): speed x period_s / 2 in all; a
+    period of 0 stops at once. ``speed`` may be an array (per joint, rad/s) or a number (m/s).
+    """
+    if period_s <= 0.0:
+        return speed * 0.0
+    s = min(max(elapsed_s, 0.0), period_s)
+    return speed * (s - s * s / (2.0 * period_s))

@@ -63,8 +63,10 @@ SPEC = [
     Param("base_frame", str, "the robot's base frame"),
     Param("tip_frame", str, "the end-effector frame MoveArm and servo goals refer to"),
     Param("servo_rate_hz", float, "rate of IK solves for streamed servo goals, Hz", 5.0, 100.0),
-    Param("servo_goal_timeout_s", float, "a streamed goal/twist older than this is ignored (the arm holds), s",
-          0.05, 5.0),
+    Param("servo_goal_timeout_s", float, "the servo stream (goals or twists) silent this long, or its sender gone: "
+          "the arm stops, s", 0.05, 5.0),
+    Param("servo_stop_s", float, "a servo stop decelerates the joint command from the measured joints and their "
+          "velocity to rest, linearly over this long, s", 0.0, 2.0),
     Param("max_linear_speed_mps", float, "saturation of camera twists, linear, m/s", 0.001, 1.0),
     Param("max_angular_speed_radps", float, "saturation of camera twists, angular, rad/s", 0.001, 3.0),
     Param("max_goal_lead_m", float, "an integrated twist goal leads the measured pose by at most this, m",
@@ -97,6 +99,7 @@ class RobotControlNode:
         self._lock = threading.Lock()
         self._state_arrived = threading.Condition(self._lock)  # notified on every joint/endpoint state
         self._joints: np.ndarray | None = None
+        self._joint_velocities: np.ndarray | None = None
         self._joints_stamp = rospy.Time(0)
         self._endpoint: np.ndarray | None = None  # base_T_tip 4x4
         self._endpoint_twist = None
@@ -105,6 +108,8 @@ class RobotControlNode:
         self._action_active = False
         self._servo_goal: np.ndarray | None = None  # base_T_tip wanted by the servo stream
         self._servo_goal_stamp = rospy.Time(0)
+        self._servo_sender = ""  # the node streaming servo goals or twists
+        self._stop: tuple[rospy.Time, np.ndarray, np.ndarray] | None = None  # a servo stop under way: start, q, dq
         self._servo_target: np.ndarray | None = None  # joints solved for it
         self._twist_goal: np.ndarray | None = None
         self._twist_stamp: rospy.Time | None = None
@@ -122,8 +127,8 @@ class RobotControlNode:
         rospy.Subscriber("robot/joint_states", JointState, self._on_joints, queue_size=1, tcp_nodelay=True)
         rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1,
                          tcp_nodelay=True)
-        rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1)
-        rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1)
+        self._stream_subs = (rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1),
+                             rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1))
         rospy.Service("request_right_endpoint_state", RequestEndpointState, self._on_request_endpoint)
         if self.cfg["publish_hand_eye"]:
             self._publish_hand_eye()
@@ -158,8 +163,11 @@ class RobotControlNode:
         if not np.isfinite(q).all():
             rospy.logwarn_throttle(5.0, "%s: joint_states with non-finite positions ignored", rospy.get_name())
             return
+        velocity = np.array([msg.velocity[index[name]] for name in self.names]) \
+            if len(msg.velocity) == len(msg.name) else np.zeros(len(self.names))
         with self._lock:
             self._joints = q
+            self._joint_velocities = np.where(np.isfinite(velocity), velocity, 0.0)
             self._joints_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
             if self._command is None:
                 self._command = q.copy()  # start by holding where the arm is
@@ -185,7 +193,8 @@ class RobotControlNode:
             return
         with self._lock:
             self._servo_goal = goal
-            self._servo_goal_stamp = rospy.Time.now()
+            self._servo_goal_stamp = self._stream_stamp(msg)
+            self._servo_sender = msg._connection_header["callerid"]
             self._twist_goal = None
 
     def _on_camera_twist(self, msg: TwistStamped) -> None:
@@ -215,7 +224,8 @@ class RobotControlNode:
         with self._lock:
             self._twist_goal = goal
             self._servo_goal = goal
-            self._servo_goal_stamp = now
+            self._servo_goal_stamp = self._stream_stamp(msg)
+            self._servo_sender = msg._connection_header["callerid"]
 
     def _on_request_endpoint(self, req) -> RequestEndpointStateResponse:
         with self._lock:
@@ -226,6 +236,24 @@ class RobotControlNode:
         return RequestEndpointStateResponse(valid=True, pose=pose, twist=twist)
 
     # --- helpers ----------------------------------------------------------------------------------
+    @staticmethod
+    def _stream_stamp(msg) -> rospy.Time:
+        """When a streamed goal or twist was sent: its header stamp, never later than its arrival (0 = arrival)."""
+        now = rospy.Time.now()
+        stamp = msg.header.stamp
+        return stamp if stamp and stamp < now else now
+
+    def _stream_problem(self, now: rospy.Time) -> str | None:
+        """Why the servo stream is dead (silent for servo_goal_timeout_s, or its sender's connection closed), or
+        None while it lives. Called with ``self._lock`` held and a servo goal set."""
+        sender = self._servo_sender
+        if not any(c.callerid_pub == sender for sub in self._stream_subs for c in sub.impl.connections):
+            return f"its sender {sender} closed the connection"
+        silent = (now - self._servo_goal_stamp).to_sec()
+        if silent > self.cfg["servo_goal_timeout_s"]:
+            return f"no goal from {sender} for {silent:.2f} s"
+        return None
+
     def _lookup(self, target: str, source: str) -> np.ndarray:
         return conversions.lookup_matrix(self.tf_buffer, target, source, rospy.Time(0), self.cfg["tf_timeout_s"])
 
@@ -327,6 +355,33 @@ class RobotControlNode:
             self._servo_target = None
             self._servo_goal = None
             self._twist_goal = None
+            self._stop = None
+
+    def _stop_servo(self, now: rospy.Time) -> None:
+        """End the servo stream: the joint command starts from the measured joints and decelerates from their
+        velocity to rest over servo_stop_s (:meth:`_stopping_command`).
+
+        Holding the last command instead lets the arm run on to the last goal (up to max_goal_lead_m ahead);
+        holding the measured joints stops the motors at once and the series-elastic links ring about them.
+        Called with ``self._lock`` held.
+        """
+        if self._joints is not None:
+            velocity = self._joint_velocities if self._joint_velocities is not None else np.zeros(len(self.names))
+            self._stop = (now, self._joints.copy(), velocity.copy())
+        self._servo_target = None
+        self._servo_goal = None
+        self._twist_goal = None
+
+    def _stopping_command(self, now: rospy.Time) -> np.ndarray:
+        """The joint command ``now`` of the stop under way (:func:`trajectory.stopping_travel` from q0 at dq0).
+
+        Called with ``self._lock`` held; the stop ends (the command stays) after servo_stop_s.
+        """
+        start, q0, dq0 = self._stop
+        elapsed = (now - start).to_sec()
+        if elapsed >= self.cfg["servo_stop_s"]:
+            self._stop = None
+        return q0 + trajectory.stopping_travel(dq0, elapsed, self.cfg["servo_stop_s"])
 
     def _set_status(self, text: str) -> None:
         if text != self._status:
@@ -339,15 +394,23 @@ class RobotControlNode:
         dt = (now - self._last_tick).to_sec() if self._last_tick is not None else 0.0
         self._last_tick = now
         dt = min(max(dt, 0.0), 2.0 / self.cfg["command_rate_hz"])
+        stopped = None
         with self._lock:
             if self._command is None:
                 return
-            servo_fresh = (self._servo_goal is not None
-                           and (now - self._servo_goal_stamp).to_sec() < self.cfg["servo_goal_timeout_s"])
-            if not self._action_active and servo_fresh and self._servo_target is not None:
-                self._command = trajectory.limit_step(self._command, self._servo_target,
-                                                      self.limits * self.cfg["servo_speed_ratio"], dt)
+            if not self._action_active and self._servo_goal is not None:
+                stopped = self._stream_problem(now)
+                if stopped is not None:
+                    self._stop_servo(now)
+                elif self._servo_target is not None:
+                    self._stop = None
+                    self._command = trajectory.limit_step(self._command, self._servo_target,
+                                                          self.limits * self.cfg["servo_speed_ratio"], dt)
+            if self._stop is not None and not self._action_active:
+                self._command = self._stopping_command(now)
             command = self._command.copy()
+        if stopped is not None:
+            rospy.loginfo("%s: servo stream ended (%s): the arm stops", rospy.get_name(), stopped)
         self.command_pub.publish(JointCommand(mode=JointCommand.POSITION_MODE, command=list(command),
                                               names=list(self.names)))
 
@@ -411,6 +474,7 @@ class RobotControlNode:
             return
         with self._lock:
             self._action_active = True
+            self._stop = None
             self._servo_target = None
             self._servo_goal = None
             start = self._command.copy() if self._command is not None else joints
