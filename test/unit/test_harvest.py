@@ -87,6 +87,7 @@ class FakeWorld(HarvestPorts):
         self.stop = False
         self.pause_window = None
         self.detection_dead_after = None
+        self.camera_dead_after = None  # no images: no features and no camera_info
         self.detection_frozen = None  # (from, to): no new frames in this window
         self.controller_dead_after = None  # the robot controller stops: no heartbeat, servo goals not followed
         self.hidden = lambda world: False  # occlusion model: True hides the fruit
@@ -135,10 +136,14 @@ class FakeWorld(HarvestPorts):
         self.history.append((self.t, self.pose.copy()))
         if self.t >= self.next_frame:
             self.next_frame = self.t + 0.05
-            dead = self.detection_dead_after is not None and self.t >= self.detection_dead_after
+            dead = any(after is not None and self.t >= after for after in (self.detection_dead_after,
+                                                                            self.camera_dead_after))
             frozen = self.detection_frozen is not None and self.detection_frozen[0] <= self.t < self.detection_frozen[1]
             if not dead and not frozen:
                 self.features = self._render()
+
+    def camera_silent_s(self):
+        return 0.0 if self.camera_dead_after is None else max(self.t - self.camera_dead_after, 0.0)
 
     def _render(self) -> Features:
         cam = self.pose @ self.tip_T_cam
@@ -351,6 +356,18 @@ def test_detection_dying_mid_servo_goes_through_error_to_ready():
     t_ready = trace[-1][1]
     assert t_ready - (t_servo + 3.0) < 2.0  # detected within feature_timeout plus a tick
     assert any("fruit_detection_node" in m for level, m in world.logs if level == "error")
+
+
+def test_a_dead_camera_mid_servo_is_an_error_naming_the_camera_node_not_detection():
+    world = FakeWorld()
+
+    def kill(w):
+        w.camera_dead_after = w.t
+
+    machine, trace, killed_at = servo_with_event(world, kill)
+    assert [label for label, _ in trace][-3:] == ["VisualServo", "Error", "Ready"]
+    errors = [m for level, m in world.logs if level == "error"]
+    assert len(errors) == 1 and "image_acquisition_node" in errors[0] and "fruit_detection_node" not in errors[0]
 
 
 def test_fruit_leaving_view_recovers_at_last_pose_then_rescans_bounded():

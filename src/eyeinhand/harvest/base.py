@@ -145,7 +145,12 @@ class FrameFeed:
         return self.ports.now() - self.arrival
 
     def check_alive(self, what: str, timeout_s: float) -> None:
-        """HarvestFault naming the detection node when no new frame arrived for more than ``timeout_s``."""
+        """HarvestFault when no new frame arrived for more than ``timeout_s``: naming the camera node when the camera
+        went silent too, else the detection node."""
         if self.silent_s() > timeout_s:
+            camera = self.ports.camera_silent_s()
+            if camera is not None and camera > timeout_s:
+                raise HarvestFault(f"{what}: no fruit features for {self.silent_s():.1f} s and no camera images for "
+                                   f"{camera:.1f} s (is image_acquisition_node alive?)")
             raise HarvestFault(f"{what}: no fruit features for {self.silent_s():.1f} s "
                                "(is fruit_detection_node alive?)")

@@ -116,6 +116,12 @@ class HarvestPorts(ABC):
     def latest_features(self) -> Features | None:
         """The newest features received (None before the first)."""
 
+    def camera_silent_s(self) -> float | None:
+        """How long the camera has sent nothing (its camera_info comes with every image), s; None when unknown.
+
+        Tells a dead camera from a dead detection when the features stop."""
+        return None
+
     @abstractmethod
     def servo_initialize(self) -> None:
         """Start a new servo task (raises HarvestFault when the servo node does not answer)."""

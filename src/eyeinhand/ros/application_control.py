@@ -128,6 +128,7 @@ class RosPorts(HarvestPorts):
         self._starts: collections.deque[str] = collections.deque()
         self._features: Features | None = None
         self._camera: tuple[float, float, float] | None = None
+        self._camera_heard: float | None = None  # when the last camera_info arrived, s
         self._depth: tuple[float, float] | None = None  # (stamp, z)
         self._endpoints: collections.deque = collections.deque(maxlen=cfg["endpoint_history"])
         self._status = "idle"
@@ -162,6 +163,8 @@ class RosPorts(HarvestPorts):
             self._features = features
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
+        with self._lock:
+            self._camera_heard = rospy.get_time()  # the camera is alive, calibrated or not
         try:
             camera = conversions.camera_info_to_model(msg).rectified()
         except InputError as err:
@@ -304,6 +307,11 @@ class RosPorts(HarvestPorts):
     def latest_features(self) -> Features | None:
         with self._lock:
             return self._features
+
+    def camera_silent_s(self) -> float | None:
+        with self._lock:
+            heard = self._camera_heard
+        return None if heard is None else rospy.get_time() - heard
 
     def _call_servo(self, request: str, features: Features | None = None, depth: float = 0.0):
         try:
