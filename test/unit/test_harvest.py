@@ -748,3 +748,23 @@ def test_the_scheduled_approach_is_faster_and_still_stops_centred_at_the_standof
         assert step.max() <= (cap + lever) / cfg["servo_rate_hz"] + 1e-9, name
         times[name] = result["servo_time_s"]
     assert times["scheduled"] < 0.7 * times["paper"], times
+
+
+def test_a_fault_inside_a_scan_move_cancels_the_move():
+    """Detection dies during a ScanPlant move: the Error leaves no MoveArm goal in flight that nobody follows."""
+    world = FakeWorld()
+    machine = build_machine(world, config(feature_timeout_s=0.2))  # well within the fake scan's first move
+    trace = []
+
+    def on_start(label, ud):
+        trace.append(label)
+        if label == "ScanPlant":
+            world.events.append((world.t + 0.1, lambda w: setattr(w, "detection_dead_after", w.t)))
+        if label == "Ready" and "Error" in trace:
+            world.stop = True
+
+    machine.register_start_cb(on_start)
+    machine.execute()
+    assert trace[-3:] == ["ScanPlant", "Error", "Ready"], trace
+    assert world.cancels == 1 and world.move.cancelled
+    assert any("fruit_detection_node" in m for level, m in world.logs if level == "error")

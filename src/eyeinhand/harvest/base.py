@@ -56,34 +56,37 @@ class HarvestState(State):
         return True
 
     def move(self, target: np.ndarray, what: str, on_tick=None) -> MoveOutcome:
-        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt cancels it."""
+        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt or a fault cancels it."""
         period = 1.0 / self.cfg["feature_rate_hz"]
         handle = self.ports.move_to(target)
         deadline = self.ports.now() + self.cfg["move_timeout_s"]
-        while True:
-            if self.stopping():
-                handle.cancel()
-                return MoveOutcome(False, f"{what}: preempted", preempted=True)
-            if self.ports.paused():
-                handle.cancel()
-                self.ports.log("info", f"{what}: paused, the arm holds")
-                if not self.wait_while_paused():
+        try:
+            while True:
+                if self.stopping():
+                    handle.cancel()
                     return MoveOutcome(False, f"{what}: preempted", preempted=True)
-                self.ports.log("info", f"{what}: resumed")
-                handle = self.ports.move_to(target)
-                deadline = self.ports.now() + self.cfg["move_timeout_s"]
-            if on_tick is not None:
-                on_tick()
-            if handle.done():
-                result = handle.outcome()
+                if self.ports.paused():
+                    handle.cancel()
+                    self.ports.log("info", f"{what}: paused, the arm holds")
+                    if not self.wait_while_paused():
+                        return MoveOutcome(False, f"{what}: preempted", preempted=True)
+                    self.ports.log("info", f"{what}: resumed")
+                    handle = self.ports.move_to(target)
+                    deadline = self.ports.now() + self.cfg["move_timeout_s"]
                 if on_tick is not None:
                     on_tick()
-                return result
-            if self.ports.now() > deadline:
-                handle.cancel()
-                raise HarvestFault(f"{what}: MoveArm gave no result within {self.cfg['move_timeout_s']:.0f} s "
-                                   "(is robot_control_right_arm alive?)")
-            self.ports.sleep(period)
+                if handle.done():
+                    result = handle.outcome()
+                    if on_tick is not None:
+                        on_tick()
+                    return result
+                if self.ports.now() > deadline:
+                    raise HarvestFault(f"{what}: MoveArm gave no result within {self.cfg['move_timeout_s']:.0f} s "
+                                       "(is robot_control_right_arm alive?)")
+                self.ports.sleep(period)
+        except HarvestFault:
+            handle.cancel()  # a fault (on_tick's too) leaves no move in flight that nobody follows
+            raise
 
     def scan_cameras(self) -> list[np.ndarray]:
         """Camera poses of the scan waypoints (angle 0 = home), from the plant position or home_pose."""
