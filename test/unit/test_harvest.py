@@ -688,10 +688,19 @@ def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes
         return next(pose[:3, 3] for s, pose in world.history if s >= t - 1e-9)
 
     # the last frame came at most one frame period before the freeze: the hold starts stale_features_s after it
+    # (plus a servo tick), then the arm decelerates to rest over stale_stop_s, travelling v stale_stop_s / 2
+    speed, stop_s = cfg["forward_speed_mps"], cfg["stale_stop_s"]
     travel = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at))
-    assert travel <= 0.005  # blind, the arm went on at the forward speed: 30 mm in the 1 s
-    held = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at + cfg["stale_features_s"] + 0.1))
+    assert travel <= speed * (cfg["stale_features_s"] + 0.1 + stop_s / 2) + 1e-3  # blind: 30 mm in the 1 s
+    hold_by = frozen_at + cfg["stale_features_s"] + 0.1
+    held = np.linalg.norm(position(frozen_at + freeze_s) - position(hold_by + stop_s))
     assert held < 1e-6
+    # a stop, not a halt: the arm still moves half-way through it, never backwards along the approach
+    axis = next(pose for t, pose in world.history if t >= frozen_at)[:3, :3] @ world.tip_T_cam[:3, 2]
+    along = [float(np.dot(pose[:3, 3], axis)) for t, pose in world.history if frozen_at <= t <= frozen_at + freeze_s]
+    assert min(np.diff(along)) > -1e-9
+    mid = hold_by + stop_s / 2
+    assert np.linalg.norm(position(mid + 0.02) - position(mid)) > 1e-5
     assert any("the arm holds" in m for _, m in world.logs)
 
 

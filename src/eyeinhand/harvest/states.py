@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from eyeinhand.arm import servo
+from eyeinhand.arm import servo, trajectory
 from eyeinhand.harvest import geometry
 from eyeinhand.harvest.base import PREEMPTED, FrameFeed, HarvestState, apparent_radius_px, depth_from_size
 from eyeinhand.harvest.ports import Features, HarvestFault
@@ -301,6 +301,7 @@ class ServoRun:
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
     extended_since: float | None = None  # since when the arm reads as fully extended (awaiting the controller)
     holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
+    stop_from: tuple | None = None  # the hold's start: (time, goal at the measured pose, forward speed m/s)
 
 
 def approach_speed(remaining_m: float, cfg: dict) -> float:
@@ -362,7 +363,7 @@ class VisualServo(HarvestState):
                 outcome = self._stop_test(ud, run, measured, run.feed.latest, now)
                 if outcome is not None:
                     return outcome
-                self._goal_step(run, measured)
+                self._goal_step(run, measured, now)
             if now - run.t_start > cfg["max_servo_time_s"]:
                 ud.error_cause = f"VisualServo: not converged within {cfg['max_servo_time_s']:.0f} s"
                 return "goal not reached"
@@ -471,21 +472,22 @@ class VisualServo(HarvestState):
                 and asked > 2.0 * cfg["extension_min_progress_m"]
                 and travelled - travelled0 < max(cfg["extension_min_progress_m"], cfg["extension_min_ratio"] * asked))
 
-    def _goal_step(self, run: ServoRun, measured: np.ndarray) -> None:
+    def _goal_step(self, run: ServoRun, measured: np.ndarray, now: float) -> None:
         """Integrate the last velocity over one period into the streamed goal (kept near the measured pose).
 
         With no new features for stale_features_s the last velocity is not integrated any more: the goal
-        holds at the pose measured then (:meth:`_stopped_goal`; no blind travel) until a new frame arrives.
+        decelerates to a stop (:meth:`_stopping_goal`; no blind travel) and holds until a new frame arrives.
         """
         cfg = self.cfg
         stale = run.feed.silent_s() > cfg["stale_features_s"]
         if stale != run.holding:
             run.holding = stale
             if stale:
-                run.goal = self._stopped_goal(run, measured)
+                run.stop_from = (now, self._stopped_goal(run, measured), max(float(run.velocity[2]), 0.0))
             self.ports.log("info", f"VisualServo: no new features for {run.feed.silent_s():.2f} s, the arm holds"
                            if stale else "VisualServo: features again, servoing on")
         if run.holding:
+            run.goal = self._stopping_goal(run, now)
             self.ports.send_servo_goal(run.goal)
             return
         period = 1.0 / cfg["servo_rate_hz"]
@@ -504,6 +506,17 @@ class VisualServo(HarvestState):
         axis = run.start_cam[:3, 2]
         goal = run.goal.copy()
         goal[:3, 3] -= axis * float(np.dot(goal[:3, 3] - measured[:3, 3], axis))
+        return goal
+
+    def _stopping_goal(self, run: ServoRun, now: float) -> np.ndarray:
+        """The held goal ``now``: from the measured pose, on along the approach axis from the forward speed of the
+        last frame, decelerating linearly to rest over stale_stop_s (:func:`trajectory.stopping_travel`).
+
+        The goal snapped back to the measured pose stops the motors at once and the series-elastic links ring.
+        """
+        start, goal, speed = run.stop_from
+        goal = goal.copy()
+        goal[:3, 3] += run.start_cam[:3, 2] * trajectory.stopping_travel(speed, now - start, self.cfg["stale_stop_s"])
         return goal
 
     @staticmethod
