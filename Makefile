@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test bench lint unit integration install-check clean rviz-snapshot
+.PHONY: setup demo test bench soak lint unit integration install-check clean rviz-snapshot
 
 setup:
 	@bash tools/setup.sh
@@ -26,6 +26,12 @@ bench: setup
 	$(EIH) bench $(BENCH_ARGS)
 	mkdir -p docs/results && cp bench/out/report.md bench/out/bench.json bench/out/results.json bench/out/*.png docs/results/
 	$(EIH) exec python tools/readme_results.py docs/results/bench.json README.md
+
+# Leaks and stuck states over hours (not part of `make test`): config/soak.yaml's cycles in one launch and
+# back-to-back `eyeinhand harvest` runs -> bench/out/soak/report.md. `make soak SOAK_ARGS="--cycles 3 --runs 2"`
+# for a short check.
+soak: setup
+	$(EIH) exec python bench/soak.py $(SOAK_ARGS)
 
 lint:
 	$(EIH) exec catkin_lint -W2 --offline . interfaces/baxter_core_msgs

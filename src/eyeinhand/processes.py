@@ -85,9 +85,10 @@ def shielded():
         raise Interrupted(_Signals.pending)
 
 
-def marked(value: str) -> list[int]:
-    """The processes (other than this one) whose environment holds ``EYEINHAND_RUN=value``."""
-    needle = f"{MARK}={value}".encode() + b"\0"
+def marked(value: str, prefix: bool = False) -> list[int]:
+    """The processes (other than this one) whose environment holds ``EYEINHAND_RUN=value`` (``prefix``: a
+    value starting with ``value``)."""
+    needle = f"{MARK}={value}".encode() + (b"" if prefix else b"\0")
     pids = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit() or int(entry.name) == os.getpid():
@@ -96,7 +97,7 @@ def marked(value: str) -> list[int]:
             environ = (entry / "environ").read_bytes() + b"\0"
         except OSError:  # gone, or not ours
             continue
-        if needle in environ and not _is_zombie(entry):
+        if (b"\0" + needle) in (b"\0" + environ) and not _is_zombie(entry):
             pids.append(int(entry.name))
     return pids
 
