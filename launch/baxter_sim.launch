@@ -13,6 +13,7 @@
   <arg name="real_time_factor" default="1.0" doc="clock:=sim only: 1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto (EGL if it loads, else tiny), egl, tiny or gl (our OpenGL renderer)" />
   <arg name="start_enabled" default="true" doc="false = boot disabled like the real robot" />
+  <arg name="respawn" default="false" doc="true = roslaunch restarts robot_state_publisher when it dies (baxter_sim is required: its death ends the launch)" />
   <arg name="output" default="log" doc="screen or log" />
 
   <param name="/use_sim_time" type="bool" value="$(eval arg('clock') == 'sim')" />
@@ -28,7 +29,8 @@
     <param name="start_enabled" value="$(arg start_enabled)" />
   </node>
 
-  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher" output="$(arg output)">
+  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher" output="$(arg output)"
+        respawn="$(arg respawn)">
     <remap from="joint_states" to="/robot/joint_states" />
     <param name="publish_frequency" value="50.0" />
   </node>

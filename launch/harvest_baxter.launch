@@ -10,6 +10,7 @@
   <arg name="home_pose" default="" />
   <arg name="auto_start" default="false" />
   <arg name="rviz" default="false" />
+  <arg name="respawn" default="false" doc="true = a node of the framework that dies is restarted" />
   <include file="$(find eyeinhand)/launch/harvest_nodes.launch">
     <arg name="camera_source" value="opencv" />
     <arg name="camera_device" value="$(arg device)" />
@@ -17,6 +18,7 @@
     <arg name="home_pose" value="$(arg home_pose)" />
     <arg name="auto_start" value="$(arg auto_start)" />
     <arg name="publish_hand_eye" value="true" />
+    <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="screen" />
   </include>
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" />

@@ -11,20 +11,24 @@
   <arg name="publish_hand_eye" default="false" doc="robot_control publishes right_gripper -> eih_camera_optical" />
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
+  <arg name="respawn" default="false" doc="true = roslaunch restarts a node that dies (the next cycle succeeds once it is back)" />
   <arg name="output" default="log" doc="screen or log" />
 
-  <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
+  <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)"
+        respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
     <param name="source" value="$(arg camera_source)" />
     <param name="device" type="str" value="$(arg camera_device)" />
   </node>
 
-  <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">
+  <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)"
+        respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/fruit_detection.yaml" />
     <remap from="image" to="camera/image_rect_color" />
   </node>
 
-  <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" output="$(arg output)">
+  <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" output="$(arg output)"
+        respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/visual_servo_control.yaml" />
     <param name="backend" value="$(arg servo_backend)" />
     <remap from="features" to="fruit_detection_node/features" />
@@ -33,13 +37,14 @@
 
   <!-- camera_twist stays unconnected here: the application streams pose goals on /servo_set_goal.
        Remap it to visual_servo_control_node/camera_twist to let the servo node drive the arm directly. -->
-  <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" output="$(arg output)">
+  <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" output="$(arg output)"
+        respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/robot_control.yaml" />
     <param name="publish_hand_eye" value="$(arg publish_hand_eye)" />
   </node>
 
   <node name="application_control_node" pkg="eyeinhand" type="application_control_node" output="$(arg output)"
-        required="false">
+        required="false" respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/application_control.yaml" />
     <param name="auto_start" value="$(arg auto_start)" />
     <param name="transitions_file" value="$(arg transitions)" if="$(eval arg('transitions') != '')" />

@@ -13,6 +13,7 @@
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
+  <arg name="respawn" default="false" doc="true = a node that dies is restarted (the simulator is required: its death ends the launch)" />
   <arg name="output" default="log" doc="screen or log" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
@@ -21,6 +22,7 @@
     <arg name="scene" value="$(arg scene)" />
     <arg name="real_time_factor" value="$(arg real_time_factor)" />
     <arg name="renderer" value="$(arg renderer)" />
+    <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="$(arg output)" />
   </include>
 
@@ -31,6 +33,7 @@
     <arg name="auto_start" value="$(arg auto_start)" />
     <arg name="transitions" value="$(arg transitions)" />
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
+    <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="$(arg output)" />
   </include>
 

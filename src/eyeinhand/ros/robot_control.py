@@ -7,11 +7,14 @@ Action
     ``robot_control_right_arm`` (eyeinhand/MoveArm): goal PoseStamped of ``right_gripper`` in any tf
     frame -> Baxter IK -> quintic joint-space move within ``speed_ratio`` x the velocity limits.
     Feedback ``distance_to_goal`` (m) at ``feedback_rate_hz``; a cancel holds the measured joints at
-    once; the goal aborts with the reason when tf, IK or settling fails.
+    once; the goal aborts with the reason when tf, IK or settling fails, and when its client's
+    connection closes (the arm decelerates to rest, as below).
 Subscribed
     ``robot/joint_states`` (sensor_msgs/JointState), ``robot/limb/right/endpoint_state``
     (baxter_core_msgs/EndpointState), ``servo_set_goal`` (geometry_msgs/PoseStamped, streamed at
-    >= 20 Hz), ``camera_twist`` (geometry_msgs/TwistStamped in the camera optical frame).
+    >= 20 Hz), ``camera_twist`` (geometry_msgs/TwistStamped in the camera optical frame). A stream whose
+    sender closed its connection or was silent for ``servo_goal_timeout_s`` (by the messages' stamps)
+    ends: the joint command decelerates from the measured joints to rest over ``servo_stop_s``.
 Published
     ``robot/limb/right/joint_command`` (baxter_core_msgs/JointCommand, POSITION_MODE, at
     ``command_rate_hz``, faster than the robot's 0.2 s timeout), ``~servo_status`` (std_msgs/String:
@@ -294,6 +297,16 @@ class RobotControlNode:
             raise InputError(f"IK answer lacks joint(s) {', '.join(missing)}")
         return np.array([solution[n] for n in self.names])
 
+    def _client_problem(self) -> str | None:
+        """Why the active MoveArm goal's client is gone (its goal connection closed), or None while it is there."""
+        header = getattr(getattr(self.server.current_goal, "goal", None), "_connection_header", None)
+        if not header:
+            return None
+        client = header["callerid"]
+        if any(c.callerid_pub == client for c in self.server.action_server.goal_sub.impl.connections):
+            return None
+        return f"its client {client} closed the connection"
+
     def _state(self):
         with self._lock:
             joints, endpoint = self._joints, self._endpoint
@@ -357,9 +370,10 @@ class RobotControlNode:
             self._twist_goal = None
             self._stop = None
 
-    def _stop_servo(self, now: rospy.Time) -> None:
-        """End the servo stream: the joint command starts from the measured joints and decelerates from their
-        velocity to rest over servo_stop_s (:meth:`_stopping_command`).
+    def _stop_arm(self, now: rospy.Time) -> None:
+        """Stop the arm when the source of what it follows died (a servo stream, a move's client): the joint command
+        starts from the measured joints and decelerates from their velocity to rest over servo_stop_s
+        (:meth:`_stopping_command`).
 
         Holding the last command instead lets the arm run on to the last goal (up to max_goal_lead_m ahead);
         holding the measured joints stops the motors at once and the series-elastic links ring about them.
@@ -401,7 +415,7 @@ class RobotControlNode:
             if not self._action_active and self._servo_goal is not None:
                 stopped = self._stream_problem(now)
                 if stopped is not None:
-                    self._stop_servo(now)
+                    self._stop_arm(now)
                 elif self._servo_target is not None:
                     self._stop = None
                     self._command = trajectory.limit_step(self._command, self._servo_target,
@@ -495,6 +509,14 @@ class RobotControlNode:
                 self._hold()
                 result.message = "preempted: the arm holds its current position"
                 self.server.set_preempted(result, result.message)
+                return
+            gone = self._client_problem()
+            if gone is not None:  # nobody follows this move any more: it dies with its source, as the servo stream
+                with self._lock:
+                    self._stop_arm(rospy.Time.now())
+                result.message = f"{gone}: the arm stops"
+                rospy.logwarn("%s: MoveArm aborted: %s", name, result.message)
+                self.server.set_aborted(result, result.message)
                 return
             now = rospy.Time.now()
             elapsed = (now - t0).to_sec()
