@@ -43,7 +43,8 @@ integration:
 install-check:
 	bash tools/install_check.sh $(INSTALL_TEST)
 
-# One simulated harvest cycle with SLAM and rviz under Xvfb -> $(RVIZ_PNG), checked for robot and cloud pixels.
+# One simulated harvest cycle with SLAM, the world model and rviz under Xvfb -> $(RVIZ_PNG): the SLAM cloud must lie
+# on the plant's projection in the 3D view and nowhere else, the world model's fruit on the fruit's (tools/rviz_snapshot.sh).
 RVIZ_PNG ?= out/rviz_snapshot.png
 rviz-snapshot: setup
 	$(EIH) exec bash tools/rviz_snapshot.sh $(RVIZ_PNG)

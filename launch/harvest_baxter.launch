@@ -19,5 +19,5 @@
     <arg name="publish_hand_eye" value="true" />
     <arg name="output" value="screen" />
   </include>
-  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" />
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
 </launch>

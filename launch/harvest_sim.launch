@@ -12,7 +12,7 @@
   <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; 0.03 = the paper's constant speed; empty = config/application_control.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
-  <arg name="rviz" default="false" doc="start rviz (needs a display)" />
+  <arg name="rviz" default="false" doc="start rviz with config/harvest.rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
@@ -34,5 +34,5 @@
     <arg name="output" value="$(arg output)" />
   </include>
 
-  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-f base" />
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
 </launch>

@@ -7,6 +7,7 @@ renderer; :mod:`eyeinhand.sim.world` turns them into pybullet bodies.
   double-sided so it renders from both faces.
 * :func:`pepper` - a lobed bell pepper (blocky profile, ``lobes`` ridges, dimpled shoulders).
 * :func:`leaf_layout` - where each leaf's wire petiole starts on the stem and where its blade begins.
+* :func:`backdrop_box` - where the textured wall behind the plant stands.
 """
 from __future__ import annotations
 
@@ -171,3 +172,14 @@ def stem_point_towards(plant: Plant, point: np.ndarray, rise_m: float = 0.04) ->
     unit = horizontal / dist if dist > 1e-9 else np.array([1.0, 0.0])
     z = np.clip(point[2] + rise_m, foot[2], foot[2] + plant.stem_height_m)
     return np.array([*(foot[:2] + unit * plant.stem_radius_m), z])
+
+
+BACKDROP_HALF_EXTENTS_M = (0.01, 1.6, 1.2)   # the backdrop box: thickness, width, height halves, m
+
+
+def backdrop_box(plant: Plant, floor_z_m: float) -> tuple[np.ndarray, float]:
+    """Centre (base, m) and yaw (rad) of the backdrop box: 0.9 m behind the stem foot as seen from the
+    robot's base, standing on the floor; its half extents are BACKDROP_HALF_EXTENTS_M."""
+    foot = np.asarray(plant.position, float)
+    away = foot[:2] / max(np.linalg.norm(foot[:2]), 1e-6)
+    return np.array([*(foot[:2] + away * 0.9), floor_z_m + BACKDROP_HALF_EXTENTS_M[2]]), math.atan2(away[1], away[0])

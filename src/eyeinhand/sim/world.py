@@ -8,7 +8,6 @@ contact queries. :func:`mesh_body` turns a plant mesh into a pybullet body in an
 from __future__ import annotations
 
 import itertools
-import math
 from pathlib import Path
 
 import numpy as np
@@ -160,10 +159,9 @@ class World:
         self.obstacles = []
         foot = np.asarray(scene_plant.position)
         if s.backdrop:
-            away = foot[:2] / max(np.linalg.norm(foot[:2]), 1e-6)
-            centre = np.array([*(foot[:2] + away * 0.9), s.floor_z_m + 1.2])
-            yaw = math.atan2(away[1], away[0])
-            vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=[0.01, 1.6, 1.2], rgbaColor=[0.75, 0.76, 0.78, 1])
+            centre, yaw = plant.backdrop_box(scene_plant, s.floor_z_m)
+            vis = p.createVisualShape(pb.GEOM_BOX, halfExtents=list(plant.BACKDROP_HALF_EXTENTS_M),
+                                      rgbaColor=[0.75, 0.76, 0.78, 1])
             back = p.createMultiBody(0, -1, vis, centre.tolist(), p.getQuaternionFromEuler([0, 0, yaw]))
             # a greenhouse wall is not blank: broad blotches plus 2-texel (2.5 cm) structure, which the
             # hand camera resolves at the backdrop's 1.1-1.9 m, so semi-dense SLAM finds depth on it
