@@ -163,3 +163,51 @@ def test_batched_seeds_answer_as_if_tried_in_turn(kin):
         else:
             assert together.valid
             np.testing.assert_allclose(together.q, first.q, atol=1e-12)
+
+
+# the left arm (the IK service of /ExternalTools/left): Rethink's FK vectors for left_gripper, then IK round trips
+LEFT_VECTORS = [
+    ([0, 0, 0, 0, 0, 0, 0], (0.815139, 1.010142, 0.320976), (-0.270599, 0.653281, 0.270599, 0.653281)),
+    ([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0], (0.635883, 0.830885, 0.194505),
+     (-0.382097, 0.922462, 0.021189, 0.051155)),
+    ([-0.08, -1.0, -1.19, 1.94, 0.67, 1.03, -0.5], (0.572579, 0.181186, 0.246192),
+     (0.14077, 0.989645, 0.011654, 0.025497)),
+]
+
+
+@pytest.fixture(scope="module")
+def left():
+    return Kinematics.from_urdf(joints=[f"left_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")])
+
+
+@pytest.mark.parametrize("q, position, quaternion", LEFT_VECTORS)
+def test_left_fk_matches_reference_vectors(left, q, position, quaternion):
+    p, quat = left.fk(q, "left_gripper")
+    np.testing.assert_allclose(p, position, atol=1e-5)
+    sign = 1.0 if float(np.dot(quat, quaternion)) >= 0 else -1.0
+    np.testing.assert_allclose(sign * np.asarray(quat), quaternion, atol=2e-6)     # 6 decimals tabled
+
+
+def test_left_ik_round_trips_on_random_reachable_poses(left):
+    rng = np.random.default_rng(7)
+    parked = np.array(LEFT_VECTORS[2][0])
+    for _ in range(12):
+        q = rng.uniform(left.lower, left.upper)
+        p, quat = left.fk(q, "left_gripper")
+        res = left.ik(p, quat, current=parked, link="left_gripper")
+        assert res.valid, res.reason
+        p2, quat2 = left.fk(res.q, "left_gripper")
+        assert np.linalg.norm(p2 - p) <= 1e-3 and left.within_limits(res.q)
+        rot_err = quat_to_matrix(quat2).T @ quat_to_matrix(quat)
+        assert math.acos(min(1.0, (np.trace(rot_err) - 1) / 2)) <= left.orientation_tolerance_rad
+
+
+def test_left_ik_mirrors_the_right(kin, left):
+    """Rethink's right-arm example pose mirrored in y (x, -y, z; quaternion -x, y, -z, w) is reachable by
+    the left arm, with the mirrored angles (s0, e0, w0, w2 negated) a solution."""
+    res = left.ik((0.657, 0.853, 0.039), (-0.367, 0.886, 0.109, 0.262), current=np.zeros(7), link="left_gripper")
+    assert res.valid, res.reason
+    right = kin.fk(res.q * np.array([-1, 1, -1, 1, -1, 1, -1]))[0]
+    np.testing.assert_allclose(right, (0.657, -0.853, 0.039), atol=1e-3)
+    far = left.ik((1.6, 0.5, 0.2), (0.0, 0.7071068, 0.0, 0.7071068), current=np.zeros(7), link="left_gripper")
+    assert not far.valid and far.result_type == RESULT_INVALID

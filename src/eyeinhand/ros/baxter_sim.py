@@ -44,8 +44,9 @@ Services:
     ``/ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK), solved in a
     child process (``eyeinhand.sim.ik_process``) so that the loop keeps the GIL; ``~ik_budget_s`` CPU per
     pose, ``~ik_max_poses`` per request, poses outside the arm's reach rejected at once.
-    ``/ExternalTools/left/PositionKinematicsNode/IKService`` (stand-in: the parked left arm answers
-    RESULT_INVALID), ``/cameras/list`` (right_hand_camera only), ``/cameras/open`` and ``/cameras/close``
+    ``/ExternalTools/left/PositionKinematicsNode/IKService``: the same solver on the left chain (base ->
+    left_gripper), seeded at the parked angles; nothing moves the left arm, so a solution is an answer only.
+    ``/cameras/list`` (right_hand_camera only), ``/cameras/open`` and ``/cameras/close``
     (start and stop its images; requested settings are not applied), ``/cameras/reset`` (std_srvs/Empty).
 
 Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
@@ -123,9 +124,10 @@ class BaxterSimNode:
     def __init__(self):
         self.params = read_private("baxter_sim", SPEC)
         # the IK child first, before pybullet and its renderer load into this process
-        self.ik_solver = IKProcess(Kinematics.from_urdf(
-            position_tolerance_m=self.params["ik_position_tolerance_m"],
-            orientation_tolerance_rad=self.params["ik_orientation_tolerance_rad"]))
+        tolerances = {"position_tolerance_m": self.params["ik_position_tolerance_m"],
+                      "orientation_tolerance_rad": self.params["ik_orientation_tolerance_rad"]}
+        self.ik_solver = IKProcess(Kinematics.from_urdf(joints=RIGHT_ARM_JOINTS, **tolerances))
+        self.left_ik_solver = IKProcess(Kinematics.from_urdf(joints=LEFT_ARM_JOINTS, **tolerances))
         self.node_params = read_private("baxter_sim", NODE_SPEC)
         self.wall_clock = self.node_params["clock"] == "wall"
         self._check_clock(rospy.get_param("/use_sim_time", False))
@@ -300,59 +302,62 @@ class BaxterSimNode:
         self.camera_open = False   # no images until /cameras/open
         return CloseCameraResponse(err=0)
 
-    def _on_left_ik(self, req):
-        """The left arm is parked (nothing commands it): its IK service answers RESULT_INVALID for every pose."""
-        self._warn("left ik", "left IK service: the left arm is parked in this simulator, every pose RESULT_INVALID")
-        n = len(req.pose_stamp)
-        return SolvePositionIKResponse(joints=[JointState(name=list(LEFT_ARM_JOINTS)) for _ in range(n)],
-                                       isValid=[False] * n, result_type=[RESULT_INVALID] * n)
-
     # --- IK service --------------------------------------------------------------------------------
     def _on_ik(self, req):
-        """SolvePositionIK, one answer per pose as on the robot: solved in the IK child process (the loop
-        keeps the GIL), ``ik_budget_s`` of CPU per pose, at most ``ik_max_poses`` poses per request (Baxter
-        documents no cap; the later poses get RESULT_INVALID, isValid false and no positions)."""
         with self._lock:
             current = self._q_snapshot.copy()
+        return self._solve_ik(req, self.ik_solver, RIGHT_ARM_JOINTS, "right_gripper", current)
+
+    def _on_left_ik(self, req):
+        """The left arm's IK, by the same solver on the left chain, seeded at its parked angles. Nothing moves
+        the left arm (it has no joint command here): a solution is an answer only."""
+        return self._solve_ik(req, self.left_ik_solver, LEFT_ARM_JOINTS, "left_gripper",
+                              np.asarray(self.params["left_positions"], float))
+
+    def _solve_ik(self, req, solver: IKProcess, joints, link: str, current: np.ndarray):
+        """SolvePositionIK for one arm, one answer per pose as on the robot: solved in the arm's IK child process
+        (the loop keeps the GIL), ``ik_budget_s`` of CPU per pose, at most ``ik_max_poses`` poses per request
+        (Baxter documents no cap; the later poses get RESULT_INVALID, isValid false and no positions)."""
+        side = link.split("_")[0]
         resp = SolvePositionIKResponse()
         result_types = []
         cap = self.params["ik_max_poses"]
         if len(req.pose_stamp) > cap:
-            self._warn("ik_cap", f"IK request with {len(req.pose_stamp)} poses: the poses after the first {cap} "
+            self._warn("ik_cap", f"{side} IK request with {len(req.pose_stamp)} poses: the poses after the first {cap} "
                                  "(ik_max_poses) are RESULT_INVALID")
         for i, ps in enumerate(req.pose_stamp):
-            js = JointState(name=list(RIGHT_ARM_JOINTS))
+            js = JointState(name=list(joints))
             valid, kind = False, RESULT_INVALID
             frame = ps.header.frame_id
             if i >= cap:
                 pass
             elif frame not in IK_FRAMES and frame != "":
-                self._warn("ik_frame", f"IK pose {i}: unknown frame {frame!r} (use 'base'): RESULT_INVALID")
+                self._warn("ik_frame", f"{side} IK pose {i}: unknown frame {frame!r} (use 'base'): RESULT_INVALID")
             else:
                 position, quaternion = pose_to_arrays(ps.pose)
-                seed = self._seed(req.seed_angles[i]) if i < len(req.seed_angles) else None
+                seed = self._seed(req.seed_angles[i], joints) if i < len(req.seed_angles) else None
                 try:
-                    result = self.ik_solver.ik(position, quaternion, user_seed=seed, current=current,
-                                               seed_mode=int(req.seed_mode),
-                                               fallback_count=self.params["ik_fallback_seeds"],
-                                               budget_s=self.params["ik_budget_s"])
+                    result = solver.ik(position, quaternion, user_seed=seed, current=current,
+                                       seed_mode=int(req.seed_mode), link=link,
+                                       fallback_count=self.params["ik_fallback_seeds"],
+                                       budget_s=self.params["ik_budget_s"])
                 except InputError as err:
-                    self._warn("ik_process", f"IK pose {i}: {err}: RESULT_INVALID")
+                    self._warn("ik_process", f"{side} IK pose {i}: {err}: RESULT_INVALID")
                     result = None
                 if result is not None and result.valid:
                     valid, kind = True, result.result_type
                     js.position = [float(v) for v in result.q]
                 elif result is not None and ("quaternion" in result.reason or "position must" in result.reason):
-                    self._warn("ik_input", f"IK pose {i}: {result.reason}: RESULT_INVALID")
+                    self._warn("ik_input", f"{side} IK pose {i}: {result.reason}: RESULT_INVALID")
                 elif result is not None and "budget" in result.reason:
-                    self._warn("ik_budget", f"IK pose {i}: {result.reason} (ik_budget_s): RESULT_INVALID")
+                    self._warn("ik_budget", f"{side} IK pose {i}: {result.reason} (ik_budget_s): RESULT_INVALID")
             resp.joints.append(js)
             resp.isValid.append(valid)
             result_types.append(kind)
         resp.result_type = result_types
         return resp
 
-    def _seed(self, js: JointState):
+    def _seed(self, js: JointState, joints):
         if not js.position:
             return None
         if js.name:
@@ -360,10 +365,10 @@ class BaxterSimNode:
                 self._warn("ik_seed", "IK seed: name and position lengths differ; seed ignored")
                 return None
             values = dict(zip(js.name, js.position))
-            if not all(n in values for n in RIGHT_ARM_JOINTS):
-                self._warn("ik_seed", "IK seed lacks some right-arm joints; seed ignored")
+            if not all(n in values for n in joints):
+                self._warn("ik_seed", "IK seed lacks some of the arm's joints; seed ignored")
                 return None
-            return np.array([values[n] for n in RIGHT_ARM_JOINTS])
+            return np.array([values[n] for n in joints])
         return np.array(js.position) if len(js.position) == 7 else None
 
     # --- the simulation loop -------------------------------------------------------------------------
@@ -522,6 +527,7 @@ class BaxterSimNode:
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         self.ik_solver.close()
+        self.left_ik_solver.close()
 
 
 def build() -> BaxterSimNode:

@@ -383,11 +383,14 @@ class Kinematics:
                                f"{math.degrees(rot_err[k]):.2f} deg)")
 
     def fallback_seeds(self, count: int = 12, rng_seed: int = 7) -> list[np.ndarray]:
-        """Deterministic seeds spread over the joint space (the solver's 'null-space map' stand-in)."""
+        """Deterministic seeds spread over the joint space (the solver's 'null-space map' stand-in); the named
+        right-arm poses are mirrored (s0, e0, w0, w2 negated) for a left-arm chain."""
         rng = np.random.default_rng(rng_seed)
         named = [np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0]),     # neutral
                  np.array([0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.50]),  # untuck
                  np.array([0.3, -0.3, 0.0, 0.3, 0.0, 1.57, 0.0])]
+        if self.joints[0].startswith("left_"):
+            named = [q * np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0]) for q in named]
         lo, hi = np.maximum(self.lower, -2.5), np.minimum(self.upper, 2.5)
         return named + [rng.uniform(lo, hi) for _ in range(max(0, count - len(named)))]
 
