@@ -14,12 +14,14 @@
   <arg name="renderer" default="auto" doc="auto (EGL if it loads, else tiny), egl, tiny or gl (our OpenGL renderer)" />
   <arg name="start_enabled" default="true" doc="false = boot disabled like the real robot" />
   <arg name="output" default="log" doc="screen or log" />
+  <arg name="machine" default="" doc="the machine both nodes run on (declared by e.g. harvest_machines.launch); empty = this machine" />
 
   <param name="/use_sim_time" type="bool" value="$(eval arg('clock') == 'sim')" />
   <param name="robot_description" textfile="$(find eyeinhand)/urdf/baxter.urdf" />
   <param name="/rethink/software_version" value="1.2.0" />
 
-  <node name="baxter_sim" pkg="eyeinhand" type="baxter_sim" output="$(arg output)" required="true">
+  <node name="baxter_sim" pkg="eyeinhand" type="baxter_sim" machine="$(arg machine)" output="$(arg output)"
+        required="true">
     <rosparam command="load" file="$(find eyeinhand)/config/baxter_sim.yaml" />
     <param name="scene" value="$(arg scene)" />
     <param name="clock" value="$(arg clock)" />
@@ -28,7 +30,8 @@
     <param name="start_enabled" value="$(arg start_enabled)" />
   </node>
 
-  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher" output="$(arg output)">
+  <node name="robot_state_publisher" pkg="robot_state_publisher" type="robot_state_publisher" machine="$(arg machine)"
+        output="$(arg output)">
     <remap from="joint_states" to="/robot/joint_states" />
     <param name="publish_frequency" value="50.0" />
   </node>

@@ -12,19 +12,26 @@
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
   <arg name="output" default="log" doc="screen or log" />
+  <!-- <machine> names (declared by the including file, e.g. harvest_machines.launch); empty = this machine -->
+  <arg name="robot_machine" default="" doc="machine of robot_control_right_arm" />
+  <arg name="vision_machine" default="" doc="machine of image_acquisition_node and fruit_detection_node" />
+  <arg name="planning_machine" default="" doc="machine of application_control_node and visual_servo_control_node" />
 
-  <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
+  <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" machine="$(arg vision_machine)"
+        output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
     <param name="source" value="$(arg camera_source)" />
     <param name="device" type="str" value="$(arg camera_device)" />
   </node>
 
-  <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">
+  <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" machine="$(arg vision_machine)"
+        output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/fruit_detection.yaml" />
     <remap from="image" to="camera/image_rect_color" />
   </node>
 
-  <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" output="$(arg output)">
+  <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" machine="$(arg planning_machine)"
+        output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/visual_servo_control.yaml" />
     <param name="backend" value="$(arg servo_backend)" />
     <remap from="features" to="fruit_detection_node/features" />
@@ -33,12 +40,14 @@
 
   <!-- camera_twist stays unconnected here: the application streams pose goals on /servo_set_goal.
        Remap it to visual_servo_control_node/camera_twist to let the servo node drive the arm directly. -->
-  <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" output="$(arg output)">
+  <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" machine="$(arg robot_machine)"
+        output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/robot_control.yaml" />
     <param name="publish_hand_eye" value="$(arg publish_hand_eye)" />
   </node>
 
-  <node name="application_control_node" pkg="eyeinhand" type="application_control_node" output="$(arg output)"
+  <node name="application_control_node" pkg="eyeinhand" type="application_control_node" machine="$(arg planning_machine)"
+        output="$(arg output)"
         required="false">
     <rosparam command="load" file="$(find eyeinhand)/config/application_control.yaml" />
     <param name="auto_start" value="$(arg auto_start)" />

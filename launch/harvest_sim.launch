@@ -14,6 +14,9 @@
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz with config/harvest.rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
+  <arg name="robot_machine" default="" doc="machine names of the node groups (harvest_machines.launch declares them); empty = here" />
+  <arg name="vision_machine" default="" />
+  <arg name="planning_machine" default="" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
   <include file="$(find eyeinhand)/launch/baxter_sim.launch">
@@ -22,6 +25,7 @@
     <arg name="real_time_factor" value="$(arg real_time_factor)" />
     <arg name="renderer" value="$(arg renderer)" />
     <arg name="output" value="$(arg output)" />
+    <arg name="machine" value="$(arg robot_machine)" />
   </include>
 
   <include file="$(find eyeinhand)/launch/harvest_nodes.launch">
@@ -32,6 +36,9 @@
     <arg name="transitions" value="$(arg transitions)" />
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
     <arg name="output" value="$(arg output)" />
+    <arg name="robot_machine" value="$(arg robot_machine)" />
+    <arg name="vision_machine" value="$(arg vision_machine)" />
+    <arg name="planning_machine" value="$(arg planning_machine)" />
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
