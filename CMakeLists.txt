@@ -60,6 +60,10 @@ catkin_install_python(PROGRAMS
 # share/eyeinhand holds what the code finds through eyeinhand.config.PACKAGE_ROOT (config/, urdf/)
 # and what roslaunch finds with $(find eyeinhand); package.xml, msg/, srv/ and action/ come with catkin
 install(DIRECTORY config launch urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# the env-loader of launch/harvest_machines.launch's remote machines, found there as $(find eyeinhand)/tools/
+# (a path in share/, beside launch/, not a node for rosrun)
+#catkin_lint: ignore_once wrong_bin_install_destination
+install(PROGRAMS tools/env_loader.sh DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/tools)
 
 # --- visual servo: eyeinhand._visp, a pybind11 module around Debian's ViSP 3.5 (vpServo) -------------
 find_package(VISP REQUIRED COMPONENTS visp_core visp_vs visp_visual_features)
