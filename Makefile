@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test bench lint unit integration install-check clean rviz-snapshot
+.PHONY: setup demo test bench lint unit integration install-check clean rviz-snapshot machines-ssh-check
 
 setup:
 	@bash tools/setup.sh
@@ -48,6 +48,13 @@ install-check:
 RVIZ_PNG ?= out/rviz_snapshot.png
 rviz-snapshot: setup
 	$(EIH) exec bash tools/rviz_snapshot.sh $(RVIZ_PNG)
+
+# launch/harvest_machines.launch with every machine reached over ssh (a private sshd on 127.0.0.1): every node
+# started in an ssh session with the env-loader's ROS_IP, and one harvest cycle succeeds (tools/machines_ssh_check.sh).
+# Needs an sshd binary: Debian's openssh-server (not in tools/apt-packages.txt: installing it also enables a system
+# ssh service), or SSHD=PATH to one.
+machines-ssh-check: setup
+	$(EIH) exec bash tools/machines_ssh_check.sh
 
 clean:
 	rm -rf build
