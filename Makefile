@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 EIH := scripts/eyeinhand
 
-.PHONY: setup demo test bench soak lint unit integration install-check clean rviz-snapshot
+.PHONY: setup demo test bench soak lint unit integration install-check clean rviz-snapshot machines-ssh-check
 
 setup:
 	@bash tools/setup.sh
@@ -49,10 +49,18 @@ integration:
 install-check:
 	bash tools/install_check.sh $(INSTALL_TEST)
 
-# One simulated harvest cycle with SLAM and rviz under Xvfb -> $(RVIZ_PNG), checked for robot and cloud pixels.
+# One simulated harvest cycle with SLAM, the world model and rviz under Xvfb -> $(RVIZ_PNG): the SLAM cloud must lie
+# on the plant's projection in the 3D view and nowhere else, the world model's fruit on the fruit's (tools/rviz_snapshot.sh).
 RVIZ_PNG ?= out/rviz_snapshot.png
 rviz-snapshot: setup
 	$(EIH) exec bash tools/rviz_snapshot.sh $(RVIZ_PNG)
+
+# launch/harvest_machines.launch with every machine reached over ssh (a private sshd on 127.0.0.1): every node
+# started in an ssh session with the env-loader's ROS_IP, and one harvest cycle succeeds (tools/machines_ssh_check.sh).
+# Needs an sshd binary: Debian's openssh-server (not in tools/apt-packages.txt: installing it also enables a system
+# ssh service), or SSHD=PATH to one.
+machines-ssh-check: setup
+	$(EIH) exec bash tools/machines_ssh_check.sh
 
 clean:
 	rm -rf build

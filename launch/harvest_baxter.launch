@@ -21,5 +21,5 @@
     <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="screen" />
   </include>
-  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" />
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
 </launch>

@@ -12,9 +12,12 @@
   <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; 0.03 = the paper's constant speed; empty = config/application_control.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
-  <arg name="rviz" default="false" doc="start rviz (needs a display)" />
+  <arg name="rviz" default="false" doc="start rviz with config/harvest.rviz (needs a display)" />
   <arg name="respawn" default="false" doc="true = a node that dies is restarted (the simulator is required: its death ends the launch)" />
   <arg name="output" default="log" doc="screen or log" />
+  <arg name="robot_machine" default="" doc="machine names of the node groups (harvest_machines.launch declares them); empty = here" />
+  <arg name="vision_machine" default="" />
+  <arg name="planning_machine" default="" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
   <include file="$(find eyeinhand)/launch/baxter_sim.launch">
@@ -24,6 +27,7 @@
     <arg name="renderer" value="$(arg renderer)" />
     <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="$(arg output)" />
+    <arg name="machine" value="$(arg robot_machine)" />
   </include>
 
   <include file="$(find eyeinhand)/launch/harvest_nodes.launch">
@@ -35,7 +39,10 @@
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
     <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="$(arg output)" />
+    <arg name="robot_machine" value="$(arg robot_machine)" />
+    <arg name="vision_machine" value="$(arg vision_machine)" />
+    <arg name="planning_machine" value="$(arg planning_machine)" />
   </include>
 
-  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-f base" />
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
 </launch>
