@@ -187,25 +187,23 @@ class DepthMap:
         # keyframe descriptor: 5 samples along the epipolar direction, spacing rho; with shifted windows also
         # the two descriptors that end at the pixel (samples -4..0 and 0..4)
         rho_c = np.clip(rho, 0.7, 1.4)
-        k5 = np.arange(-2, 3, dtype=np.float64)
         n_steps = np.floor(length + 1e-6).astype(int) + 1
-        best = None
-        for shift in ((0, -2, 2) if self.shifted_windows else (0,)):
-            cand = self._match_window(kimg, fimg, xf, yf, epxn, epyn, rho_c, k5 + shift, far_u + incx * shift,
-                                      far_v + incy * shift, incx, incy, length, n_steps, code == 0)
-            if best is None:
-                best = cand
-            else:
-                # a shifted window replaces the centred one where both pass the tests and it matches clearly
-                # better (a centred descriptor that straddles an occluding outline matches the outline's
-                # disparity: edge fattening; the window on the pixel's own side does not). Where only a
-                # shifted window passes, nothing is rescued: such matches were found less accurate.
-                better = cand["ok"] & best["ok"] & (cand["err"] < SHIFTED_WINDOW_GAIN * best["err"])
-                for key in best:
-                    best[key] = np.where(better, cand[key], best[key])
-        code[(code == 0)] = best["code"][code == 0]
-        best_pos, did_sub = best["pos"], best["sub"]
-        grad_along = best["grad_along"]
+        shifts = (0, -2, 2) if self.shifted_windows else (0,)
+        todo = np.nonzero(code == 0)[0]  # only pixels that passed the geometric tests are matched
+        cands = self._match_windows(kimg, fimg, xf[todo], yf[todo], epxn[todo], epyn[todo], rho_c[todo], shifts,
+                                    far_u[todo], far_v[todo], incx[todo], incy[todo], length[todo], n_steps[todo])
+        best = cands[0]
+        for cand in cands[1:]:
+            # a shifted window replaces the centred one where both pass the tests and it matches clearly
+            # better (a centred descriptor that straddles an occluding outline matches the outline's
+            # disparity: edge fattening; the window on the pixel's own side does not). Where only a
+            # shifted window passes, nothing is rescued: such matches were found less accurate.
+            better = cand["ok"] & best["ok"] & (cand["err"] < SHIFTED_WINDOW_GAIN * best["err"])
+            for key in best:
+                best[key] = np.where(better, cand[key], best[key])
+        code[todo] = best["code"]
+        best_pos, did_sub, grad_along = np.zeros(n), np.zeros(n, bool), np.zeros(n)
+        best_pos[todo], did_sub[todo], grad_along[todo] = best["pos"], best["sub"], best["grad_along"]
         mu = far_u + incx * best_pos
         mv = far_v + incy * best_pos
         x_dom = np.abs(incx) >= np.abs(incy)
@@ -230,82 +228,92 @@ class DepthMap:
         ok = code == 0
         return StereoResult(ok, np.where(ok, idepth, 0.0), np.where(ok, var, 0.0), code)
 
-    def _match_window(self, kimg, fimg, xf, yf, epxn, epyn, rho_c, offsets, far_u, far_v, incx, incy, length,
-                      n_steps, todo):
-        """Search one 5-sample descriptor (keyframe samples at ``offsets`` x rho along the epipolar direction).
+    def _match_windows(self, kimg, fimg, xf, yf, epxn, epyn, rho_c, shifts, far_u, far_v, incx, incy, length,
+                       n_steps) -> list[dict]:
+        """Search the 5-sample descriptors whose centres lie ``shifts`` samples from the pixel; one dict per shift.
 
-        ``far_u, far_v`` is where the descriptor's centre sample is sought first (the segment's start moved by
-        the centre's offset); the returned ``pos`` (px from there) is then also the pixel's own position from
-        the unmoved start. Codes: 0 ok, -1, -2, -3, -5 as in :class:`StereoResult`.
+        The descriptor shifted by s holds the keyframe samples at (s - 2 .. s + 2) x rho along the epipolar
+        direction and is sought with its centre at ``far + inc (s + pos)``; the returned ``pos`` (px from
+        ``far``) is then the pixel's own position on the segment. One set of keyframe samples and, per
+        segment, one set of frame samples serve every shift. Codes: 0 ok, -1, -2, -3, -5 as in
+        :class:`StereoResult`.
         """
         n = len(xf)
-        su = xf[:, None] + epxn[:, None] * rho_c[:, None] * offsets
-        sv = yf[:, None] + epyn[:, None] * rho_c[:, None] * offsets
-        desc = interpolate_fast(kimg, su, sv).astype(np.float64)
+        reach = 2 + max(abs(s) for s in shifts)
+        offsets = np.arange(-reach, reach + 1, dtype=np.float64)
+        kdesc = interpolate_fast(kimg, xf[:, None] + epxn[:, None] * rho_c[:, None] * offsets,
+                                 yf[:, None] + epyn[:, None] * rho_c[:, None] * offsets).astype(np.float64)
+        descs = [kdesc[:, reach + s - 2:reach + s + 3] for s in shifts]
+        found = [(np.zeros(n), np.full(n, np.inf), np.full(n, np.inf), np.zeros(n, bool)) for _ in shifts]
         # search, bucketed by segment length so short (converged) segments cost few samples
-        best_pos = np.zeros(n)
-        best_err = np.full(n, np.inf)
-        second_err = np.full(n, np.inf)
-        did_sub = np.zeros(n, bool)
         lo_steps = 0
         for steps in (4, 8, 16, MAX_EPL_LENGTH_CROP + 1):
-            sel = np.nonzero(todo & (n_steps > lo_steps) & (n_steps <= steps))[0]
+            sel = np.nonzero((n_steps > lo_steps) & (n_steps <= steps))[0]
             lo_steps = steps
-            if len(sel):
-                out = self._search(fimg, far_u[sel], far_v[sel], incx[sel], incy[sel], length[sel], desc[sel], steps)
+            if not len(sel):
+                continue
+            kk = np.arange(-reach, steps + reach, dtype=np.float32)  # sample m lies kk[m] px from far
+            pu = far_u[sel, None].astype(np.float32) + incx[sel, None].astype(np.float32) * kk
+            pv = far_v[sel, None].astype(np.float32) + incy[sel, None].astype(np.float32) * kk
+            h, w = self.shape
+            inside = (pu >= 2.0) & (pv >= 2.0) & (pu <= w - 3.0) & (pv <= h - 3.0)
+            samples = interpolate_fast(fimg, pu, pv)
+            for (best_pos, best_err, second_err, did_sub), s, desc in zip(found, shifts, descs):
+                out = self._search(samples, inside, reach + s - 2, desc[sel], steps, length[sel])
                 best_pos[sel], best_err[sel], second_err[sel], did_sub[sel] = out
-        code = np.where(todo, 0, -1).astype(np.int8)
-        code[(code == 0) & ~np.isfinite(best_err)] = -1
-        code[(code == 0) & (best_err > 4.0 * MAX_ERROR_STEREO)] = -3
-        code[(code == 0) & (MIN_DISTANCE_ERROR_STEREO * best_err > second_err)] = -2
-        grad_along = np.sum(np.diff(desc, axis=1) ** 2, 1) / (rho_c * rho_c)
-        code[(code == 0) & (best_err > MAX_ERROR_STEREO + np.sqrt(grad_along) * 20.0)] = -3
-        # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
-        # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
-        # edge (the occluder's disparity) with its far-side samples landing on other background texture:
-        # the SSD can stay small while those samples disagree. Such pixels get no observation (code -5).
-        cu = far_u + incx * best_pos
-        cv_ = far_v + incy * best_pos
         k5 = np.arange(-2, 3, dtype=np.float64)
-        m_res = interpolate_fast(fimg, cu[:, None] + incx[:, None] * k5, cv_[:, None] + incy[:, None] * k5) - desc
-        tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
-        code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -5
-        return {"ok": code == 0, "err": best_err, "code": code, "pos": best_pos, "sub": did_sub,
-                "grad_along": grad_along}
+        results = []
+        for (best_pos, best_err, second_err, did_sub), s, desc in zip(found, shifts, descs):
+            code = np.where(np.isfinite(best_err), 0, -1).astype(np.int8)
+            code[(code == 0) & (best_err > 4.0 * MAX_ERROR_STEREO)] = -3
+            code[(code == 0) & (MIN_DISTANCE_ERROR_STEREO * best_err > second_err)] = -2
+            grad_along = np.sum(np.diff(desc, axis=1) ** 2, 1) / (rho_c * rho_c)
+            code[(code == 0) & (best_err > MAX_ERROR_STEREO + np.sqrt(grad_along) * 20.0)] = -3
+            # occlusion test (not in LSD-SLAM): at the match, every one of the 5 samples must agree with the
+            # keyframe's within MAX_SAMPLE_RESIDUAL_STEREO. A descriptor that straddles a depth edge matches the
+            # edge (the occluder's disparity) with its far-side samples landing on other background texture:
+            # the SSD can stay small while those samples disagree. Such pixels get no observation (code -5).
+            cu = far_u + incx * (best_pos + s)
+            cv_ = far_v + incy * (best_pos + s)
+            m_res = interpolate_fast(fimg, cu[:, None] + incx[:, None] * k5, cv_[:, None] + incy[:, None] * k5) - desc
+            tol = MAX_SAMPLE_RESIDUAL_STEREO + SAMPLE_RESIDUAL_GRAD_FAC * np.abs(np.gradient(desc, axis=1))
+            code[(code == 0) & (np.abs(m_res) > tol).any(axis=1)] = -5
+            results.append({"ok": code == 0, "err": best_err, "code": code, "pos": best_pos, "sub": did_sub,
+                            "grad_along": grad_along})
+        return results
 
-    def _search(self, fimg, far_u, far_v, incx, incy, length, desc, steps):
-        """SSD of the 5-sample descriptor at 1 px steps along each segment; best, second best, sub-pixel."""
-        h, w = self.shape
-        n = len(far_u)
+    def _search(self, samples, inside, base, desc, steps, length):
+        """SSD of the 5-sample descriptor at 1 px steps along each segment; best, second best, sub-pixel.
+
+        ``samples`` (n, M) are the frame's grey values along each segment, ``inside`` whether they lie within
+        the image border; the window of centre position c covers samples ``base + c .. base + c + 4``.
+        """
+        n = len(desc)
         desc = desc.astype(np.float32)
-        kk = np.arange(-2, steps + 2, dtype=np.float32)
-        pu = far_u[:, None].astype(np.float32) + incx[:, None].astype(np.float32) * kk
-        pv = far_v[:, None].astype(np.float32) + incy[:, None].astype(np.float32) * kk
-        b = 2.0
-        inside = (pu >= b) & (pv >= b) & (pu <= w - 1 - b) & (pv <= h - 1 - b)
-        samples = interpolate_fast(fimg, pu, pv)
-        ssd = np.zeros((n, steps), np.float32)
-        win_inside = np.ones((n, steps), bool)
-        for j in range(5):
-            diff = samples[:, j:j + steps] - desc[:, j:j + 1]
+        diff = samples[:, base:base + steps] - desc[:, :1]
+        ssd = diff * diff
+        for j in range(1, 5):
+            diff = np.subtract(samples[:, base + j:base + j + steps], desc[:, j:j + 1], out=diff)
             ssd += diff * diff
-            win_inside &= inside[:, j:j + steps]
+        # the image is convex, so a window lies inside if its first and last samples do
         centres = np.arange(steps)
-        allowed = win_inside & (centres[None, :] <= length[:, None] + 1e-6)
-        ssd_m = np.where(allowed, ssd, np.inf)
+        allowed = inside[:, base:base + steps] & inside[:, base + 4:base + 4 + steps]
+        allowed &= centres[None, :] <= length[:, None] + 1e-6
+        ssd_m = np.where(allowed, ssd, np.float32(np.inf))
         best = np.argmin(ssd_m, axis=1)
         rows = np.arange(n)
         best_err = ssd_m[rows, best].astype(np.float64)
-        near = np.abs(centres[None, :] - best[:, None]) <= 1
-        second_err = np.where(near, np.inf, ssd_m).min(axis=1).astype(np.float64)
+        for k in (-1, 0, 1):  # the second best lies at least 2 steps from the best
+            ssd[rows, np.clip(best + k, 0, steps - 1)] = np.inf
+        second_err = np.where(allowed, ssd, np.float32(np.inf)).min(axis=1).astype(np.float64)
         best_pos = best.astype(np.float64)
         did_sub = np.zeros(n, bool)
         if self.subpixel and n:
             # the SSD is exactly quadratic between two neighbouring samples (linear interpolation)
-            def window(offset):
-                idx = np.clip(best + offset, 0, steps - 1)
-                return samples[rows[:, None], idx[:, None] + np.arange(5)[None, :]].astype(np.float64)
-            w_prev, w_this, w_next = window(-1), window(0), window(1)
+            # the windows at best - 1, best and best + 1 (those beyond the segment are never used below)
+            cols = np.clip(base + best[:, None] - 1 + np.arange(7), 0, samples.shape[1] - 1)
+            slab = np.take_along_axis(samples, cols, 1).astype(np.float64)
+            w_prev, w_this, w_next = slab[:, 0:5], slab[:, 1:6], slab[:, 2:7]
             d64 = desc.astype(np.float64)
             r_this, r_prev = w_this - d64, w_prev - d64
             b_pre, b_post = w_this - w_prev, w_next - w_this

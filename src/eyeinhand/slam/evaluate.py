@@ -78,9 +78,9 @@ def run_sequence(seq: Sequence, params: dict, max_frames: int | None = None, on_
         if kinematic and gt is None:
             continue
         image = seq.rgb(i)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = slam.process(image, float(seq.stamps[i]), gt if kinematic else None)
-        busy_s += time.perf_counter() - t0
+        busy_s += time.process_time() - t0
         if on_frame is not None:
             on_frame(result)
         if result.message:
