@@ -21,8 +21,10 @@ fillHoles: false             # LSD-SLAM's hole filling from 5x5 neighbours; off:
 edgeAwareFill: true          # with fillHoles: fill holes only from 5x5 neighbours of similar grey (<= 12) agreeing within 25 % (not in LSD-SLAM)
 publishFilter: always        # never | kinematic | always: keyframe messages carry only well-observed pixels (not in LSD-SLAM):
 publishMinSupport: 6         #   at least this many more consistent than failed line-stereo observations of the hypothesis
-publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off); the pixels are
-                             #   marked so slam_bridge skips its near-support test on them (the neighbours it needs are withheld)
+publishMaxRelStd: 0.08       #   and inverse-depth std <= this fraction of the inverse depth (0 = test off)
+publishEdgeRatio: 1.1        #   and the regularised inverse depths within publishEdgeRadius px span at most this ratio (0 = test
+publishEdgeRadius: 2         #   off): drops the edge-fattened pixels beside occluding outlines; the pixels are marked so
+                             #   slam_bridge skips its near-support test on them (the neighbours it needs are withheld)
 trackingMinLevel: 0          # finest pyramid level tracked (0 = working resolution; LSD's 1 at 640x480)
 trackingMaxLevel: 2          # coarsest pyramid level tracked: 40x30 px at 160x120, as LSD-SLAM's level 4 at 640x480
 trackingEdgeRatio: 1.25      # tracking leaves out keyframe points whose 3x3 inverse depths span more than this ratio

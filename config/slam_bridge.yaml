@@ -1,7 +1,11 @@
 # slam_bridge node: LSD-SLAM keyframes -> one PointCloud2 in the robot's base frame, plus the fruit's depth.
 
 # LSD-SLAM viewer point filter (KeyFrameDisplay)
-scaledDepthVarTH: 0.001      # reject points with idepth_var * depth^4 above this (relative)
+scaledDepthVarTH: 0.01       # reject points with idepth_var * depth^4 above this (keyframe units, in which the mean depth is
+                             #   1: the squared depth std relative to the keyframe's mean depth). LSD-SLAM's viewer: 0.001, which
+                             #   keeps mostly the points nearer than the mean and the edge-fattened ones around their outlines
+                             #   (both have the small variance of a near depth); the node's publish filter bounds each
+                             #   point's own relative std
 absDepthVarTH: 0.1           # reject points with idepth_var * depth^4 * scale^2 above this (absolute)
 minNearSupport: 7            # of the 8 neighbours, at least this many with consistent inverse depth; not applied to pixels
                              #   the node's publishFilter kept (marked in the message; their unconfirmed neighbours are left out)

@@ -194,3 +194,28 @@ def test_published_mask_leaves_out_edge_fattened_pixels_at_an_occluding_outline(
     wrong_pub, dens_pub = wrong(dm.published_mask(6, 0.08))
     assert wrong_all >= 5 and wrong_pub <= 0.2 * wrong_all
     assert dens_pub > 0.5 * dens_all
+
+
+def test_published_mask_edge_test_drops_pixels_beside_depth_jumps():
+    # the same outline scan: the edge test leaves out every published pixel within its radius of a jump in the
+    # regularised inverse depth and keeps the rest; the pixels it keeps are fewer wrong than those it drops
+    grey, truth = occluded_view(np.eye(4))
+    dm = DepthMap(Frame(0, 0.0, grey, CAMERA), min_use_grad=9.0, pixel_noise=5.0, shifted_windows=True, fill=False)
+    for i in range(1, 9):
+        pose = se3_exp(np.array([0.002 * i, 0.0005 * i, 0.0, 0.0, 0.0, 0.0]))
+        dm.update(Frame(i, 0.05 * i, occluded_view(pose)[0], CAMERA), pose_fk(np.eye(4), pose))
+    plain = dm.published_mask(0, 0.0)
+    edged = dm.published_mask(0, 0.0, 1.1, 2)
+    d = np.where(dm.valid_s, dm.idepth_s, 0.0)
+    ys, xs = np.nonzero(edged)
+    for y, x in zip(ys, xs):  # every kept pixel's valid 5x5 neighbourhood spans at most the ratio
+        win = d[max(y - 2, 0):y + 3, max(x - 2, 0):x + 3]
+        win = win[win > 0]
+        assert win.max() <= 1.1 * win.min() + 1e-9
+    dropped = plain & ~edged & (truth > 0)
+    kept = edged & (truth > 0)
+    assert dropped.sum() >= 5 and edged.sum() > 0.5 * plain.sum()
+
+    def wrong_fraction(m):
+        return float(np.mean(np.abs(UNIT_M / dm.idepth_s[m] - truth[m]) > 0.1 * truth[m]))
+    assert wrong_fraction(kept) < wrong_fraction(dropped)

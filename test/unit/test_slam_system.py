@@ -109,7 +109,7 @@ def test_publish_filter_setting_per_mode_and_published_arrays(sequence_dir):
     for setting, mono, kin in (("never", False, False), ("kinematic", False, True), ("always", True, True)):
         for mode, expected in (("monocular", mono), ("kinematic", kin)):
             slam = SlamSystem(slam_defaults(mode, {"publishFilter": setting, "monocularInit": "random"}), seq.camera)
-            assert (slam.publish_filter != (0, 0.0)) is expected, (setting, mode)
+            assert (slam.publish_filter != (0, 0.0, 0.0, 2)) is expected, (setting, mode)
             slam.process(seq.rgb(0), float(seq.stamps[0]), seq.poses_wc[0])
             assert slam.current.prefiltered is expected, (setting, mode)  # messages mark their pixels so
     slam = SlamSystem(slam_defaults("kinematic", {"publishFilter": "always", "publishMinSupport": 3}), seq.camera)

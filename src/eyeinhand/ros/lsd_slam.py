@@ -6,8 +6,8 @@ Parameters (defaults and ranges in config/lsd_slam.yaml)
     ~minUseGrad, ~cameraPixelNoise, ~KFUsageWeight, ~KFDistWeight, ~useSubpixelStereo,
     ~depthSmoothingFactor, ~trackingMinLevel, ~trackingMaxLevel: LSD-SLAM's parameters.
     ~shiftedWindows, ~propagationMaxDiff, ~fillHoles, ~edgeAwareFill, ~trackingEdgeRatio, ~trackingEdgeRadius,
-    ~publishFilter, ~publishMinSupport, ~publishMaxRelStd: our stereo, propagation, hole-filling, tracking and
-    keyframe-message variants (see config/lsd_slam.yaml).
+    ~publishFilter, ~publishMinSupport, ~publishMaxRelStd, ~publishEdgeRatio, ~publishEdgeRadius: our stereo,
+    propagation, hole-filling, tracking and keyframe-message variants (see config/lsd_slam.yaml).
     ~kinematic_refine (bool), ~kinematic_refine_max_m (m), ~kinematic_initial_depth_m (m).
     ~monocularInit (two_view | random), ~initMinFlowPx (px), ~initMaxFrames (int): how a monocular map
     starts (two_view publishes no pose until its corner geometry is solved: 0.55-0.6 s on the bench scans).

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from eyeinhand.slam.frame import Frame, interpolate_fast
+from eyeinhand.slam.tracker import depth_edges
 
 # LSD-SLAM's constants (settings.h), in units of a mean-1 inverse depth map.
 MAX_VAR = 0.25                  # 0.5^2
@@ -598,21 +599,28 @@ class DepthMap:
         new.var_s /= mu * mu
         return new, mu
 
-    def published_mask(self, min_support: int = 0, max_rel_std: float = 0.0) -> np.ndarray:
+    def published_mask(self, min_support: int = 0, max_rel_std: float = 0.0, edge_ratio: float = 0.0,
+                       edge_radius_px: int = 2) -> np.ndarray:
         """The pixels a keyframe message carries: the regularised map, filtered (not in LSD-SLAM).
 
         ``min_support``: only pixels whose hypothesis had at least this many more consistent than failed
         stereo observations (``support``); ``max_rel_std``: only pixels whose regularised inverse-depth
-        standard deviation is at most this fraction of the inverse depth. 0 switches a test off (0, 0
-        publishes every valid pixel, as LSD-SLAM). A hypothesis made from one or two line-stereo matches is
-        often wrong where a descriptor straddles an occluding outline; requiring repeated consistent
-        observations and a small variance leaves those out without touching what mapping and tracking use.
+        standard deviation is at most this fraction of the inverse depth; ``edge_ratio``: only pixels whose
+        (2 ``edge_radius_px`` + 1)^2 neighbourhood of regularised inverse depths spans at most this ratio. 0
+        switches a test off (0, 0, 0 publishes every valid pixel, as LSD-SLAM). A hypothesis made from one or
+        two line-stereo matches is often wrong where a descriptor straddles an occluding outline; requiring
+        repeated consistent observations and a small variance leaves those out without touching what mapping
+        and tracking use. Next to an occluding outline the background pixels whose descriptors straddle it
+        take the occluder's depth (edge fattening) however often they are observed: where the map has depth
+        on both sides of the outline, the depth jump marks them.
         """
         m = self.valid_s
         if min_support > 0:
             m = m & (self.support >= min_support)
         if max_rel_std > 0:
             m = m & (self.var_s <= (max_rel_std * self.idepth_s) ** 2)
+        if edge_ratio > 0:
+            m = m & ~depth_edges(self.idepth_s, self.valid_s, edge_ratio, edge_radius_px)
         return m
 
     def density(self) -> float:

@@ -61,6 +61,9 @@ SLAM_SPEC = (
           "observations (0 = no test)", 0, 1000),
     Param("publishMaxRelStd", float, "published pixels need inverse-depth std <= this fraction of the inverse "
           "depth (0 = no test)", 0.0, 10.0),
+    Param("publishEdgeRatio", float, "published pixels need their neighbourhood's regularised inverse depths to span "
+          "at most this ratio (0 = no test)", 0.0, 100.0),
+    Param("publishEdgeRadius", int, "radius of that neighbourhood, px", 0, 5),
     Param("trackingMinLevel", int, "finest pyramid level tracked (0 = working resolution)", 0, 4),
     Param("trackingMaxLevel", int, "coarsest pyramid level tracked", 0, 4),
     Param("trackingEdgeRatio", float, "leave out tracking points near inverse-depth jumps above this ratio "
@@ -101,12 +104,13 @@ class Keyframe:
     final: dict | None = None
     edge_ratio: float | None = None   # tracking leaves out points at depth discontinuities (TrackingReference)
     edge_radius_px: int = 2
-    publish_filter: tuple[int, float] = (0, 0.0)  # (min support, max relative std): DepthMap.published_mask
+    # (min support, max relative std, edge ratio, edge radius): DepthMap.published_mask
+    publish_filter: tuple[int, float, float, int] = (0, 0.0, 0.0, 2)
 
     @property
     def prefiltered(self) -> bool:
         """arrays() holds only the pixels the publish filter kept (messages mark them, messages.PREFILTERED_ALPHA)."""
-        return self.publish_filter[0] > 0 or self.publish_filter[1] > 0
+        return self.publish_filter[0] > 0 or self.publish_filter[1] > 0 or self.publish_filter[2] > 0
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(idepth, variance, grey) float32/uint8 at working resolution; invalid idepth = -1."""
@@ -172,7 +176,8 @@ class SlamSystem:
         self.shifted_windows = self.p["shiftedWindows"] == "always" or (
             self.p["shiftedWindows"] == "kinematic" and self.kinematic)
         filtered = self.p["publishFilter"] == "always" or (self.p["publishFilter"] == "kinematic" and self.kinematic)
-        self.publish_filter = (self.p["publishMinSupport"], self.p["publishMaxRelStd"]) if filtered else (0, 0.0)
+        self.publish_filter = ((self.p["publishMinSupport"], self.p["publishMaxRelStd"], self.p["publishEdgeRatio"],
+                                self.p["publishEdgeRadius"]) if filtered else (0, 0.0, 0.0, 2))
         self.levels = 5
         self.tracker = Tracker(self.p["cameraPixelNoise"], self.p["trackingMinLevel"], self.p["trackingMaxLevel"])
         self.rng = np.random.default_rng(self.p["seed"])
