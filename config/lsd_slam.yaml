@@ -45,4 +45,4 @@ world_frame: base            # frame of /lsd_slam/pose in kinematic mode (monocu
 camera_frame: eih_camera_optical
 tf_timeout_s: 0.05           # wait for the camera pose at the image stamp, s
 keyframe_rate_hz: 10.0       # at most this many current-keyframe updates on /lsd_slam/keyframes per second of ROS time, Hz
-process_rate_hz: 20.0        # processing loop rate; the latest image is processed, older ones are dropped
+stats_period_s: 10.0         # period of the "images processed, dropped" log line, s of ROS time (sim time under /use_sim_time)

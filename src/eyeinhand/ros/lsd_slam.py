@@ -13,7 +13,7 @@ Parameters (defaults and ranges in config/lsd_slam.yaml)
     starts (two_view publishes no pose until its corner geometry is solved: 0.55-0.6 s on the bench scans).
     ~lost_reinit_frames (int), ~seed (int).
     ~world_frame (str): pose frame in kinematic mode (base); ~camera_frame (str): eih_camera_optical.
-    ~tf_timeout_s (s), ~keyframe_rate_hz (Hz), ~process_rate_hz (Hz).
+    ~tf_timeout_s (s), ~keyframe_rate_hz (Hz), ~stats_period_s (s).
 
 Subscribes
     image (sensor_msgs/Image, rgb8/bgr8/mono8), camera_info (sensor_msgs/CameraInfo): remap to the
@@ -26,6 +26,10 @@ Publishes
     keyframe_rate_hz in ROS time, so sim time under /use_sim_time) and each keyframe once more when it
     is finished.
     ~graph (eyeinhand/KeyframeGraph, LSD layout): all keyframe poses and constraints, on each new keyframe.
+
+Each image is processed as it arrives, by one worker thread; an image that arrives while the worker
+is busy replaces the waiting one (the older one is dropped and counted). Every ~stats_period_s the node
+logs how many images it processed and dropped.
 
 Bad input (no camera_info yet, a resolution change, tf gaps, lost tracking, textureless views) is
 logged as one throttled line; the frame is skipped or the map re-initialised, and no NaN is published.
@@ -55,7 +59,7 @@ NODE_SPEC = (
     Param("camera_frame", str, "camera optical frame (tf target)"),
     Param("tf_timeout_s", float, "tf lookup timeout, s", 0.0, 5.0),
     Param("keyframe_rate_hz", float, "maximum ~keyframes rate, Hz", 0.1, 100.0),
-    Param("process_rate_hz", float, "processing loop rate, Hz", 0.5, 200.0),
+    Param("stats_period_s", float, "period of the processed/dropped images log line, s of ROS time", 1.0, 3600.0),
 )
 MONOCULAR_FRAME = "lsd_slam_world"
 
@@ -105,6 +109,8 @@ class LsdSlamNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.slam: SlamSystem | None = None
         self._lock = threading.Lock()
+        self._new_image = threading.Condition(self._lock)
+        self._stopping = False
         self._image: Image | None = None
         self._info: CameraInfo | None = None
         self._camera = None
@@ -112,19 +118,42 @@ class LsdSlamNode:
         self._published_final: set[int] = set()
         self._warned: set[str] = set()  # causes of non-finite output already warned about
         self.frames_processed = 0
+        self.images_dropped = 0
+        self._stats = (0, 0)  # (processed, dropped) at the last stats line
         self.pose_pub = rospy.Publisher("~pose", PoseStamped, queue_size=10)
         self.keyframe_pub = rospy.Publisher("~keyframes", KeyframeMsg, queue_size=20)
         self.graph_pub = rospy.Publisher("~graph", KeyframeGraph, queue_size=5, latch=True)
         self.info_sub = rospy.Subscriber("camera_info", CameraInfo, self._on_info, queue_size=1)
         self.image_sub = rospy.Subscriber("image", Image, self._on_image, queue_size=1, buff_size=1 << 24)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.p["process_rate_hz"]), self._step)
+        self.worker = threading.Thread(target=self._work, name="lsd_slam_worker", daemon=True)
+        self.worker.start()
+        self.stats_timer = rospy.Timer(rospy.Duration(self.p["stats_period_s"]), self._log_stats)
         rospy.loginfo("%s: %s mode at %dx%d", self.name, self.slam_params["mode"], self.slam_params["width"],
                       self.slam_params["height"])
 
-    # callbacks only store the latest message
+    # callbacks only store the latest message; the worker takes it
     def _on_image(self, msg: Image) -> None:
         with self._lock:
+            if self._image is not None:
+                self.images_dropped += 1
             self._image = msg
+            self._new_image.notify()
+
+    def _work(self) -> None:
+        while True:
+            with self._lock:
+                self._new_image.wait_for(lambda: self._image is not None or self._stopping)
+                if self._stopping:
+                    return
+            self._step()
+
+    def _log_stats(self, _event=None) -> None:
+        with self._lock:
+            processed, dropped = self.frames_processed, self.images_dropped
+        p0, d0 = self._stats
+        self._stats = (processed, dropped)
+        rospy.loginfo(f"{self.name}: {processed - p0} images processed, {dropped - d0} dropped in the last "
+                      f"{self.p['stats_period_s']:g} s")
 
     def _on_info(self, msg: CameraInfo) -> None:
         with self._lock:
@@ -155,7 +184,7 @@ class LsdSlamNode:
             self._published_final.clear()
         return True
 
-    def _step(self, _event=None) -> None:
+    def _step(self) -> None:
         with self._lock:
             msg, self._image = self._image, None
             info = self._info
@@ -174,7 +203,8 @@ class LsdSlamNode:
         except InputError as err:
             rospy.logwarn_throttle(5.0, f"{self.name}: image rejected: {err}")
             return
-        self.frames_processed += 1
+        with self._lock:
+            self.frames_processed += 1
         if result.message:
             rospy.logwarn_throttle(2.0, f"{self.name}: {result.message}")
         if result.info:
@@ -222,4 +252,7 @@ class LsdSlamNode:
             self._last_kf_pub = now
 
     def shutdown(self) -> None:
-        self.timer.shutdown()
+        self.stats_timer.shutdown()
+        with self._lock:
+            self._stopping = True
+            self._new_image.notify()
