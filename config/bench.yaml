@@ -7,6 +7,16 @@ micro:
     sim: [--seconds, 5]
     slam: [--frames, 60]
     perception: [--quick]
+slam:                       # bench/bench_slam.py, besides its default scan (every run, --quick too)
+  sequences:                # extra kinematic scans: the default scan's path over `frames` frames at 20 Hz (its own 120 =
+                            #   its motion; 60 = 2x, 40 = 3x the motion between frames), moved back along the optical
+                            #   axis by back_m (m; negative = nearer than the 0.40 m home distance), in a test scene
+    loc06_3x: {scene: config/scenes/paper/loc06_medium.yaml, frames: 40, back_m: 0.0}
+    loc08_2x_near: {scene: config/scenes/paper/loc08_high.yaml, frames: 60, back_m: -0.10}
+    loc09_2x_far: {scene: config/scenes/paper/loc09_low.yaml, frames: 60, back_m: 0.20}
+    loc10_3x_near: {scene: config/scenes/paper/loc10_medium.yaml, frames: 40, back_m: -0.10}
+  compare_rev: "19de093"   # git revision whose SLAM code the kinematic frame rate is compared with, in the same run
+                            #   (slam.speedup_kinematic_vs_rev); "" = no comparison
 harvest:
   scenes: config/scenes/paper/*.yaml   # the paper's 10 locations x 3 occlusion levels
   seeds: [1, 2, 3]          # full run: every scene with every seed (>= 90 trials)

@@ -34,3 +34,19 @@ def test_export_sequence_cli_writes_a_readable_folder(tmp_path):
 def test_export_sequence_rejects_a_missing_scene(tmp_path, capsys):
     assert cli.main(["export-sequence", "--scene", str(tmp_path / "none.yaml"), str(tmp_path / "x")]) != 0
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_export_back_m_moves_the_scan_along_the_optical_axis(tmp_path):
+    scene = str(CONFIG_DIR / "scenes" / "default.yaml")
+    seqs = {}
+    for back in ("0", "0.2"):
+        out = tmp_path / f"back{back}"
+        assert cli.main(["export-sequence", "--scene", scene, str(out), "--frames", "2", "--no-noise",
+                         "--back-m", back]) == 0
+        seqs[back] = Sequence.load(out)
+    near, far = seqs["0"].poses_wc[0], seqs["0.2"].poses_wc[0]
+    assert np.allclose(near[:3, :3], far[:3, :3])
+    assert np.allclose(far[:3, 3], near[:3, 3] - 0.2 * near[:3, 2], atol=1e-6)
+    d_near, d_far = seqs["0"].depth_m(0), seqs["0.2"].depth_m(0)
+    centre = (slice(200, 280), slice(280, 360))
+    assert np.median(d_far[centre][d_far[centre] > 0]) > np.median(d_near[centre][d_near[centre] > 0]) + 0.1

@@ -19,6 +19,7 @@ ALIASES = {"viewpoints": "harvest"}
 
 SPEC = [
     config.Param("micro", dict, "micro-benchmark settings: timeout_s"),
+    config.Param("slam", dict, "bench_slam.py: sequences (name: scene, frames, back_m), compare_rev"),
     config.Param("harvest", dict, "harvest trials: scenes (glob), seeds, quick_seeds, quick_scenes, workers, "
                  "trial_timeout_s"),
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),

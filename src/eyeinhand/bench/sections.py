@@ -83,10 +83,17 @@ def perception(opts: Options) -> SectionResult:
 
 
 def slam(opts: Options) -> SectionResult:
-    keys = {f"slam.{k}": f"slam_{k}" for k in (
-        "pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic",
-        "ate_pct_path_random", "depth_abs_rel_mono_random")}
-    return _micro("slam", keys, opts)
+    names = ["pose_hz", "keyframe_hz", "ate_pct_path", "depth_abs_rel_mono", "depth_abs_rel_kinematic",
+             "ate_pct_path_random", "depth_abs_rel_mono_random", "pose_hz_kinematic", "density_kinematic",
+             "depth_abs_rel_kinematic_viewer", "density_kinematic_viewer", "speedup_kinematic_vs_rev"]
+    sequences = opts.settings["slam"]["sequences"]
+    if sequences:
+        names += [f"sequences_{k}" for k in ("depth_abs_rel_kinematic_max", "density_kinematic_min",
+                                             "depth_abs_rel_kinematic_viewer_max", "density_kinematic_viewer_min")]
+    for name in sequences:
+        names += [f"{name}_{k}" for k in ("depth_abs_rel_kinematic", "density_kinematic",
+                                          "depth_abs_rel_kinematic_viewer", "density_kinematic_viewer")]
+    return _micro("slam", {f"slam.{k}": f"slam_{k}" for k in names}, opts)
 
 
 # --- harvest trials --------------------------------------------------------------------------------

@@ -3,7 +3,8 @@
 The hand camera starts at the arm's home pose (the scene's ``robot_home`` through IK, else the initial
 joint angles) and sweeps a smooth figure
 (a horizontal sine sweep with a slower vertical drift and a small yaw), as when the arm scans the
-plant before servoing. Each frame is rendered by the simulator from its pose (``render_from``,
+plant before servoing; ``back_m`` moves the whole scan back along the camera's optical axis (negative:
+nearer the plant). Each frame is rendered by the simulator from its pose (``render_from``,
 with the live camera's exposure and noise). Written: rgb/*.png, depth/*.png (16-bit mm), rgb.txt,
 depth.txt, groundtruth.txt (base -> eih_camera_optical, TUM order) and camera.yaml.
 """
@@ -35,7 +36,7 @@ def scan_poses(start_wc: np.ndarray, frames: int, sweep_m: float, rise_m: float,
 
 
 def export(scene_path: str, out_dir: str, frames: int, rate_hz: float, sweep_m: float, rise_m: float,
-           yaw_rad: float, noise: bool = True) -> dict:
+           yaw_rad: float, noise: bool = True, back_m: float = 0.0) -> dict:
     from eyeinhand.sim import Scene, Simulator  # pybullet is imported only for this job
 
     scene = Scene.load(scene_path)
@@ -47,6 +48,7 @@ def export(scene_path: str, out_dir: str, frames: int, rate_hz: float, sweep_m: 
             ik = sim.ik(home[:3], home[3:])
             if ik.valid:
                 start = sim.camera_pose(ik.q)
+        start[:3, 3] -= back_m * start[:3, 2]
         writer = SequenceWriter(out_dir, sim.camera)
         for i, pose in enumerate(scan_poses(start, frames, sweep_m, rise_m, yaw_rad)):
             rgb, depth = sim.render_from(pose, effects=noise)
@@ -66,6 +68,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sweep-m", type=float, default=0.12, help="horizontal sweep, m peak to peak (default 0.12)")
     parser.add_argument("--rise-m", type=float, default=0.03, help="vertical drift over the scan, m (default 0.03)")
     parser.add_argument("--yaw-deg", type=float, default=3.0, help="yaw amplitude, degrees (default 3)")
+    parser.add_argument("--back-m", type=float, default=0.0,
+                        help="move the scan back along the optical axis, m (negative: nearer; default 0)")
     parser.add_argument("--no-noise", action="store_true", help="render without sensor noise and exposure")
 
 
@@ -75,6 +79,6 @@ def run(args: argparse.Namespace) -> int:
     if not Path(args.scene).is_file():
         raise InputError(f"scene file {args.scene} does not exist")
     info = export(args.scene, args.dir, args.frames, args.rate_hz, args.sweep_m, args.rise_m,
-                  math.radians(args.yaw_deg), noise=not args.no_noise)
+                  math.radians(args.yaw_deg), noise=not args.no_noise, back_m=args.back_m)
     print(f"wrote {info['frames']} frames to {args.dir} (median depth {info['median_depth_m']:.3f} m)")
     return 0
