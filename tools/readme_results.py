@@ -34,6 +34,14 @@ ROWS = [  # (bench.json key, label, format)
     ("slam.ate_pct_path_random", "SLAM monocular ATE, LSD-SLAM's random start, % of path", "{:.2f}"),
     ("slam.depth_abs_rel_mono_random", "SLAM monocular depth abs-rel, LSD-SLAM's random start", "{:.3f}"),
     ("slam.depth_abs_rel_kinematic", "SLAM kinematic depth abs-rel (metric)", "{:.3f}"),
+    ("slam.depth_abs_rel_kinematic_viewer", "SLAM kinematic depth abs-rel, the points of the rviz cloud", "{:.3f}"),
+    ("slam.sequences_depth_abs_rel_kinematic_max", "SLAM kinematic depth abs-rel, worst extra scan "
+     "(2-3x the motion, other plants and distances)", "{:.3f}"),
+    ("slam.sequences_density_kinematic_min", "SLAM kinematic depth density, worst extra scan", "{:.1%}"),
+    ("slam.sequences_depth_abs_rel_kinematic_viewer_max", "SLAM kinematic depth abs-rel of the rviz cloud, worst "
+     "extra scan", "{:.3f}"),
+    ("slam.speedup_kinematic_vs_rev", "SLAM kinematic frames per CPU-second vs the code before the speed-up",
+     "{:.2f}x"),
 ]
 
 

@@ -177,14 +177,20 @@ def test_support_counts_consistent_observations_and_survives_propagation():
     assert np.median(new.support[new.valid]) >= 3  # a propagated hypothesis keeps its observations
 
 
-def test_published_mask_leaves_out_edge_fattened_pixels_at_an_occluding_outline():
-    # a few sideways frames over an occluding outline: pixels with repeated consistent observations and a
-    # small variance are far more accurate than all valid pixels, and enough of them remain
+def outline_scan_map():
+    """A depth map after a few sideways frames over an occluding outline, and the keyframe's true depth."""
     grey, truth = occluded_view(np.eye(4))
     dm = DepthMap(Frame(0, 0.0, grey, CAMERA), min_use_grad=9.0, pixel_noise=5.0, shifted_windows=True, fill=False)
     for i in range(1, 9):
         pose = se3_exp(np.array([0.002 * i, 0.0005 * i, 0.0, 0.0, 0.0, 0.0]))
         dm.update(Frame(i, 0.05 * i, occluded_view(pose)[0], CAMERA), pose_fk(np.eye(4), pose))
+    return dm, truth
+
+
+def test_published_mask_leaves_out_edge_fattened_pixels_at_an_occluding_outline():
+    # a few sideways frames over an occluding outline: pixels with repeated consistent observations and a
+    # small variance are far more accurate than all valid pixels, and enough of them remain
+    dm, truth = outline_scan_map()
 
     def wrong(mask):  # published pixels more than 10 % off, and the published fraction of the image
         m = mask & (truth > 0)
@@ -199,11 +205,7 @@ def test_published_mask_leaves_out_edge_fattened_pixels_at_an_occluding_outline(
 def test_published_mask_edge_test_drops_pixels_beside_depth_jumps():
     # the same outline scan: the edge test leaves out every published pixel within its radius of a jump in the
     # regularised inverse depth and keeps the rest; the pixels it keeps are fewer wrong than those it drops
-    grey, truth = occluded_view(np.eye(4))
-    dm = DepthMap(Frame(0, 0.0, grey, CAMERA), min_use_grad=9.0, pixel_noise=5.0, shifted_windows=True, fill=False)
-    for i in range(1, 9):
-        pose = se3_exp(np.array([0.002 * i, 0.0005 * i, 0.0, 0.0, 0.0, 0.0]))
-        dm.update(Frame(i, 0.05 * i, occluded_view(pose)[0], CAMERA), pose_fk(np.eye(4), pose))
+    dm, truth = outline_scan_map()
     plain = dm.published_mask(0, 0.0)
     edged = dm.published_mask(0, 0.0, 1.1, 2)
     d = np.where(dm.valid_s, dm.idepth_s, 0.0)
