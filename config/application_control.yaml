@@ -54,6 +54,15 @@ max_approach_m: 0.60                 # the camera travels at most this far in on
 lost_timeout_s: 0.75                 # fruit out of view this long -> RecoverView, s
 recover_look_s: 1.5                  # RecoverView looks this long at the last pose that saw the fruit, s
 max_recoveries: 2                    # recovery attempts per cycle before Error
+# Target tracking (src/eyeinhand/harvest/tracking.py): a frame whose largest region jumped off the fruit the
+# servo follows (another fruit, the stem, a peduncle) counts as a frame without the fruit: the arm holds,
+# and after lost_timeout_s of it RecoverView; RecoverView resumes only on a region matching the fruit last
+# followed. A jump: the centre of gravity moves more than the larger of track_max_shift x the last accepted
+# region's apparent radius and track_min_shift_px, or the area changes by more than track_max_area_ratio.
+track_target: true
+track_max_shift: 0.6                 # fraction of the apparent radius, per frame
+track_min_shift_px: 12.0             # px
+track_max_area_ratio: 2.0            # factor, either way
 # Fully extended (the servo ends there): over extension_window_s the arm advanced less than the larger of
 # extension_min_progress_m and extension_min_ratio of the commanded forward travel, or the controller
 # reported ik_failed for longer than ik_failed_grace_s.

@@ -412,7 +412,10 @@ def test_pushed_fruit_is_followed():
     def on_start(label, ud):
         if label == "VisualServo" and not pushed:
             pushed["t"] = world.t
-            world.events.append((world.t + 2.0, lambda w: w.fruit.__iadd__(np.array([0.0, 0.04, 0.02]))))
+            # spread over 0.5 s in 20 Hz steps, like the simulator's push: the tracking gate follows it
+            step = np.array([0.0, 0.004, 0.002])
+            for k in range(10):
+                world.events.append((world.t + 2.0 + 0.05 * k, lambda w: w.fruit.__iadd__(step)))
         if label == "Ready" and pushed:
             world.stop = True
 
@@ -420,6 +423,8 @@ def test_pushed_fruit_is_followed():
     machine.execute()
     np.testing.assert_allclose(world.fruit, [1.10, -0.46, 0.22])
     assert machine.userdata["servo_result"]["reason"].startswith("fruit reached")
+    assert machine.userdata["servo_result"]["refused_jumps"] == 0
+    assert not any("refused" in m for _, m in world.logs)
     assert world.lateral_error_m() <= 0.010
 
 

@@ -52,6 +52,13 @@ SPEC = [
     Param("lost_timeout_s", float, "fruit out of view this long during servo -> recovery, s", 0.05, 10.0),
     Param("recover_look_s", float, "time to look for the fruit at the last pose that saw it, s", 0.1, 10.0),
     Param("max_recoveries", int, "recovery attempts per cycle before Error", 0, 20),
+    Param("track_target", bool, "servo and RecoverView refuse a region that jumped off the fruit followed "
+          "(harvest/tracking.py)"),
+    Param("track_max_shift", float, "a centre moving more than this x the fruit's apparent radius between frames is a "
+          "jump", 0.01, 10.0),
+    Param("track_min_shift_px", float, "... or more than this, whichever is larger, px", 0.0, 1000.0),
+    Param("track_max_area_ratio", float, "an area growing or shrinking by more than this factor between frames is a "
+          "jump", 1.01, 1000.0),
     Param("extension_window_s", float, "no progress along the camera axis over this window = fully extended, s",
           0.2, 10.0),
     Param("extension_min_progress_m", float, "progress below this in the window = fully extended, m", 0.0, 0.1),

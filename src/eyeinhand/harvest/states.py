@@ -6,6 +6,7 @@ Userdata keys shared by the states:
 * ``best_pose``: base_T_tip of the scan pose that saw the largest fruit area;
 * ``best_area_px``: that area;
 * ``last_seen_pose``: base_T_tip when the fruit was last seen during servoing;
+* ``last_seen_features``: the features of that frame (RecoverView resumes only on a region matching them);
 * ``recovery_attempts``: recoveries used in this cycle;
 * ``error_cause``: why the machine went to Error;
 * ``servo_result``: a dict describing how VisualServo ended (reason, pixel error, coverage, ...).
@@ -20,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 
 from eyeinhand.arm import servo
-from eyeinhand.harvest import geometry
+from eyeinhand.harvest import geometry, tracking
 from eyeinhand.harvest.base import PREEMPTED, FrameFeed, HarvestState, apparent_radius_px, depth_from_size
 from eyeinhand.harvest.ports import Features, HarvestFault
 
@@ -297,7 +298,9 @@ class ServoRun:
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))  # camera twist of the last frame
     commanded: float = 0.0  # forward travel commanded so far along the axis, m
     progress: collections.deque = field(default_factory=collections.deque)  # (time, travelled, commanded)
-    lost_since: float | None = None  # when the fruit went out of view
+    lost_since: float | None = None  # when the fruit went out of view (or the region jumped off it)
+    tracked: Features | None = None  # the last frame accepted as the fruit followed (tracking.jump's reference)
+    jumps: int = 0  # frames refused as a jump to another region
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
     extended_since: float | None = None  # since when the arm reads as fully extended (awaiting the controller)
     holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
@@ -320,7 +323,8 @@ class VisualServo(HarvestState):
     def __init__(self, ports, cfg):
         super().__init__(ports, cfg, ["goal reached", "fruit lost", "goal not reached", PREEMPTED],
                          input_keys=["best_pose", "last_seen_pose", "resume_from_current"],
-                         output_keys=["last_seen_pose", "servo_result", "error_cause", "resume_from_current"])
+                         output_keys=["last_seen_pose", "last_seen_features", "servo_result", "error_cause",
+                                      "resume_from_current"])
 
     def execute(self, ud) -> str:
         if not ud.get("resume_from_current", False):
@@ -399,15 +403,23 @@ class VisualServo(HarvestState):
     def _take_frame(self, ud, run: ServoRun, features: Features, now: float) -> str | None:
         """A new feature frame: the outcome when it ends the servo (reached, lost), else sets the next velocity."""
         cfg = self.cfg
-        if not (features.found and features.size_px >= cfg["min_fruit_area_px"]):
+        seen = features.found and features.size_px >= cfg["min_fruit_area_px"]
+        jumped = tracking.jump(run.tracked, features, cfg) if seen else None
+        if jumped is not None:  # another object became the largest region: never servo towards it
+            run.jumps += 1
+            self.ports.log("warn", f"VisualServo: region refused as a jump off the fruit followed: {jumped}")
+        if not seen or jumped is not None:
             run.velocity = np.zeros(6)
             run.lost_since = run.lost_since if run.lost_since is not None else now
             if now - run.lost_since >= cfg["lost_timeout_s"]:
-                self.ports.log("warn", f"VisualServo: fruit out of view for {now - run.lost_since:.1f} s")
+                what = "off the fruit followed" if jumped is not None else "out of view"
+                self.ports.log("warn", f"VisualServo: fruit {what} for {now - run.lost_since:.1f} s")
                 return "fruit lost"
             return None
         run.lost_since = None
+        run.tracked = features
         ud.last_seen_pose = self.ports.endpoint_at(features.stamp_s)
+        ud.last_seen_features = features
         err_px = self._pixel_error(run, features)
         depth, source = self.depth_estimate(features, run.fx)
         if err_px <= cfg["centre_tolerance_px"] and self._at_standoff(features, depth, source):
@@ -516,7 +528,8 @@ class VisualServo(HarvestState):
     def _finish(self, ud, run: ServoRun, reason: str, features: Features, depth: float, source: str) -> str:
         err_px = self._pixel_error(run, features)
         ud.servo_result = {"reason": reason, "pixel_error_px": err_px, "coverage": features.coverage,
-                           "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - run.t_start}
+                           "depth_m": depth, "depth_source": source, "servo_time_s": self.ports.now() - run.t_start,
+                           "refused_jumps": run.jumps}
         self.ports.log("info", f"VisualServo: {reason} (pixel error {err_px:.1f} px, coverage "
                                f"{features.coverage:.2f})")
         return "goal reached"
@@ -527,7 +540,7 @@ class RecoverView(HarvestState):
 
     def __init__(self, ports, cfg):
         super().__init__(ports, cfg, ["fruit seen", "still lost", "retries exhausted", PREEMPTED],
-                         input_keys=["last_seen_pose", "recovery_attempts"],
+                         input_keys=["last_seen_pose", "last_seen_features", "recovery_attempts"],
                          output_keys=["recovery_attempts", "error_cause", "resume_from_current"])
 
     def execute(self, ud) -> str:
@@ -554,9 +567,12 @@ class RecoverView(HarvestState):
             if features is not None and features.stamp_s != last_stamp:
                 last_stamp = features.stamp_s
                 if features.found and features.size_px >= self.cfg["min_fruit_area_px"]:
-                    self.ports.log("info", f"RecoverView: fruit seen again (attempt {attempts + 1})")
-                    ud.resume_from_current = True
-                    return "fruit seen"
+                    jumped = tracking.jump(ud.get("last_seen_features"), features, self.cfg)
+                    if jumped is None:
+                        self.ports.log("info", f"RecoverView: fruit seen again (attempt {attempts + 1})")
+                        ud.resume_from_current = True
+                        return "fruit seen"
+                    self.ports.log("info", f"RecoverView: the region seen is not the fruit last followed: {jumped}")
             self.ports.sleep(1.0 / self.cfg["feature_rate_hz"])
         self.ports.log("info", "RecoverView: fruit still lost; scanning again")
         return "still lost"
