@@ -22,8 +22,21 @@ device: "0"                 # index ("0" = /dev/video0) or a device path / URL
 width: 640                  # requested frame size, px
 height: 480
 fps: 20.0                   # requested frame rate, frames/s
-exposure_ms: 50.0           # paper: 50 ms; <= 0 leaves auto exposure on
+exposure_ms: 50.0           # paper: 50 ms; <= 0 leaves auto exposure on; with exposure_control (below, sim
+                            # too) the exposure the loop starts from, ms
 camera_gain: -1.0           # the camera's own (analogue) gain; < 0 leaves it alone
+
+# Exposure control (sources sim and opencv; src/eyeinhand/camera/exposure.py): starting from exposure_ms,
+# the exposure is scaled after each frame whose median grey level (0-255) lies outside target +- band.
+# The sim source sends it to baxter_sim on sim_exposure_topic. Off: the paper's fixed exposure.
+exposure_control: false
+exposure_target_grey: 75.0   # grey level, 0-255 (the paper scenes' approach frames at 50 ms: about 40-100)
+exposure_band_grey: 25.0     # grey levels
+exposure_min_ms: 5.0         # ms
+exposure_max_ms: 200.0       # ms; the simulator's exposure is a brightness gain, a real camera at 20 frames/s
+                             # exposes at most 50 ms (give it exposure_max_ms 50 and raise camera_gain instead)
+exposure_settle_frames: 3    # frames to wait after a change (the new exposure reaches the images later)
+sim_exposure_topic: /sim/camera/exposure_ms
 
 # source: bag -- replay an image topic of a ROS 1 .bag (read with the rosbags library).
 bag_file: ""                # path of the .bag

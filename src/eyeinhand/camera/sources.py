@@ -280,6 +280,13 @@ class OpenCVSource:
             capture.set(cv2.CAP_PROP_GAIN, self.gain)
         self._capture = capture
 
+    def set_exposure(self, exposure_ms: float) -> None:
+        """Manual exposure of ``exposure_ms`` from now on (V4L2 exposure_absolute, 100 us units)."""
+        self.exposure_ms = exposure_ms
+        if self._capture is not None:
+            self._capture.set(cv2.CAP_PROP_AUTO_EXPOSURE, 1)
+            self._capture.set(cv2.CAP_PROP_EXPOSURE, exposure_ms * 10.0)
+
     def read(self, timeout_s: float = 0.0) -> Frame | None:
         if self._capture is None:
             raise SourceLost(f"{self.name} is not open")

@@ -37,7 +37,9 @@ Subscribes:
     ``command_timeout_s``), ``/robot/set_super_enable``
     (std_msgs/Bool), ``/robot/set_super_stop`` and ``/robot/set_super_reset`` (std_msgs/Empty),
     ``~state_topic`` (eyeinhand/State), ``/sim/push_fruit`` (geometry_msgs/Vector3: move the target fruit by
-    this offset in base, m), ``/robot/end_effector/right_gripper/command`` (EndEffectorCommand),
+    this offset in base, m), ``/sim/camera/exposure_ms`` (std_msgs/Float64: the hand camera's exposure from the
+    next frame on, ms, within the range of ``camera_exposure_ms``; image_acquisition's exposure control),
+    ``/robot/end_effector/right_gripper/command`` (EndEffectorCommand),
     ``/robot/digital_io/command`` (DigitalOutputCommand: the navigator lights).
 
 Services:
@@ -111,6 +113,7 @@ from eyeinhand.sim.simulator import SPEC, Simulator
 NODE_SPEC = [Param("state_topic", str, "application State topic that starts timed scene events"),
              Param("clock", str, "time base: sim (own clock on /clock) or wall (real time)", choices=("sim", "wall"))]
 CAMERA = "right_hand_camera"   # the one camera of this simulator (Baxter also has left_hand_camera, head_camera)
+EXPOSURE_RANGE_MS = next((p.low, p.high) for p in SPEC if p.name == "camera_exposure_ms")
 ENODEV = 19                    # OpenCamera/CloseCamera err for a camera that is not there
 IK_FRAMES = ("base", "/base", "torso", "/torso")  # torso_t0 is a fixed identity joint: torso == base
 MODES = {JointCommand.POSITION_MODE: "position", JointCommand.RAW_POSITION_MODE: "position",
@@ -185,6 +188,7 @@ class BaxterSimNode:
         rospy.Subscriber("/robot/set_super_reset", Empty, self._on_reset, queue_size=1)
         rospy.Subscriber(self.node_params["state_topic"], State, self._on_state, queue_size=10)
         rospy.Subscriber("/sim/push_fruit", Vector3, self._on_push, queue_size=10)
+        rospy.Subscriber("/sim/camera/exposure_ms", Float64, self._on_exposure, queue_size=10)
         rospy.Subscriber(gripper_ns + "command", EndEffectorCommand, self._on_gripper_command, queue_size=10)
         rospy.Subscriber("/robot/digital_io/command", DigitalOutputCommand, self._on_digital_output, queue_size=10)
         self.ik_service = rospy.Service("/ExternalTools/right/PositionKinematicsNode/IKService", SolvePositionIK,
@@ -263,6 +267,15 @@ class BaxterSimNode:
             return
         with self._lock:
             self._pending_pushes.append(offset)
+
+    def _on_exposure(self, msg: Float64) -> None:
+        value = float(msg.data)
+        if not (math.isfinite(value) and EXPOSURE_RANGE_MS[0] <= value <= EXPOSURE_RANGE_MS[1]):
+            self._warn("exposure", f"ignored exposure {value} ms (expected {EXPOSURE_RANGE_MS[0]:g}-"
+                                   f"{EXPOSURE_RANGE_MS[1]:g} ms)")
+            return
+        with self._lock:
+            self.sim.exposure_ms = value
 
     # peripherals: applied under the lock at once (the loop only reads them)
     def _on_gripper_command(self, msg: EndEffectorCommand) -> None:

@@ -4,7 +4,16 @@ Parameters (defaults, units and ranges in config/image_acquisition.yaml)
     ~source: sim | opencv | bag | folder; ~rate_hz; ~frame_id; ~camera_info_file; ~gains_file; ~rectify;
     ~retry_initial_s, ~retry_max_s (reconnection back-off); sim: ~sim_image_topic, ~sim_timeout_s;
     opencv: ~device, ~width, ~height, ~fps, ~exposure_ms, ~camera_gain; bag: ~bag_file, ~bag_topic,
-    ~bag_original_stamps; bag and folder: ~loop; folder: ~folder, ~folder_pattern.
+    ~bag_original_stamps; bag and folder: ~loop; folder: ~folder, ~folder_pattern; exposure control (sim and
+    opencv): ~exposure_control, ~exposure_target_grey, ~exposure_band_grey, ~exposure_min_ms, ~exposure_max_ms,
+    ~exposure_settle_frames, ~sim_exposure_topic.
+
+Exposure control (off by default: the paper's fixed 50 ms; :mod:`eyeinhand.camera.exposure`): from
+~exposure_ms on, the exposure follows the median brightness of the frames into its band. The opencv
+source sets V4L2's manual exposure; the sim source publishes it on ~sim_exposure_topic (std_msgs/Float64,
+ms), which baxter_sim applies. A real Baxter hand camera takes it as the EXPOSURE control (0-100, its own
+scale) of /cameras/open, a camera driver such as usb_cam or uvc_camera as its exposure parameter
+(dynamic_reconfigure); neither is wired here.
 
 Subscribes (source sim only)
     ~sim_image_topic (sensor_msgs/Image), default /cameras/right_hand_camera/image.
@@ -38,9 +47,11 @@ import genpy
 import rospy
 from sensor_msgs.msg import CameraInfo, Image
 from sensor_msgs.srv import SetCameraInfo, SetCameraInfoResponse
+from std_msgs.msg import Float64
 
 from eyeinhand import config
 from eyeinhand.camera import sources
+from eyeinhand.camera.exposure import ExposureControl
 from eyeinhand.camera.gains import load_gains
 from eyeinhand.camera.model import check_image_size, load_camera_info, save_camera_info
 from eyeinhand.camera.rectify import Rectifier
@@ -76,6 +87,13 @@ SPEC = (
     Param("loop", bool, "bag/folder: start again after the last image"),
     Param("folder", str, "directory of image files"),
     Param("folder_pattern", str, "glob of the image files"),
+    Param("exposure_control", bool, "sim and opencv: keep the median brightness in a band by the exposure"),
+    Param("exposure_target_grey", float, "exposure control: median grey level aimed at, 0-255", 1.0, 254.0),
+    Param("exposure_band_grey", float, "exposure control: no change within target +- this, grey levels", 0.0, 127.0),
+    Param("exposure_min_ms", float, "exposure control: shortest exposure, ms", 0.1, 10000.0),
+    Param("exposure_max_ms", float, "exposure control: longest exposure, ms", 0.1, 10000.0),
+    Param("exposure_settle_frames", int, "exposure control: frames to wait after a change", 0, 100),
+    Param("sim_exposure_topic", str, "sim source: exposure topic of the simulator (std_msgs/Float64, ms)"),
 )
 
 
@@ -100,6 +118,7 @@ class TopicSource:
         self._consumed = 0
         self._last_arrival = None
         self._subscriber = None
+        self.exposure_pub = None  # the simulator's exposure topic, when the node controls the exposure
 
     def _on_image(self, msg: Image) -> None:
         with self._cond:
@@ -128,6 +147,10 @@ class TopicSource:
         except InputError as err:
             raise sources.BadFrame(f"{self.topic}: {err}") from None
         return sources.Frame(rgb, msg.header.stamp, self.topic)
+
+    def set_exposure(self, exposure_ms: float) -> None:
+        """Ask the simulator for ``exposure_ms`` (on ``exposure_pub``)."""
+        self.exposure_pub.publish(Float64(exposure_ms))
 
     def close(self) -> None:
         pass  # the subscription stays; a reconnection only waits for images again
@@ -159,7 +182,9 @@ class ImageAcquisitionNode:
         self._latest_rgb = None
         self._latest_size: tuple[int, int] | None = None  # (width, height) of the last frame, px
         source = self._make_source(params)
+        self.exposure, self.exposure_ms = self._exposure_control(params, source), params["exposure_ms"]
         self.paced = params["source"] in ("bag", "folder")  # file sources are paced by us, devices by themselves
+        self.raw_source = source
         self.source = sources.RetryingSource(source, sources.Backoff(params["retry_initial_s"], params["retry_max_s"]),
                                              self._log, wait=self._stop.wait)
         self.raw_pub = rospy.Publisher("camera/image_raw", Image, queue_size=2)
@@ -193,6 +218,27 @@ class ImageAcquisitionNode:
         if not p["folder"]:
             raise ConfigError(f"{rospy.get_name()}: source folder needs parameter 'folder'")
         return sources.FolderSource(resolve_path(p["folder"]), p["folder_pattern"], p["loop"])
+
+    def _exposure_control(self, p: dict, source) -> ExposureControl | None:
+        """The exposure loop when ~exposure_control is on (ConfigError for a source without exposure)."""
+        if not p["exposure_control"]:
+            return None
+        if p["source"] not in ("sim", "opencv") or p["exposure_ms"] <= 0:
+            raise ConfigError(f"{rospy.get_name()}: exposure_control needs source sim or opencv and exposure_ms > 0 "
+                              f"(source {p['source']}, exposure_ms {p['exposure_ms']})")
+        control = ExposureControl(p["exposure_target_grey"], p["exposure_band_grey"], p["exposure_min_ms"],
+                                  p["exposure_max_ms"], settle_frames=p["exposure_settle_frames"])
+        if isinstance(source, TopicSource):
+            source.exposure_pub = rospy.Publisher(p["sim_exposure_topic"], Float64, queue_size=1, latch=True)
+        source.set_exposure(p["exposure_ms"])  # the loop starts from the configured exposure
+        return control
+
+    def _adjust_exposure(self, rgb) -> None:
+        new = self.exposure.update(rgb, self.exposure_ms)
+        if new is not None:
+            self.raw_source.set_exposure(new)
+            rospy.logdebug("%s: exposure %.1f -> %.1f ms", rospy.get_name(), self.exposure_ms, new)
+            self.exposure_ms = new
 
     def _log(self, level: str, text: str) -> None:
         (rospy.loginfo if level == "info" else rospy.logwarn)("%s: %s", rospy.get_name(), text)
@@ -230,6 +276,8 @@ class ImageAcquisitionNode:
             camera, rectifier = self.camera, self.rectifier
         if camera is not None:
             check_image_size(camera, rgb.shape[1], rgb.shape[0])
+        if self.exposure is not None:
+            self._adjust_exposure(rgb)
         rect = self.gains.apply(rgb)
         if rectifier is not None:
             rect = rectifier.rectify(rect)

@@ -120,14 +120,16 @@ class Renderer:
         start = int(self._rng.integers(0, bank.size - size))
         return bank[start:start + size].reshape(shape)
 
-    def effects(self, rgb: np.ndarray, exposure_ms: float, noise_std: float) -> np.ndarray:
-        """Exposure gain (saturating) and additive sensor noise (std, fraction of full scale) on ``rgb``."""
-        gain = exposure_ms / self.reference_exposure_ms
-        if gain == 1.0 and noise_std <= 0:
+    def effects(self, rgb: np.ndarray, exposure_ms: float, noise_std: float, colour_gains=(1.0, 1.0, 1.0)) \
+            -> np.ndarray:
+        """Exposure gain x per-channel ``colour_gains`` (the light's level and colour: the shading is linear in
+        it; saturating) and additive sensor noise (std, fraction of full scale) on ``rgb``."""
+        gain = np.asarray(colour_gains, np.float32) * np.float32(exposure_ms / self.reference_exposure_ms)
+        if np.all(gain == 1.0) and noise_std <= 0:
             return rgb
         img = rgb.astype(np.int16)
-        if gain != 1.0:
-            img = np.minimum(np.rint(img * np.float32(gain)), 255).astype(np.int16)
+        if not np.all(gain == 1.0):
+            img = np.minimum(np.rint(img * gain), 255).astype(np.int16)
         if noise_std > 0:
             img += self._noise_frame(img.shape, noise_std)
         np.clip(img, 0, 255, out=img)

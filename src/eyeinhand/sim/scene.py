@@ -159,6 +159,7 @@ class Lighting:
 class CameraEffects:
     noise_std: float | None    # None = the baxter_sim config's default
     exposure_ms: float | None
+    colour_gains: tuple = (1.0, 1.0, 1.0)  # per-channel (R, G, B) gains: a dimmer or coloured light
 
 
 @dataclass(frozen=True)
@@ -233,9 +234,10 @@ class Scene:
         lighting = Lighting(direction, lg.vector("colour", (1.0, 1.0, 1.0), 3, 0, 2), lg.number("ambient", 0.55, 0, 2),
                             lg.number("diffuse", 0.55, 0, 2), lg.number("specular", 0.1, 0, 2),
                             lg.boolean("shadows", False), lg.number("jitter", 0.0, 0, 1))
-        cam = _Fields(data.get("camera"), f"{source}: camera", ("noise_std", "exposure_ms"))
+        cam = _Fields(data.get("camera"), f"{source}: camera", ("noise_std", "exposure_ms", "colour_gains"))
         camera = CameraEffects(cam.number("noise_std", 0.0, 0, 0.5) if "noise_std" in cam.data else None,
-                               cam.number("exposure_ms", 50.0, 0.1, 1000) if "exposure_ms" in cam.data else None)
+                               cam.number("exposure_ms", 50.0, 0.1, 1000) if "exposure_ms" in cam.data else None,
+                               cam.vector("colour_gains", (1.0, 1.0, 1.0), 3, 0, 4))
         events = tuple(_event(e, f"{source}: events[{i}]", len(fruits)) for i, e in enumerate(top.items("events")))
         home = None
         if data.get("robot_home") is not None:

@@ -311,7 +311,8 @@ class Simulator:
         rgb, depth, seg = self.renderer.render(pose, self.camera, segmentation=segmentation)
         if seg is not None:
             self._last_seg = (self.time_s, seg, pose)
-        return (self.renderer.effects(rgb, self.exposure_ms, self.noise_std) if effects else rgb), depth
+        return (self.renderer.effects(rgb, self.exposure_ms, self.noise_std, self.scene.camera.colour_gains)
+                if effects else rgb), depth
 
     def render(self, effects: bool = True, segmentation: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """The hand camera's current image: (rgb uint8 HxWx3, depth float32 HxW metres)."""
