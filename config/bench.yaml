@@ -33,3 +33,14 @@ speed:                      # the approach speed trade-off: cycle time vs centri
   trial_timeout_s: 300
   approach_max_speeds_mps: [0.03, 0.10, 0.15]  # --approach-max-speed of each variant, m/s, slowest first
                                                # (0.03 = forward_speed_mps: the paper's constant speed)
+harvest_light:              # harvests under dim and colour-cast light: the default servo vs no target tracking
+  set: dim_light            # config/scenes/sets/dim_light.yaml; its scene files go to the run's folder
+  split: test               # tune on training, report test
+  seeds: [1]                # harvest --seed (full run: 15 scenes x each variant)
+  quick_seeds: [1]
+  quick_scenes: 4           # --quick: 4 scenes x each variant
+  workers: 2
+  trial_timeout_s: 480      # wall clock per trial, s; a timeout counts as a failure
+  variants:                 # name: extra `eyeinhand harvest` arguments of each run of a scene
+    default: []             # today's defaults (config/*.yaml)
+    baseline: [--no-target-tracking]    # the servo before target tracking (VisualServo takes the largest region)

@@ -8,6 +8,8 @@
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
   <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
   <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; empty = config" />
+  <arg name="track_target" default="" doc="true/false: VisualServo refuses a region that jumped off the fruit; empty = config" />
+  <arg name="exposure_control" default="" doc="true/false: image_acquisition keeps the median brightness in a band by the exposure; empty = config/image_acquisition.yaml" />
   <arg name="publish_hand_eye" default="false" doc="robot_control publishes right_gripper -> eih_camera_optical" />
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
@@ -17,6 +19,7 @@
     <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
     <param name="source" value="$(arg camera_source)" />
     <param name="device" type="str" value="$(arg camera_device)" />
+    <param name="exposure_control" type="bool" value="$(arg exposure_control)" if="$(eval arg('exposure_control') != '')" />
   </node>
 
   <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">
@@ -44,6 +47,7 @@
     <param name="auto_start" value="$(arg auto_start)" />
     <param name="transitions_file" value="$(arg transitions)" if="$(eval arg('transitions') != '')" />
     <param name="approach_max_speed_mps" type="double" value="$(arg approach_max_speed)" if="$(eval arg('approach_max_speed') != '')" />
+    <param name="track_target" type="bool" value="$(arg track_target)" if="$(eval arg('track_target') != '')" />
     <rosparam param="plant_position_m" subst_value="true" if="$(eval arg('plant_position') != '')">$(arg plant_position)</rosparam>
     <rosparam param="home_pose" subst_value="true" if="$(eval arg('home_pose') != '')">$(arg home_pose)</rosparam>
     <remap from="features" to="fruit_detection_node/features" />

@@ -10,6 +10,8 @@
   <arg name="auto_start" default="false" doc="start one cycle as soon as Ready is reached" />
   <arg name="transitions" default="" doc="transition table under config/ (e.g. transitions_look_and_move.yaml); empty = config" />
   <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; 0.03 = the paper's constant speed; empty = config/application_control.yaml" />
+  <arg name="track_target" default="" doc="true/false: VisualServo refuses a region that jumped off the fruit; empty = config/application_control.yaml" />
+  <arg name="exposure_control" default="" doc="true/false: image_acquisition keeps the median brightness in a band by the simulator's exposure; empty = config/image_acquisition.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
@@ -31,6 +33,8 @@
     <arg name="auto_start" value="$(arg auto_start)" />
     <arg name="transitions" value="$(arg transitions)" />
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
+    <arg name="track_target" value="$(arg track_target)" />
+    <arg name="exposure_control" value="$(arg exposure_control)" />
     <arg name="output" value="$(arg output)" />
   </include>
 

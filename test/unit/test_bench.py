@@ -252,3 +252,22 @@ def test_speed_section_quick_fits_six_trials_and_overshoot_is_against_the_slowes
     assert result.details["by_speed"][fast]["overshoot_mm_median"] == pytest.approx(2.0)
     assert result.values[f"speed.{slow}.overshoot_mm_max"] == 0.0
     assert result.values[f"speed.{fast}.servo_time_s_median"] == pytest.approx(5.5)
+
+
+def test_harvest_light_runs_the_test_split_with_and_without_target_tracking(tmp_path, monkeypatch):
+    import yaml
+    cfg = yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["harvest_light"]
+    assert cfg["split"] == "test"
+    outcome = {"default": True, "baseline": False}
+    monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": outcome[t["variant"]],
+                                                                     "lateral_error_mm": 2.0})
+    opts = sections.Options(quick=True, out_dir=tmp_path / "out", settings={"harvest_light": cfg})
+    result = sections.harvest_light(opts)
+    trials = result.details["trials"]
+    assert len(trials) == 2 * cfg["quick_scenes"]
+    assert {tuple(t["extra_args"]) for t in trials if t["variant"] == "baseline"} == {("--no-target-tracking",)}
+    assert all(int(Path(t["scene"]).stem[3:5]) >= 6 for t in trials)  # test locations only
+    assert all(Path(t["scene"]).is_file() and t["light"]["cast"] in ("neutral", "warm", "cool") for t in trials)
+    assert result.values["harvest_light.success_rate"] == 1.0
+    assert result.values["harvest_light.baseline_success_rate"] == 0.0
+    assert sections.FROM_TRIALS["harvest_light"](trials).values == result.values

@@ -19,7 +19,7 @@ GOOD = {
 
 
 def test_shipped_scenes_load():
-    paths = sorted((CONFIG_DIR / "scenes").rglob("*.yaml"))
+    paths = sorted(p for p in (CONFIG_DIR / "scenes").rglob("*.yaml") if "sets" not in p.parts)  # sets: scene_sets
     assert DEFAULT_SCENE in paths
     for path in paths:
         scene = Scene.load(path)

@@ -24,6 +24,7 @@ SPEC = [
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
     config.Param("cluster", dict, "--scheduler: connect_timeout_s"),
     config.Param("speed", dict, "approach speed trials: the harvest keys plus approach_max_speeds_mps"),
+    config.Param("harvest_light", dict, "light-variant trials: set, split, variants and the harvest keys but scenes"),
 ]
 
 

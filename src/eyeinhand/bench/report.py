@@ -212,6 +212,19 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
         lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED "
                   "--approach-max-speed MPS --json`):", ""]
         lines += _trial_table(spd.details["trials"])
+    light = by_name.get("harvest_light")
+    if light and light.details:
+        lines += ["## Harvest under dim and colour-cast light", "",
+                  "Each scene of the set's split harvested with the default servo and with the baseline (no target "
+                  "tracking).", "", "| variant | trials | success | lateral mm (median / p90) | by cast |",
+                  "|---|---|---|---|---|"]
+        for name, g in light.details["by_variant"].items():
+            casts = ", ".join(f"{c} {v[name]:.0%}" for c, v in light.details["by_cast"].items())
+            lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['lateral_error_mm_median'])} / "
+                         f"{_fmt(g['lateral_error_mm_p90'])} | {casts} |")
+        lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED "
+                  "[--no-target-tracking] --json`; the scene files are in the run's folder):", ""]
+        lines += _trial_table(light.details["trials"])
     for name in ("detection", "ibvs", "sim", "slam"):
         r = by_name.get(name)
         if r and r.details:

@@ -195,11 +195,12 @@ def summarise(trials: list[dict]) -> dict:
     }
 
 
-def _trials(opts: Options, section: str, variants: Callable[[int, int], list[tuple[str, list[str]]]]) -> list[dict]:
+def _trials(opts: Options, section: str, variants: Callable[[int, int], list[tuple[str, list[str]]]],
+            files: list[Path] | None = None) -> list[dict]:
     """Every scene x seed x variant of ``section``; ``variants(seed, k)`` gives (name, extra harvest args) for
-    the k-th scene of the section's whole set."""
+    the k-th scene of the section's whole set (``files``, else the section's ``scenes`` glob)."""
     cfg = opts.settings[section]
-    scenes = list(enumerate(scene_files(cfg["scenes"])))
+    scenes = list(enumerate(files or scene_files(cfg["scenes"])))
     seeds = opts.seeds or (cfg["quick_seeds"] if opts.quick else cfg["seeds"])
     if opts.quick:
         scenes = scenes[:: max(1, len(scenes) // cfg["quick_scenes"])][: cfg["quick_scenes"]]
@@ -210,7 +211,8 @@ def _trials(opts: Options, section: str, variants: Callable[[int, int], list[tup
         for seed in seeds:
             for variant, extra in variants(seed, k):
                 tag = f"{section}-{scene.stem}-s{seed}" + (f"-{variant}" if variant else "")
-                trials.append({"id": tag, "scene": str(scene.relative_to(PACKAGE_ROOT)), "seed": seed,
+                where = scene.relative_to(PACKAGE_ROOT) if scene.is_relative_to(PACKAGE_ROOT) else scene
+                trials.append({"id": tag, "scene": str(where), "seed": seed,
                                "variant": variant, "occlusion": scene_occlusion(scene),
                                "bag": str(bag_dir / f"{tag}.bag"), "extra_args": extra})
     progress = Progress(section, len(trials))
@@ -300,8 +302,46 @@ def speed_result(trials: list[dict]) -> SectionResult:
     return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
 
 
+def harvest_light(opts: Options) -> SectionResult:
+    """Harvests of a scene set's split under dim and colour-cast light (config/scenes/sets/), each scene with
+    every configured variant (name: extra harvest arguments; "default" none, "baseline" the servo without
+    target tracking)."""
+    from eyeinhand.sim import scene_sets
+
+    cfg = opts.settings["harvest_light"]
+    try:
+        files = scene_sets.write(cfg["set"], cfg["split"], opts.out_dir / f"scenes_{cfg['set']}_{cfg['split']}")
+    except EyeInHandError as err:
+        raise EyeInHandError(f"harvest_light: {err}") from None
+    lights = {label: light for label, _, light in scene_sets.variants(cfg["set"], cfg["split"])}
+    variants = [(name, [str(a) for a in args]) for name, args in cfg["variants"].items()]
+    trials = _trials(opts, "harvest_light", lambda seed, k: variants, files)
+    for trial in trials:
+        trial["light"] = lights.get(Path(trial["scene"]).stem)
+    return harvest_light_result(trials)
+
+
+def harvest_light_result(trials: list[dict]) -> SectionResult:
+    """Success of each variant (default, baseline, ...) on the light variants, overall and per colour cast."""
+    per = {name: summarise([t for t in trials if t["variant"] == name]) for name in dict.fromkeys(
+        t["variant"] for t in trials)}
+    casts = sorted({(t.get("light") or {}).get("cast", "unknown") for t in trials})
+    by_cast = {cast: {name: summarise([t for t in trials if t["variant"] == name
+                                       and (t.get("light") or {}).get("cast", "unknown") == cast])["success_rate"]
+                      for name in per} for cast in casts}
+    values = {}
+    for name, summary in per.items():
+        prefix = "harvest_light." if name == "default" else f"harvest_light.{name}_"
+        values[prefix + "success_rate"] = summary["success_rate"]
+        values[prefix + "trials"] = summary["trials"]
+        values[prefix + "lateral_error_mm_median"] = summary["lateral_error_mm_median"]
+    return SectionResult("harvest_light", values=values,
+                         details={"by_variant": per, "by_cast": by_cast, "trials": trials})
+
+
 # sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``
-FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result}
+FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result,
+               "harvest_light": harvest_light_result}
 
 SECTIONS = {
     "detection": detection,
@@ -313,4 +353,5 @@ SECTIONS = {
     "speed": speed,
     "slam": slam,
     "perception": perception,
+    "harvest_light": harvest_light,
 }

@@ -58,6 +58,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--approach-max-speed", type=float, default=None, metavar="MPS",
                         help="largest scheduled approach speed, m/s (forward_speed_mps, 0.03, gives the paper's "
                              "constant speed; default config/application_control.yaml)")
+    parser.add_argument("--no-target-tracking", action="store_true",
+                        help="VisualServo and RecoverView take the largest region whatever it is (track_target false "
+                             "in config/application_control.yaml: the servo without target tracking)")
+    parser.add_argument("--exposure-control", action="store_true",
+                        help="image_acquisition keeps the median brightness in a band by the simulator's exposure "
+                             "(exposure_control in config/image_acquisition.yaml; default off: a fixed exposure)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_timeout_argument(parser)
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -144,7 +150,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
 
     result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
-                       args.push_cm, args.approach_max_speed)
+                       args.push_cm, args.approach_max_speed, track_target=not args.no_target_tracking,
+                       exposure_control=args.exposure_control)
     if args.json:
         print(json.dumps(result))
     else:
