@@ -38,7 +38,7 @@ harvest_light:              # harvests under dim and colour-cast light: the defa
   split: test               # tune on training, report test
   seeds: [1]                # harvest --seed (full run: 15 scenes x each variant)
   quick_seeds: [1]
-  quick_scenes: 4           # --quick: 4 scenes x each variant
+  quick_scenes: 6           # --quick: 6 scenes spread over the split x each variant
   workers: 2
   trial_timeout_s: 480      # wall clock per trial, s; a timeout counts as a failure
   variants:                 # name: extra `eyeinhand harvest` arguments of each run of a scene

@@ -1,6 +1,7 @@
 # Dim and colour-cast variants of the paper's scenes (issue 16), drawn from seeds by
 # src/eyeinhand/sim/scene_sets.py: seed s of a split takes scene s mod N of the split's scenes (sorted) and
-# draws its light level, colour cast, exposure and sensor noise with numpy's default_rng(s). The variant
+# cast (s + s // 3) mod 3 (of the 3 below, sorted by name), and draws its light level, exposure and sensor
+# noise with numpy's default_rng(s). The variant
 # is the scene with camera.colour_gains = cast x light level, camera.exposure_ms and camera.noise_std set.
 # `python -m eyeinhand.sim.scene_sets dim_light SPLIT OUT_DIR` writes the split's scene files; the bench
 # section harvest_light (config/bench.yaml) harvests the test split. Tune on training, report test.
@@ -11,7 +12,7 @@ test:
   scenes: ["paper/loc0[6-9]_*.yaml", "paper/loc10_*.yaml"]  # locations 06-10
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115]
 light_level: [0.4, 0.8]      # relative light level (1 = the paper scenes' light), drawn uniformly
-casts:                       # per-channel gains (R, G, B) of the light's colour, one drawn per seed
+casts:                       # per-channel gains (R, G, B) of the light's colour
   neutral: [1.0, 1.0, 1.0]
   warm: [1.25, 1.0, 0.7]
   cool: [0.8, 1.0, 1.25]

@@ -237,7 +237,7 @@ class ImageAcquisitionNode:
         new = self.exposure.update(rgb, self.exposure_ms)
         if new is not None:
             self.raw_source.set_exposure(new)
-            rospy.logdebug("%s: exposure %.1f -> %.1f ms", rospy.get_name(), self.exposure_ms, new)
+            rospy.loginfo_throttle(2.0, f"{rospy.get_name()}: exposure {self.exposure_ms:.1f} -> {new:.1f} ms")
             self.exposure_ms = new
 
     def _log(self, level: str, text: str) -> None:

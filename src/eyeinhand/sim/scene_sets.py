@@ -2,8 +2,10 @@
 
 A set file names, per split (``training``, ``test``), the scene files it varies (globs under
 config/scenes/) and its seeds, and the ranges the variants are drawn from. Seed ``s`` takes scene
-``s mod N`` of the split's N scenes (sorted) and draws, with ``numpy.random.default_rng(s)``, a light
-level, a colour cast, an exposure and a sensor noise; the variant is that scene with
+``s mod N`` of the split's N scenes (sorted) and cast ``(s + s // C) mod C`` of the C colour casts (sorted
+by name; consecutive seeds so spread the casts evenly over the scenes and their occlusion levels), and
+draws, with ``numpy.random.default_rng(s)``, a light level, an exposure and a sensor noise; the variant
+is that scene with
 ``camera.colour_gains`` = cast x level, ``camera.exposure_ms`` and ``camera.noise_std`` (the camera
 effects of config/scenes/README.md, which every renderer honours), named ``<scene>_<set>_s<seed>``.
 
@@ -68,7 +70,7 @@ def draw(cfg: dict, seed: int) -> dict:
     """The light of variant ``seed``: {'cast', 'light_level', 'exposure_ms', 'noise_std', 'colour_gains'}."""
     rng = np.random.default_rng(seed)
     names = sorted(cfg["casts"])
-    cast = names[int(rng.integers(len(names)))]
+    cast = names[(seed + seed // len(names)) % len(names)]
     level = float(rng.uniform(*cfg["light_level"]))
     exposure = float(rng.uniform(*cfg["exposure_ms"]))
     noise = float(rng.uniform(*cfg["noise_std"]))
