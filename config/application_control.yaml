@@ -60,9 +60,9 @@ max_recoveries: 2                    # recovery attempts per cycle before Error
 # followed. A jump: the centre of gravity moves more than the larger of track_max_shift x the last accepted
 # region's apparent radius and track_min_shift_px, or the area changes by more than track_max_area_ratio.
 track_target: true
-track_max_shift: 0.6                 # fraction of the apparent radius, per frame
+track_max_shift: 1.2                 # fraction of the apparent radius, per frame
 track_min_shift_px: 12.0             # px
-track_max_area_ratio: 2.0            # factor, either way
+track_max_area_ratio: 3.0            # factor, either way
 # Fully extended (the servo ends there): over extension_window_s the arm advanced less than the larger of
 # extension_min_progress_m and extension_min_ratio of the commanded forward travel, or the controller
 # reported ik_failed for longer than ik_failed_grace_s.
