@@ -118,3 +118,19 @@ def test_a_short_jump_is_waited_out_without_recovery():
     assert cam_y.max() - cam_y[0] < 0.003
     assert machine.userdata["servo_result"]["refused_jumps"] >= 6
     assert world.lateral_error_m() <= 0.010
+
+
+def test_on_the_rendered_decoy_scene_the_gate_refuses_every_frame_whose_largest_region_is_the_other_fruit():
+    """config/scenes/decoy.yaml: along the approach a leaf hides the target and a second ripe fruit becomes the
+    largest region (eyeinhand.eval.tracking_check renders it, the segmentation buffer says which object it is)."""
+    from eyeinhand.config import CONFIG_DIR
+    from eyeinhand.detection import default_detector
+    from eyeinhand.eval.tracking_check import check
+    from eyeinhand.harvest import settings
+    from eyeinhand.sim import Scene
+
+    counts = check(Scene.load(CONFIG_DIR / "scenes" / "decoy.yaml"), 30, default_detector(), settings.defaults())
+    assert counts["found"] >= 25
+    assert counts["wrong"] >= 3 and counts["wrong_labels"] == {"other_fruit": counts["wrong"]}
+    assert counts["wrong_refused"] == counts["wrong"]
+    assert counts["false_refusals"] <= 3
