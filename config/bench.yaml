@@ -40,7 +40,7 @@ harvest_light:              # harvests under dim and colour-cast light: the defa
   quick_seeds: [1]
   quick_scenes: 6           # --quick: 6 scenes spread over the split x each variant
   workers: 2
-  trial_timeout_s: 480      # wall clock per trial, s; a timeout counts as a failure
+  trial_timeout_s: 600      # wall clock per trial, s, above the cycle's own 420 s (harvest.yaml) plus start and stop
   variants:                 # name: extra `eyeinhand harvest` arguments of each run of a scene
     default: []             # today's defaults (config/*.yaml)
     baseline: [--no-target-tracking]    # the servo before target tracking (VisualServo takes the largest region)
