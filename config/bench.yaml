@@ -5,6 +5,7 @@ micro:
     detection: [--repeats, 10]
     ibvs: [--calls, 500]
     sim: [--seconds, 5]
+    services: [--calls, 200]
     slam: [--frames, 60]
     perception: [--quick]
 harvest:

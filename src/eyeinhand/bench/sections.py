@@ -76,6 +76,11 @@ def render(opts: Options) -> SectionResult:
         "render_cpu_ms_pybullet", "render_cpu_ms_gl", "render_speedup_vs_pybullet", "seg_agreement_min")}, opts)
 
 
+def services(opts: Options) -> SectionResult:
+    return _micro("services", {k: k for k in (
+        "call_ms_plain", "call_ms_persistent", "cpu_ms_plain", "cpu_ms_persistent", "persistent_speedup")}, opts)
+
+
 def perception(opts: Options) -> SectionResult:
     return _micro("perception", {f"perception.{k}": f"perception.{k}" for k in (
         "precision", "recall", "wrong_object_frames", "baseline_precision", "baseline_recall",
@@ -308,6 +313,7 @@ SECTIONS = {
     "ibvs": ibvs,
     "sim": sim,
     "render": render,
+    "services": services,
     "harvest": harvest,
     "displacement": displacement,
     "speed": speed,

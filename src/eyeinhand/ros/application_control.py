@@ -53,6 +53,7 @@ from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHa
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
 from eyeinhand.ros import conversions
 from eyeinhand.ros.params import read_private
+from eyeinhand.ros.services import PersistentService
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
 
 START_WORDS = ("start",)
@@ -138,9 +139,9 @@ class RosPorts(HarvestPorts):
         self.master = rosgraph.Master(rospy.get_name())
         self.move_client = actionlib.SimpleActionClient("robot_control_right_arm", MoveArmAction)
         self.servo_service_name = "request_servo_velocity_vector"
-        self.servo_service = rospy.ServiceProxy(self.servo_service_name, RequestServoVelocityVector)
+        self.servo_service = PersistentService(self.servo_service_name, RequestServoVelocityVector)
         self.ik_service_name = "ExternalTools/right/PositionKinematicsNode/IKService"
-        self.ik_service = rospy.ServiceProxy(self.ik_service_name, SolvePositionIK)
+        self.ik_service = PersistentService(self.ik_service_name, SolvePositionIK)
         self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
         rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
         rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)

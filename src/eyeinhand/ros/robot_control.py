@@ -44,6 +44,7 @@ from eyeinhand.geometry import check_quaternion, pose_from_matrix
 from eyeinhand.msg import MoveArmAction, MoveArmFeedback, MoveArmResult
 from eyeinhand.ros import conversions
 from eyeinhand.ros.params import read_private
+from eyeinhand.ros.services import PersistentService
 from eyeinhand.srv import RequestEndpointState, RequestEndpointStateResponse
 
 SPEC = [
@@ -115,7 +116,7 @@ class RobotControlNode:
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.ik_name = "ExternalTools/right/PositionKinematicsNode/IKService"
-        self.ik = rospy.ServiceProxy(self.ik_name, SolvePositionIK)
+        self.ik = PersistentService(self.ik_name, SolvePositionIK)
         self.command_pub = rospy.Publisher("robot/limb/right/joint_command", JointCommand, queue_size=1,
                                            tcp_nodelay=True)
         self.status_pub = rospy.Publisher("~servo_status", String, queue_size=1, latch=True)
