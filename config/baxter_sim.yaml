@@ -16,6 +16,8 @@ clock_rate_hz: 100.0            # /clock, Hz: every other step (every node recei
 joint_state_rate_hz: 100.0      # /robot/joint_states and /robot/limb/right/endpoint_state
 robot_state_rate_hz: 20.0       # /robot/state and the gripper, head, digital IO and navigator states
 ground_truth_rate_hz: 5.0       # /sim/ground_truth (evaluation only)
+ground_truth_mask_step: 4       # px: the ground truth's visible fraction counts every 4th camera pixel across and
+                                # down (a 160x120 mask for 640x480); 1 = every pixel
 
 # --- robot ---
 start_enabled: true             # the real robot boots disabled; publish true on /robot/set_super_enable to enable

@@ -44,6 +44,23 @@ def test_occlusion_depends_on_the_viewpoint(sim):
     assert sim.visible_fraction(away) == (0.0, False)
 
 
+def test_the_ground_truth_mask_samples_the_cameras_own_rays(sim):
+    """The mask camera sees the rays of every k-th camera pixel: its render equals the subsampled full mask, and
+    the visible fraction counted on it is the full-resolution one."""
+    view = look_at(FRUIT + [-0.2, 0.3, 0.03], FRUIT)     # fruit partly hidden by the leaf
+    k, offset = sim.mask_step, sim.mask_step // 2
+    assert k > 1 and (sim.mask_camera.width, sim.mask_camera.height) == (640 // k, 480 // k)
+    _, _, full = sim.renderer.render(view, sim.camera)
+    _, _, small = sim.renderer.render(view, sim.mask_camera)
+    sampled = full[offset::k, offset::k]
+    assert sampled.shape == small.shape
+    fruit = sim.world.fruit_bodies[0]
+    assert np.count_nonzero((sampled == fruit) != (small == fruit)) <= 0.01 * np.count_nonzero(sampled == fruit)
+    fraction, in_view = sim.visible_fraction(view)
+    exact, _ = sim.renderer.visible_fraction(view, sim.camera, 0, full)
+    assert in_view and 0.1 < exact < 0.9 and abs(fraction - exact) < 0.03, (fraction, exact)
+
+
 def test_camera_geometry_matches_the_pinhole_model(sim):
     side = look_at(FRUIT + [0.0, 0.4, 0.0], FRUIT)
     rgb, depth = sim.render_from(side)

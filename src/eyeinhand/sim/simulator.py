@@ -58,6 +58,8 @@ SPEC = [
     Param("joint_state_rate_hz", float, "joint_states and endpoint_state rate, Hz (sim time)", 1.0, 1000.0),
     Param("robot_state_rate_hz", float, "/robot/state rate, Hz", 0.5, 1000.0),
     Param("ground_truth_rate_hz", float, "/sim/ground_truth rate, Hz", 0.1, 100.0),
+    Param("ground_truth_mask_step", int, "ground-truth masks sample every k-th camera pixel across and down, px",
+          1, 16),
     *commands.SPEC,
     Param("initial_right_positions", list, "right arm start angles, rad (7 values)"),
     Param("left_positions", list, "left arm angles, rad (7 values)"),
@@ -104,11 +106,22 @@ class GroundTruth:
     time_s: float
     fruit_centre: np.ndarray        # target fruit centre in base, m
     fruit_radius_m: float           # half the fruit diameter
-    visible_fraction: float         # visible fruit pixels / pixels the fruit would cover unoccluded, [0, 1]
+    visible_fraction: float         # visible fruit pixels / pixels it would cover unoccluded, [0, 1] (mask_camera)
     in_view: bool                   # any part of the fruit projects into the image (ignoring occlusion)
     stem_contact: bool              # the robot touches a hard obstacle (the pole or a fruit peduncle)
     camera_pose: np.ndarray         # 4x4 base -> eih_camera_optical
     fruit_distance_m: float         # camera origin to fruit centre
+
+
+def mask_camera(camera: PinholeCamera, step: int) -> PinholeCamera:
+    """The camera that sees the rays of every ``step``-th pixel of ``camera`` across and down, starting at pixel
+    ``step // 2``: its pixel (u, v) is ``camera``'s (step u + step // 2, step v + step // 2)."""
+    if step == 1:
+        return camera
+    offset = step // 2
+    return PinholeCamera(len(range(offset, camera.width, step)), len(range(offset, camera.height, step)),
+                         camera.fx / step, camera.fy / step, (camera.cx - offset) / step, (camera.cy - offset) / step,
+                         name=camera.name)
 
 
 def _load_pybullet():
@@ -147,6 +160,8 @@ class Simulator:
                                  self.params["camera_far_m"], self.params["camera_reference_exposure_ms"],
                                  self.params["camera_noise_seed"])
         self._last_seg = None   # (sim time, segmentation, pose) of the last render that kept its mask
+        self.mask_step = self.params["ground_truth_mask_step"]
+        self.mask_camera = mask_camera(self.camera, self.mask_step)
         self._fk_cache: dict[str, tuple] = {}
         # the left arm is parked (never commanded): its gripper pose is computed once
         self.left_endpoint = Kinematics.from_urdf(urdf, joints=LEFT_ARM_JOINTS).fk(self.params["left_positions"],
@@ -319,15 +334,17 @@ class Simulator:
 
     # --- ground truth -----------------------------------------------------------------------------
     def visible_fraction(self, pose=None, index: int | None = None) -> tuple[float, bool]:
-        """(visible fraction of fruit ``index`` from camera ``pose`` (default: current), in view)."""
+        """(visible fraction of fruit ``index`` from camera ``pose`` (default: current), in view), counted on
+        the rays of :attr:`mask_camera` (every ``ground_truth_mask_step``-th pixel of the camera)."""
         index = self.scene.target_index if index is None else index
         pose = self.camera_pose() if pose is None else self._as_pose(pose)
         last = self._last_seg
         if last is not None and last[0] == self.time_s and np.allclose(last[2], pose, atol=1e-9):
-            seg = last[1]
+            offset = self.mask_step // 2
+            seg = last[1][offset::self.mask_step, offset::self.mask_step]
         else:
-            _, _, seg = self.renderer.render(pose, self.camera)
-        return self.renderer.visible_fraction(pose, self.camera, index, seg)
+            _, _, seg = self.renderer.render(pose, self.mask_camera)
+        return self.renderer.visible_fraction(pose, self.mask_camera, index, seg)
 
     def stem_contact(self) -> bool:
         """True when any robot link touches the pole or a fruit peduncle (hard obstacles)."""
