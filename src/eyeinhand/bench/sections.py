@@ -182,6 +182,7 @@ def summarise(trials: list[dict]) -> dict:
     reached = [t for t in trials if t.get("lateral_error_mm") is not None]
     lateral = [float(t["lateral_error_mm"]) for t in reached]
     cycle = [float(t["cycle_time_s"]) for t in ok if t.get("cycle_time_s") is not None]
+    cpu = [float(t["cpu_s"]) for t in trials if t.get("cpu_s") is not None]
     stop = [float(t["stop_distance_mm"]) for t in reached if t.get("stop_distance_mm") is not None]
     causes = Counter(failure_cause(t) for t in trials if not t.get("success"))
     rescored = [t for t in trials if t.get("rescore_mismatch") is not None]
@@ -196,6 +197,7 @@ def summarise(trials: list[dict]) -> dict:
         "lateral_error_mm_median": statistics.median(lateral) if lateral else None,
         "lateral_error_mm_p90": _percentile(lateral, 0.9),
         "stop_distance_mm_median": statistics.median(stop) if stop else None,
+        "cpu_s_median": statistics.median(cpu) if cpu else None,  # the trial's whole process tree, CPU s
         "failure_causes": dict(causes.most_common()),
     }
 
@@ -230,7 +232,8 @@ def harvest_result(trials: list[dict]) -> SectionResult:
     """The harvest section's numbers from its trials (also when re-rendering a stored run)."""
     summary = summarise(trials)
     values = {f"harvest.{k}": summary[k] for k in (
-        "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90")}
+        "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90",
+        "cpu_s_median")}
     values["harvest.rescored_identical_rate"] = (summary["rescored_identical"] / summary["rescored"]
                                                  if summary["rescored"] else None)
     by_level = {}
@@ -300,7 +303,7 @@ def speed_result(trials: list[dict]) -> SectionResult:
         summary["overshoot_mm_max"] = max(nearer) if nearer else None
         per[name] = summary
         for key in ("success_rate", "cycle_time_s_median", "servo_time_s_median", "lateral_error_mm_median",
-                    "overshoot_mm_max"):
+                    "overshoot_mm_max", "cpu_s_median"):
             values[f"speed.{name}.{key}"] = summary[key]
     return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
 

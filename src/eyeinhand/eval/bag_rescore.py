@@ -6,9 +6,9 @@ to :func:`eyeinhand.eval.cycle_score.score_cycle`, exactly as the live run does 
 function), so the offline score equals the live one (except ``wall_time_s``, which a bag does not hold).
 
 ``eyeinhand score BAG`` prints the keys of ``eyeinhand harvest --json`` except the wall-clock ones
-(``wall_time_s``, ``total_wall_time_s``). Exit status 0 for a successful cycle, 1 for a failed one;
-a bag that cannot be scored (missing, not a bag, no harvest topics) is one line on stderr and a
-non-zero status.
+(``wall_time_s``, ``total_wall_time_s``) and the run's CPU time (``cpu_s``), which a bag does not hold.
+Exit status 0 for a successful cycle, 1 for a failed one; a bag that cannot be scored (missing, not a
+bag, no harvest topics) is one line on stderr and a non-zero status.
 """
 from __future__ import annotations
 
