@@ -54,6 +54,13 @@ camera_noise_seed: 1
 
 # --- node only ---
 state_topic: /application_control_node/current_state   # eyeinhand/State; entering a state starts scene events
+                                # and sets the camera's rate (camera_idle_states)
+camera_idle_rate_hz: 2.0        # Hz (sim time): frames while the application waits in camera_idle_states
+                                # (ColdBoot needs the detector's first features); 0 = none. In every other
+                                # state, and before any state was heard, the camera runs at camera_rate_hz.
+                                # Whatever the rate, a frame is rendered only while someone subscribes to
+                                # the images (camera_info alone is still published)
+camera_idle_states: [ColdBoot, Ready]
 clock: wall                     # time base of the node: sim = its own clock, published on /clock, every stamp in
                                 # sim time, paced by real_time_factor (needs /use_sim_time true; lets a cycle
                                 # run slower or faster than real time); wall = paced to real time, stamps from

@@ -13,8 +13,9 @@ Parameters (``~name``, defaults and ranges in ``config/baxter_sim.yaml`` / ``eye
     ``~step_s``, ``~renderer``, rates ``~clock_rate_hz``, ``~joint_state_rate_hz``, ``~robot_state_rate_hz``,
     ``~camera_rate_hz``, ``~ground_truth_rate_hz``, robot ``~start_enabled``, ``~command_timeout_s``,
     ``~speed_ratio``, ``~series_elastic``, ``~sea_stiffness``, ``~sea_damping``, camera ``~camera_*``, IK
-    ``~ik_*``; ``~state_topic`` (str, the application's State topic that starts timed scene events), ``~clock``
-    (sim or wall).
+    ``~ik_*``; ``~state_topic`` (str, the application's State topic that starts timed scene events and sets the
+    camera's rate), ``~camera_idle_rate_hz`` and ``~camera_idle_states`` (the camera's rate while the application
+    waits, :mod:`eyeinhand.sim.camera_schedule`), ``~clock`` (sim or wall).
 
 Publishes:
     ``/clock`` (rosgraph_msgs/Clock; sim clock only), ``/robot/joint_states`` (sensor_msgs/JointState of
@@ -25,9 +26,9 @@ Publishes:
     ``/robot/end_effector/right_gripper/state`` and ``properties`` (the stand-in gripper of
     :mod:`eyeinhand.sim.peripherals`), ``/robot/head/head_state`` (pan 0, the head does not move),
     ``/robot/digital_io/<name>/state`` and ``/robot/navigators/<location>_navigator/state``,
-    ``/cameras/right_hand_camera/image`` (sensor_msgs/Image rgb8, frame eih_camera_optical) and
-    ``/cameras/right_hand_camera/camera_info`` (sensor_msgs/CameraInfo), ``/robot/sim/started``
-    (std_msgs/Empty, latched), ``/sim/ground_truth`` (eyeinhand/SimGroundTruth; evaluation only).
+    ``/cameras/right_hand_camera/image`` (sensor_msgs/Image rgb8, frame eih_camera_optical; rendered only
+    while it has a subscriber) and ``/cameras/right_hand_camera/camera_info`` (sensor_msgs/CameraInfo),
+    ``/robot/sim/started`` (std_msgs/Empty, latched), ``/sim/ground_truth`` (eyeinhand/SimGroundTruth; evaluation only).
 
 Subscribes:
     ``/robot/limb/right/joint_command`` (baxter_core_msgs/JointCommand, POSITION_MODE, VELOCITY_MODE;
@@ -100,6 +101,7 @@ from eyeinhand.geometry import matrix_to_quat
 from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
 from eyeinhand.ros.params import read_private
+from eyeinhand.sim.camera_schedule import CameraSchedule
 from eyeinhand.sim.commands import Notice, Rejected
 from eyeinhand.sim.description import LEFT_ARM_JOINTS, RIGHT_ARM_JOINTS
 from eyeinhand.sim.ik_process import IKProcess
@@ -109,7 +111,10 @@ from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
 
 NODE_SPEC = [Param("state_topic", str, "application State topic that starts timed scene events"),
-             Param("clock", str, "time base: sim (own clock on /clock) or wall (real time)", choices=("sim", "wall"))]
+             Param("clock", str, "time base: sim (own clock on /clock) or wall (real time)", choices=("sim", "wall")),
+             Param("camera_idle_rate_hz", float, "frame rate while the application waits (camera_idle_states), Hz",
+                   0.0, 120.0),
+             Param("camera_idle_states", list, "application states in which the camera runs at camera_idle_rate_hz")]
 CAMERA = "right_hand_camera"   # the one camera of this simulator (Baxter also has left_hand_camera, head_camera)
 ENODEV = 19                    # OpenCamera/CloseCamera err for a camera that is not there
 IK_FRAMES = ("base", "/base", "torso", "/torso")  # torso_t0 is a fixed identity joint: torso == base
@@ -158,6 +163,8 @@ class BaxterSimNode:
         self.digital_io = DigitalIO()
         self.camera_open = True
         self.camera_info = model_to_camera_info(self.sim.camera)
+        self.camera_schedule = CameraSchedule(self.params["camera_rate_hz"], self.node_params["camera_idle_rate_hz"],
+                                              self.node_params["camera_idle_states"])
 
         self.pub_clock = None if self.wall_clock else rospy.Publisher("/clock", Clock, queue_size=10)
         self.pub_joints = rospy.Publisher("/robot/joint_states", JointState, queue_size=10)
@@ -380,6 +387,7 @@ class BaxterSimNode:
             self.sim.set_enabled(enable and not stopped)
         for name in states:
             self.sim.notify_state(name)
+            self.camera_schedule.note_state(name)
         for offset in pushes:
             self.sim.push_fruit(self.sim.scene.target_index, offset)
         for topic, value, apply in (("set_speed_ratio", ratio, self.sim.set_speed_ratio),
@@ -424,7 +432,7 @@ class BaxterSimNode:
         periods = {"clock": 1.0 / p["clock_rate_hz"], "joints": 1.0 / p["joint_state_rate_hz"],
                    "state": 1.0 / p["robot_state_rate_hz"], "camera": 1.0 / p["camera_rate_hz"],
                    "truth": 1.0 / p["ground_truth_rate_hz"]}
-        due = dict.fromkeys(periods, 0.0)
+        due = dict.fromkeys(("clock", "joints", "state", "truth"), 0.0)
         self.pub_started.publish(Empty())
         rtf = 1.0 if self.wall_clock else self.params["real_time_factor"]
         wall0, sim0 = time.monotonic(), self.sim.time_s
@@ -448,16 +456,15 @@ class BaxterSimNode:
                     self._publish_state(stamp)
                 rendered = False
                 truth_due = t + 1e-9 >= due["truth"] and self.pub_truth.get_num_connections() > 0
-                if t + 1e-9 >= due["camera"]:
-                    due["camera"] += periods["camera"]
-                    if due["camera"] < t:   # never fall behind by more than one frame
-                        due["camera"] = t + periods["camera"]
-                    # on the wall clock a frame due while the loop lags real time by more than a frame period
-                    # is dropped (as a loaded camera driver drops frames), so the arm keeps real time
-                    lagging = self.wall_clock and time.monotonic() - (wall0 + t - sim0) > periods["camera"]
-                    if self.camera_open and not lagging:
+                # on the wall clock a frame due while the loop lags real time by more than a frame period is
+                # dropped (as a loaded camera driver drops frames), so the arm keeps real time
+                if self.camera_schedule.due(t) and self.camera_open and not (
+                        self.wall_clock and time.monotonic() - (wall0 + t - sim0) > periods["camera"]):
+                    if self.pub_image.get_num_connections() > 0:   # render only for someone
                         self._publish_image(stamp, segmentation=truth_due)
                         rendered = True
+                    elif self.pub_info.get_num_connections() > 0:
+                        self._publish_info(Header(stamp=stamp, frame_id="eih_camera_optical"))
                 if truth_due and (rendered or t - due["truth"] > periods["camera"]):
                     due["truth"] = t + periods["truth"]
                     self._publish_truth(stamp)
@@ -505,6 +512,9 @@ class BaxterSimNode:
         rgb, _ = self.sim.render(segmentation=segmentation)  # the mask is kept for the ground truth
         header = Header(stamp=stamp, frame_id="eih_camera_optical")
         self.pub_image.publish(array_to_image(rgb, "rgb8", header))
+        self._publish_info(header)
+
+    def _publish_info(self, header: Header) -> None:
         self.camera_info.header = header
         self.pub_info.publish(self.camera_info)
 
