@@ -58,6 +58,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--approach-max-speed", type=float, default=None, metavar="MPS",
                         help="largest scheduled approach speed, m/s (forward_speed_mps, 0.03, gives the paper's "
                              "constant speed; default config/application_control.yaml)")
+    parser.add_argument("--renderer", choices=("auto", "egl", "tiny", "gl"), default=None,
+                        help="the simulator's camera renderer (config/baxter_sim.yaml says what each is; "
+                             "default: harvest_sim.launch's, auto)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_timeout_argument(parser)
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -144,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
 
     result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
-                       args.push_cm, args.approach_max_speed)
+                       args.push_cm, args.approach_max_speed, args.renderer)
     if args.json:
         print(json.dumps(result))
     else:

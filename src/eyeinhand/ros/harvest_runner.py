@@ -116,7 +116,7 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
               keep_logs: bool = False, strategy: str = "servo", push_cm: float | None = None,
-              approach_max_speed_mps: float | None = None) -> dict:
+              approach_max_speed_mps: float | None = None, renderer: str | None = None) -> dict:
     """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
     scene_path = Path(scene)
     if not scene_path.is_file():
@@ -135,6 +135,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
                *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
         if approach_max_speed_mps is not None:
             cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
+        if renderer is not None:
+            cmd.append(f"renderer:={renderer}")
         launch = run.start("roslaunch", cmd)
         wait_master(run, launch, cfg["master_timeout_s"])
         os.environ.update({k: run.env[k] for k in ROS_ENV})
