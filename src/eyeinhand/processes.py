@@ -165,6 +165,17 @@ class ProcessGroup:
             return ""
         return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
 
+    def cpu_s(self) -> float:
+        """CPU seconds (user + system) so far of the run's live processes and of the children they reaped."""
+        total = 0
+        for pid in marked(str(self.folder)):
+            try:
+                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:  # gone meanwhile
+                continue
+            total += sum(int(v) for v in fields[11:15])  # utime, stime, cutime, cstime (clock ticks)
+        return total / os.sysconf("SC_CLK_TCK")
+
     def stop(self, grace_s: float) -> list[int]:
         """Stop every process of the run (see :func:`stop_marked`); the pids that had to be killed."""
         return stop_marked(str(self.folder), grace_s, list(self.procs.values()))

@@ -30,6 +30,20 @@ def test_stop_ends_every_marked_process_even_in_another_session(tmp_path):
     assert group.procs["stubborn"].poll() is not None
 
 
+def test_cpu_s_counts_the_live_processes_and_the_children_they_reaped(tmp_path):
+    """A child that burns CPU in a grandchild it waits for, then idles: the group's CPU holds the grandchild's."""
+    group = ProcessGroup(tmp_path)
+    burn = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.4:\n    pass"
+    group.start("parent", ["bash", "-c", f"{sys.executable} -c '{burn}'; echo burnt; sleep 60"])
+    deadline = time.monotonic() + 30.0
+    while group.tail("parent") != "burnt" and time.monotonic() < deadline:
+        time.sleep(0.02)
+    try:
+        assert 0.4 <= group.cpu_s() < 5.0
+    finally:
+        group.stop(grace_s=1.0)
+
+
 def test_stop_lets_a_process_that_obeys_sigint_exit_by_itself(tmp_path):
     group = ProcessGroup(tmp_path)
     code = "import time\ntry:\n    print('ready', flush=True)\n    time.sleep(60)\nexcept KeyboardInterrupt:\n    pass"

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import shutil
 import socket
 import tempfile
@@ -40,12 +39,6 @@ RECORD_TOPICS = (messages.STATE_TOPIC, messages.TRUTH_TOPIC, messages.CAMERA_INF
 # no /clock: `rosbag play --clock` makes its own from the bag's times, and a recorded one would
 # interleave with it and run time backwards (tf2 listeners clear their buffers on that)
 ROS_ENV = ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_LOG_DIR", "ROS_HOME")
-
-
-def process_tree_cpu_s() -> float:
-    """CPU seconds (user + system) of this process and of every child it has waited for, with theirs."""
-    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def free_port() -> int:
@@ -125,9 +118,9 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
     cfg = settings()
     t0 = time.monotonic()
-    cpu0 = process_tree_cpu_s()
+    cpu0 = time.process_time()
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
-    run, node = None, False
+    run, node, cpu_s = None, False, None
     try:
         launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
         run = Run(free_port(), workdir)
@@ -159,6 +152,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
                 result["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
     finally:
         with shielded():  # a signal now is raised after the cleanup, not in the middle of it
+            if run is not None:  # the cycle's CPU, before the shut-down: the graph's processes and this one
+                cpu_s = round(run.cpu_s() + time.process_time() - cpu0, 1)
             if node:
                 rospy.signal_shutdown("cycle done")
             if run is not None:
@@ -169,7 +164,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     result["strategy"] = strategy
     result["push_cm"] = push_cm
     result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
-    result["cpu_s"] = round(process_tree_cpu_s() - cpu0, 1)
+    result["cpu_s"] = cpu_s
     if record:
         result["bag"] = str(Path(record).resolve())
     if keep_logs:
