@@ -76,6 +76,11 @@ def render(opts: Options) -> SectionResult:
         "render_cpu_ms_pybullet", "render_cpu_ms_gl", "render_speedup_vs_pybullet", "seg_agreement_min")}, opts)
 
 
+def services(opts: Options) -> SectionResult:
+    return _micro("services", {k: k for k in (
+        "call_ms_plain", "call_ms_persistent", "cpu_ms_plain", "cpu_ms_persistent", "persistent_speedup")}, opts)
+
+
 def perception(opts: Options) -> SectionResult:
     return _micro("perception", {f"perception.{k}": f"perception.{k}" for k in (
         "precision", "recall", "wrong_object_frames", "baseline_precision", "baseline_recall",
@@ -184,6 +189,7 @@ def summarise(trials: list[dict]) -> dict:
     reached = [t for t in trials if t.get("lateral_error_mm") is not None]
     lateral = [float(t["lateral_error_mm"]) for t in reached]
     cycle = [float(t["cycle_time_s"]) for t in ok if t.get("cycle_time_s") is not None]
+    cpu = [float(t["cpu_s"]) for t in trials if t.get("cpu_s") is not None]
     stop = [float(t["stop_distance_mm"]) for t in reached if t.get("stop_distance_mm") is not None]
     causes = Counter(failure_cause(t) for t in trials if not t.get("success"))
     rescored = [t for t in trials if t.get("rescore_mismatch") is not None]
@@ -198,6 +204,7 @@ def summarise(trials: list[dict]) -> dict:
         "lateral_error_mm_median": statistics.median(lateral) if lateral else None,
         "lateral_error_mm_p90": _percentile(lateral, 0.9),
         "stop_distance_mm_median": statistics.median(stop) if stop else None,
+        "cpu_s_median": statistics.median(cpu) if cpu else None,  # the trial's whole process tree, CPU s
         "failure_causes": dict(causes.most_common()),
     }
 
@@ -234,7 +241,8 @@ def harvest_result(trials: list[dict]) -> SectionResult:
     """The harvest section's numbers from its trials (also when re-rendering a stored run)."""
     summary = summarise(trials)
     values = {f"harvest.{k}": summary[k] for k in (
-        "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90")}
+        "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90",
+        "cpu_s_median")}
     values["harvest.rescored_identical_rate"] = (summary["rescored_identical"] / summary["rescored"]
                                                  if summary["rescored"] else None)
     by_level = {}
@@ -304,7 +312,7 @@ def speed_result(trials: list[dict]) -> SectionResult:
         summary["overshoot_mm_max"] = max(nearer) if nearer else None
         per[name] = summary
         for key in ("success_rate", "cycle_time_s_median", "servo_time_s_median", "lateral_error_mm_median",
-                    "overshoot_mm_max"):
+                    "overshoot_mm_max", "cpu_s_median"):
             values[f"speed.{name}.{key}"] = summary[key]
     return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
 
@@ -355,6 +363,7 @@ SECTIONS = {
     "ibvs": ibvs,
     "sim": sim,
     "render": render,
+    "services": services,
     "harvest": harvest,
     "displacement": displacement,
     "speed": speed,

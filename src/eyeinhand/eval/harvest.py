@@ -64,6 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exposure-control", action="store_true",
                         help="image_acquisition keeps the median brightness in a band by the simulator's exposure "
                              "(exposure_control in config/image_acquisition.yaml; default off: a fixed exposure)")
+    parser.add_argument("--renderer", choices=("auto", "egl", "tiny", "gl"), default=None,
+                        help="the simulator's camera renderer (config/baxter_sim.yaml says what each is; "
+                             "default: harvest_sim.launch's, auto)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_timeout_argument(parser)
     parser.add_argument("--rviz", action="store_true", help="also start rviz (needs a display)")
@@ -150,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
 
     result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
-                       args.push_cm, args.approach_max_speed, track_target=not args.no_target_tracking,
+                       args.push_cm, args.approach_max_speed, args.renderer, track_target=not args.no_target_tracking,
                        exposure_control=args.exposure_control)
     if args.json:
         print(json.dumps(result))

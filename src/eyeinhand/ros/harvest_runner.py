@@ -109,7 +109,7 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
               keep_logs: bool = False, strategy: str = "servo", push_cm: float | None = None,
-              approach_max_speed_mps: float | None = None, track_target: bool = True,
+              approach_max_speed_mps: float | None = None, renderer: str | None = None, track_target: bool = True,
               exposure_control: bool = False) -> dict:
     """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
     scene_path = Path(scene)
@@ -119,8 +119,9 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
     cfg = settings()
     t0 = time.monotonic()
+    cpu0 = time.process_time()
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-harvest-"))
-    run, node = None, False
+    run, node, cpu_s = None, False, None
     try:
         launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
         run = Run(free_port(), workdir)
@@ -132,6 +133,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
             cmd.append("track_target:=false")
         if exposure_control:
             cmd.append("exposure_control:=true")
+        if renderer is not None:
+            cmd.append(f"renderer:={renderer}")
         launch = run.start("roslaunch", cmd)
         wait_master(run, launch, cfg["master_timeout_s"])
         os.environ.update({k: run.env[k] for k in ROS_ENV})
@@ -154,6 +157,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
                 result["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
     finally:
         with shielded():  # a signal now is raised after the cleanup, not in the middle of it
+            if run is not None:  # the cycle's CPU, before the shut-down: the graph's processes and this one
+                cpu_s = round(run.cpu_s() + time.process_time() - cpu0, 1)
             if node:
                 rospy.signal_shutdown("cycle done")
             if run is not None:
@@ -164,6 +169,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     result["strategy"] = strategy
     result["push_cm"] = push_cm
     result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
+    result["cpu_s"] = cpu_s
     if record:
         result["bag"] = str(Path(record).resolve())
     if keep_logs:
