@@ -11,6 +11,7 @@
   <arg name="publish_hand_eye" default="false" doc="robot_control publishes right_gripper -> eih_camera_optical" />
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
+  <arg name="slam" default="false" doc="also run lsd_slam in kinematic mode: the view planner's depth (transitions_views.yaml)" />
   <arg name="output" default="log" doc="screen or log" />
 
   <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
@@ -36,6 +37,15 @@
   <node name="robot_control_right_arm" pkg="eyeinhand" type="robot_control_right_arm" output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/robot_control.yaml" />
     <param name="publish_hand_eye" value="$(arg publish_hand_eye)" />
+  </node>
+
+  <!-- Kinematic SLAM's metric keyframes for the view planner's occupancy grid (no slam_bridge: the servo's
+       depth stays as without it). -->
+  <node if="$(arg slam)" name="lsd_slam" pkg="eyeinhand" type="lsd_slam" output="$(arg output)">
+    <rosparam command="load" file="$(find eyeinhand)/config/lsd_slam.yaml" />
+    <param name="mode" value="kinematic" />
+    <remap from="image" to="camera/image_rect_color" />
+    <remap from="camera_info" to="camera/camera_info" />
   </node>
 
   <node name="application_control_node" pkg="eyeinhand" type="application_control_node" output="$(arg output)"

@@ -12,6 +12,7 @@
   <arg name="approach_max_speed" default="" doc="largest scheduled approach speed, m/s; 0.03 = the paper's constant speed; empty = config/application_control.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
+  <arg name="slam" default="false" doc="also run lsd_slam in kinematic mode (the view planner's map, transitions_views.yaml)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
 
@@ -31,6 +32,7 @@
     <arg name="auto_start" value="$(arg auto_start)" />
     <arg name="transitions" value="$(arg transitions)" />
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
+    <arg name="slam" value="$(arg slam)" />
     <arg name="output" value="$(arg output)" />
   </include>
 

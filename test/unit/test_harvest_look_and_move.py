@@ -113,4 +113,4 @@ def test_every_strategy_names_a_valid_table():
     for table in STRATEGIES.values():
         world = FakeWorld()
         build_machine(world, config(transitions_file=table))  # TransitionTableError if they do not fit
-    assert set(STRATEGIES) == {"servo", "look-and-move"}
+    assert set(STRATEGIES) == {"servo", "look-and-move", "views", "mts"}

@@ -24,9 +24,12 @@ from eyeinhand import config
 from eyeinhand.errors import InputError
 
 # approach strategy -> transition table under config/ (the states are re-routed in YAML, no code changes)
-STRATEGIES = {"servo": "transitions.yaml", "look-and-move": "transitions_look_and_move.yaml"}
+STRATEGIES = {"servo": "transitions.yaml", "look-and-move": "transitions_look_and_move.yaml",
+              "views": "transitions_views.yaml", "mts": "transitions_mts.yaml"}
 # the state that approaches the fruit in each strategy: --push-cm events start when it is entered
-APPROACH_STATE = {"servo": "VisualServo", "look-and-move": "LookAndMove"}
+APPROACH_STATE = {"servo": "VisualServo", "look-and-move": "LookAndMove", "views": "VisualServo", "mts": "VisualServo"}
+# strategies that need kinematic SLAM running (the view planner's map)
+SLAM_STRATEGIES = ("views",)
 MAX_PUSH_CM = 20.0
 MAX_APPROACH_SPEED_MPS = 0.5  # the range of approach_max_speed_mps (harvest/settings.py)
 
@@ -52,7 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="override the scene's random seed")
     parser.add_argument("--record", metavar="FILE.bag", default=None, help="record the run to a bag")
     parser.add_argument("--strategy", choices=sorted(STRATEGIES), default="servo",
-                        help="approach: visual servo (the paper) or look-and-move (one look, one open-loop move)")
+                        help="approach: visual servo after the fixed scan (the paper), look-and-move (one look, one "
+                             "open-loop move), views (the next-best-view planner before the servo, with kinematic "
+                             "SLAM) or mts (the Move-To-See style baseline before the servo)")
     parser.add_argument("--push-cm", type=float, default=None, metavar="X",
                         help="push the target fruit X cm sideways (+y) during the approach (config/harvest.yaml)")
     parser.add_argument("--approach-max-speed", type=float, default=None, metavar="MPS",

@@ -1,5 +1,6 @@
-"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states` and
-:mod:`eyeinhand.harvest.look_and_move` by their labels, wired by the transition table."""
+"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states`,
+:mod:`eyeinhand.harvest.look_and_move` and :mod:`eyeinhand.harvest.views` by their labels, wired by the
+transition table."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,9 +10,12 @@ from eyeinhand.fsm import StateMachine, build_state_machine, load_transitions
 from eyeinhand.harvest.look_and_move import LookAndMove
 from eyeinhand.harvest.ports import HarvestPorts
 from eyeinhand.harvest.states import ColdBoot, ErrorState, MoveToHome, Ready, RecoverView, ScanPlant, VisualServo
+from eyeinhand.harvest.views import MoveToSee, PlanView
 
 STATES = {"ColdBoot": ColdBoot, "Ready": Ready, "MoveToHome": MoveToHome, "ScanPlant": ScanPlant,
-          "VisualServo": VisualServo, "RecoverView": RecoverView, "LookAndMove": LookAndMove, "Error": ErrorState}
+          "VisualServo": VisualServo, "RecoverView": RecoverView, "LookAndMove": LookAndMove,
+          "PlanView": PlanView, "MoveToSee": MoveToSee,
+          "Error": ErrorState}
 """The state classes by their labels in config/transitions*.yaml."""
 
 

@@ -135,3 +135,9 @@ class HarvestPorts(ABC):
     @abstractmethod
     def log(self, level: str, message: str) -> None:
         """Log one line; level is debug, info, warn or error."""
+
+    def depth_frames(self, since_s: float) -> list:
+        """Metric depth frames (:class:`eyeinhand.viewplan.grid.DepthFrame`) stamped after ``since_s``, oldest
+        first: the kinematic SLAM keyframes with the detector's fruit region. [] where no depth source runs (the
+        paper's graph); only the view planner (config/transitions_views.yaml) needs them."""
+        return []

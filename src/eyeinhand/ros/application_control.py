@@ -13,7 +13,9 @@ Subscribed
     ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
     ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
     ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
-    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat).
+    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat),
+    ``lsd_slam/keyframes`` (eyeinhand/Keyframe, optional: kinematic SLAM's metric depth, the view planner's
+    map; with the detector's fruit box of the nearest features, config/views.yaml).
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -47,13 +49,16 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
-from eyeinhand.harvest import settings
+from eyeinhand.harvest import settings, views
 from eyeinhand.harvest.machine import build_machine
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
+from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.ros import conversions
+from eyeinhand.ros.lsd_slam import msg_to_keyframe
 from eyeinhand.ros.params import read_private
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
+from eyeinhand.viewplan.frames import keyframe_depth_frame
 
 START_WORDS = ("start",)
 TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, GoalStatus.REJECTED,
@@ -133,6 +138,9 @@ class RosPorts(HarvestPorts):
         self._status = "idle"
         self._controller_heartbeat: float | None = None
         self._hand_eye: np.ndarray | None = None
+        self._views = views.settings()
+        self._recent_features: collections.deque = collections.deque(maxlen=self._views["features_kept"])
+        self._depth_frames: collections.deque = collections.deque(maxlen=self._views["depth_frames_kept"])
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.master = rosgraph.Master(rospy.get_name())
@@ -149,6 +157,7 @@ class RosPorts(HarvestPorts):
         rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
         # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
         rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
+        rospy.Subscriber("lsd_slam/keyframes", KeyframeMsg, self._on_keyframe, queue_size=20)
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -160,6 +169,24 @@ class RosPorts(HarvestPorts):
                             int(msg.image_width) or 640, int(msg.image_height) or 480)
         with self._lock:
             self._features = features
+            self._recent_features.append(features)
+
+    def _on_keyframe(self, msg: KeyframeMsg) -> None:
+        """A metric SLAM keyframe -> a depth frame, its fruit marked by the box of the features nearest in time."""
+        with self._lock:
+            recent = list(self._recent_features)
+        near = min(recent, key=lambda f: abs(f.stamp_s - msg.time), default=None)
+        gap_s = self._views["keyframe_feature_gap_s"]
+        if near is not None and not (near.found and abs(near.stamp_s - msg.time) <= gap_s):
+            near = None
+        try:
+            frame = keyframe_depth_frame(msg_to_keyframe(msg), near.bbox if near else None,
+                                         (near.image_width, near.image_height) if near else (640, 480))
+        except (InputError, ValueError) as err:
+            rospy.logwarn_throttle(10.0, "%s: keyframe ignored: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            self._depth_frames.append(frame)
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         try:
@@ -340,6 +367,10 @@ class RosPorts(HarvestPorts):
         if depth is None or rospy.get_time() - depth[0] > self.cfg["fruit_depth_timeout_s"]:
             return None
         return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
+
+    def depth_frames(self, since_s: float) -> list:
+        with self._lock:
+            return [f for f in self._depth_frames if f.stamp_s > since_s]
 
     def log(self, level: str, message: str) -> None:
         {"debug": rospy.logdebug, "info": rospy.loginfo, "warn": rospy.logwarn,

@@ -26,7 +26,7 @@ import rosgraph
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.eval import messages
-from eyeinhand.eval.harvest import STRATEGIES, scene_launch_args, settings
+from eyeinhand.eval.harvest import SLAM_STRATEGIES, STRATEGIES, scene_launch_args, settings
 from eyeinhand.processes import ProcessGroup, shielded
 
 # the camera images go to the bag on this topic, throttled to RECORD_IMAGE_HZ (topic_tools throttle)
@@ -124,7 +124,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
         run = Run(free_port(), workdir)
         cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_sim.launch",
-               *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
+               *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}",
+               f"slam:={'true' if strategy in SLAM_STRATEGIES else 'false'}"]
         if approach_max_speed_mps is not None:
             cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
         launch = run.start("roslaunch", cmd)

@@ -1,0 +1,315 @@
+"""Active perception (issue 15): the states that choose views after ScanPlant when the fruit is unseen or seen
+only in part, then hand the best reachable view to VisualServo.
+
+* :class:`PlanView` (config/transitions_views.yaml): builds an occupancy grid of the canopy around the
+  region where the fruit is expected from the depth frames (:meth:`HarvestPorts.depth_frames`: the
+  kinematic SLAM keyframes with the detector's fruit region), asks the next-best-view planner
+  (:class:`~eyeinhand.viewplan.planner.ViewPlanner`) for a view, moves there, adds the view's frames to
+  the map, re-plans; once the detector sees the fruit, the planner scores the fruit hypothesis' unseen
+  surface. Hands off when the fruit covers ``good_area_px`` or no view promises more.
+* :class:`MoveToSee` (config/transitions_mts.yaml): the mapless baseline, gradient ascent of the
+  detector's fruit area over the view's azimuth and elevation around the same region.
+
+Both end in a named outcome with one log line: ``fruit found`` (best_pose set for VisualServo), ``no
+view`` (no candidate, every candidate out of reach, gain below the threshold, views or time spent, the
+fruit never seen) or ``no map`` (PlanView: no depth frame, or none new after a view: a stale map). A fruit
+whose estimate moves more than ``fruit_moved_m`` between views is handed to VisualServo from the newest
+view (the servo closes the loop on where it is now). Settings: config/views.yaml.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from eyeinhand import config
+from eyeinhand.config import Param
+from eyeinhand.harvest import geometry
+from eyeinhand.harvest.base import PREEMPTED, HarvestState, apparent_radius_px, depth_from_size
+from eyeinhand.harvest.ports import Features
+from eyeinhand.viewplan.frames import fruit_depth_m
+from eyeinhand.viewplan.grid import OccupancyGrid
+from eyeinhand.viewplan.planner import MoveToSee as GradientAscent
+from eyeinhand.viewplan.planner import PlanSettings, ViewPlanner, view_direction
+
+SPEC = [
+    Param("roi_front_m", float, "the region of interest's centre lies this far in front of the stem, m", -0.5, 0.5),
+    Param("roi_radius_m", float, "radius of the region of interest, m", 0.01, 1.0),
+    Param("grid_size_m", float, "edge of the occupancy grid's cube, m", 0.05, 5.0),
+    Param("grid_resolution_m", float, "cell edge of the occupancy grid, m", 0.002, 0.2),
+    Param("grid_max_range_m", float, "depths beyond this carve free space only, m", 0.05, 10.0),
+    Param("grid_stride_px", int, "every this-th pixel of a depth frame is integrated", 1, 64),
+    Param("view_distances_m", list, "candidate camera distances from the target, m"),
+    Param("view_azimuths_deg", list, "candidate azimuth offsets from the straight-on approach, deg"),
+    Param("view_elevations_deg", list, "candidate elevation offsets (> 0: from above), deg"),
+    Param("unknown_decay_m", float, "unknown space that attenuates a ray to 1/e, m", 0.001, 10.0),
+    Param("motion_cost_per_m", float, "score penalty per metre of camera travel, 1/m", 0.0, 100.0),
+    Param("min_gain", float, "planning stops below this expected gain", 0.0, 1.0),
+    Param("max_views", int, "views per cycle", 1, 100),
+    Param("max_time_s", float, "the view search gives up after this, s", 1.0, 600.0),
+    Param("stem_clearance_m", float, "cameras and approach lines keep this from the stem surface, m", 0.0, 1.0),
+    Param("stem_radius_m", float, "stem radius, m", 0.0, 0.2),
+    Param("revisit_spacing_m", float, "candidates this near a visited camera are skipped, m", 0.0, 1.0),
+    Param("surface_points", int, "fruit surface points scored", 10, 10000),
+    Param("roi_targets", int, "unknown ROI cells scored", 10, 100000),
+    Param("good_area_px", int, "fruit area that hands the view to VisualServo at once, px", 1, 10_000_000),
+    Param("look_s", float, "time spent taking features and depth frames at each view, s", 0.05, 30.0),
+    Param("map_timeout_s", float, "no (new) depth frame this long = no map, s", 0.1, 60.0),
+    Param("fruit_moved_m", float, "the fruit estimate moving more than this between views = moved, m", 0.001, 1.0),
+    Param("mts_step_deg", float, "MoveToSee: azimuth / elevation step of the probes, deg", 1.0, 60.0),
+    Param("mts_min_improvement_px", float, "MoveToSee: least area gain of a step, px", 0.0, 1e6),
+    Param("depth_frames_kept", int, "ROS: depth frames kept from lsd_slam/keyframes", 1, 100000),
+    Param("features_kept", int, "ROS: feature messages kept to mark a keyframe's fruit", 1, 100000),
+    Param("keyframe_feature_gap_s", float, "ROS: features this near a keyframe's stamp mark its fruit, s", 0.0, 5.0),
+]
+
+
+def settings() -> dict:
+    """config/views.yaml, checked."""
+    return config.check(SPEC, config.defaults("views"), where="config/views.yaml")
+
+
+@dataclass
+class Seen:
+    """A view at which the detector saw the fruit."""
+
+    area_px: int
+    camera: np.ndarray   # base_T_camera at the frame's stamp
+    fruit: np.ndarray    # fruit centre estimate in base
+
+
+class ViewSearch(HarvestState):
+    """What PlanView and MoveToSee share: the region of interest, looking from a view, the hand-off."""
+
+    def __init__(self, ports, cfg):
+        super().__init__(ports, cfg, ["fruit found", "no view", "no map", "goal not reached", PREEMPTED],
+                         input_keys=["best_pose", "best_area_px"],
+                         output_keys=["best_pose", "best_area_px", "error_cause"])
+        self.views_cfg = settings()
+
+    def region(self) -> tuple[np.ndarray, np.ndarray]:
+        """(ROI centre, straight-on unit vector from it towards the home camera), base."""
+        home = self.home_camera()
+        stem = np.array([*np.asarray(self.cfg["plant_position_m"][:2], float), home[2, 3]])
+        towards = home[:3, 3] - stem
+        towards[2] = 0.0
+        towards /= np.linalg.norm(towards)
+        return stem + self.views_cfg["roi_front_m"] * towards, towards
+
+    def stems(self) -> list[tuple]:
+        x, y = (float(v) for v in self.cfg["plant_position_m"][:2])
+        return [((x, y, -2.0), (x, y, 3.0), self.views_cfg["stem_radius_m"])]
+
+    def camera_reachable(self, camera: np.ndarray) -> bool:
+        return self.ports.reachable(geometry.tip_for_camera(camera, self.ports.hand_eye()))
+
+    def look(self, camera: np.ndarray, what: str):
+        """Move the camera to ``camera`` and look for ``look_s``: (reached, largest fruit features or None, the
+        camera pose at their stamp, the move's message). Preemption gives reached None."""
+        tip_T_cam = self.ports.hand_eye()
+        result = self.move(geometry.tip_for_camera(camera, tip_T_cam), what)
+        if result.preempted:
+            return None, None, None, result.message
+        if not result.reached:
+            return False, None, None, result.message
+        arrival = self.ports.now()
+        best, best_camera = None, None
+        while self.ports.now() - arrival < self.views_cfg["look_s"]:
+            if self.stopping():
+                return None, None, None, "preempted"
+            features = self.ports.latest_features()
+            if (features is not None and features.stamp_s > arrival and features.found
+                    and features.size_px >= self.cfg["min_fruit_area_px"]
+                    and (best is None or features.size_px > best.size_px)):
+                pose = self.ports.endpoint_at(features.stamp_s)
+                if pose is not None:
+                    best, best_camera = features, pose @ tip_T_cam
+            self.ports.sleep(1.0 / self.cfg["feature_rate_hz"])
+        return True, best, best_camera, ""
+
+    def fruit_estimate(self, features: Features, camera: np.ndarray, depth_m: float | None) -> np.ndarray:
+        """The fruit centre: the ray through the centre of gravity, at the metric surface depth plus a radius
+        when known, else at the depth from the apparent size."""
+        fx, cx, cy = self.ports.camera_intrinsics()
+        ray = np.array([(features.cog_x - cx) / fx, (features.cog_y - cy) / fx, 1.0])
+        radius = self.cfg["nominal_fruit_radius_m"]
+        if depth_m is not None:
+            centre = depth_m * ray + radius * ray / np.linalg.norm(ray)
+        else:
+            distance = depth_from_size(radius, apparent_radius_px(features.size_px, features.bbox), fx)
+            centre = distance * ray / np.linalg.norm(ray)
+        return camera[:3, :3] @ centre + camera[:3, 3]
+
+    def hand_off(self, ud, seen: Seen, why: str) -> str:
+        """best_pose: the seen view's camera turned to the fruit estimate; VisualServo starts there."""
+        start = geometry.camera_looking_at(seen.camera[:3, 3], seen.fruit)
+        ud.best_pose = geometry.tip_for_camera(start, self.ports.hand_eye())
+        ud.best_area_px = seen.area_px
+        self.ports.log("info", f"{self.label()}: servo start view with fruit area {seen.area_px} px ({why})")
+        return "fruit found"
+
+    def give_up(self, ud, why: str) -> str:
+        ud.error_cause = f"{self.label()}: {why}"
+        self.ports.log("warn", ud.error_cause)
+        return "no view"
+
+    def label(self) -> str:
+        return type(self).__name__
+
+    def scan_seen_well(self, ud) -> bool:
+        """ScanPlant already saw the fruit well enough: nothing to search."""
+        return ud.get("best_pose") is not None and int(ud.get("best_area_px") or 0) >= self.views_cfg["good_area_px"]
+
+
+class PlanView(ViewSearch):
+    """Next-best-view search on the occupancy grid (module docstring)."""
+
+    def execute(self, ud) -> str:
+        vc = self.views_cfg
+        if self.scan_seen_well(ud):
+            self.ports.log("info", f"PlanView: the scan saw the fruit well ({ud.best_area_px} px); no views needed")
+            return "fruit found"
+        t0 = self.ports.now()
+        centre, straight_on = self.region()
+        grid = OccupancyGrid(centre, vc["grid_size_m"], vc["grid_resolution_m"])
+        planner = ViewPlanner(grid, centre, straight_on, self.camera_reachable, self.stems(), self._plan_settings())
+        # the frames of the scan before (and of the way home): a move takes at most move_timeout_s
+        self._map_start = t0 - self.cfg["move_timeout_s"]
+        if not (self._integrate(grid) or self._wait_frames(grid)):
+            ud.error_cause = (f"PlanView: no depth frame for the map within {vc['map_timeout_s']:.1f} s "
+                              "(is lsd_slam running in kinematic mode?)")
+            self.ports.log("warn", ud.error_cause)
+            return "no map"
+        best: Seen | None = None
+        tip_T_cam = self.ports.hand_eye()
+        while True:
+            if self.stopping():
+                return PREEMPTED
+            if self.ports.now() - t0 > vc["max_time_s"]:
+                why = f"no view found within {vc['max_time_s']:.0f} s"
+                return self.hand_off(ud, best, why) if best else self.give_up(ud, why)
+            here = self.ports.endpoint()
+            current = None if here is None else here @ tip_T_cam
+            view, why = planner.next_view(current)
+            if view is None:
+                if best is not None:
+                    return self.hand_off(ud, best, f"best view seen; planning stopped: {why}")
+                return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
+            self.ports.log("info", f"PlanView: view {len(planner.visited) + 1}: azimuth {view.azimuth_deg:+.0f}, "
+                                   f"elevation {view.elevation_deg:+.0f} deg, expected gain {view.gain:.2f}")
+            reached, features, camera, message = self.look(view.camera, f"PlanView view {len(planner.visited) + 1}")
+            if reached is None:
+                return PREEMPTED
+            planner.mark_visited(view.camera)
+            if not reached:
+                self.ports.log("warn", f"PlanView: view not reached ({message}); planning on")
+                continue
+            frames = self._integrate(grid) or self._wait_frames(grid)
+            if not frames:
+                ud.error_cause = (f"PlanView: the map is stale: no new depth frame within {vc['map_timeout_s']:.1f} s "
+                                  "of reaching a view")
+                self.ports.log("warn", ud.error_cause)
+                return "no map"
+            if features is None:
+                continue
+            fruit = self.fruit_estimate(features, camera, self._fruit_depth(frames))
+            seen = Seen(features.size_px, camera, fruit)
+            if planner.fruit is not None and np.linalg.norm(fruit - planner.fruit[0]) > vc["fruit_moved_m"]:
+                moved = np.linalg.norm(fruit - planner.fruit[0])
+                return self.hand_off(ud, seen, f"the fruit moved {moved * 1000:.0f} mm between views; "
+                                               "servoing from the newest view")
+            if planner.fruit is None:
+                planner.set_fruit(fruit, self.cfg["nominal_fruit_radius_m"])
+                planner.observe(view.camera)  # what this view saw of the new hypothesis
+            if best is None or seen.area_px > best.area_px:
+                best = seen
+            if best.area_px >= vc["good_area_px"]:
+                return self.hand_off(ud, best, f"seen well after {len(planner.visited)} view(s)")
+
+    def _plan_settings(self) -> PlanSettings:
+        vc = self.views_cfg
+        return PlanSettings(
+            azimuths_deg=tuple(float(a) for a in vc["view_azimuths_deg"]),
+            elevations_deg=tuple(float(e) for e in vc["view_elevations_deg"]),
+            distances_m=tuple(float(d) for d in vc["view_distances_m"]),
+            unknown_decay_m=vc["unknown_decay_m"], motion_cost_per_m=vc["motion_cost_per_m"], min_gain=vc["min_gain"],
+            max_views=vc["max_views"], stem_clearance_m=vc["stem_clearance_m"] + vc["stem_radius_m"],
+            standoff_m=self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"],
+            revisit_spacing_m=vc["revisit_spacing_m"], surface_points=vc["surface_points"],
+            roi_radius_m=vc["roi_radius_m"], roi_targets=vc["roi_targets"])
+
+    def _integrate(self, grid: OccupancyGrid) -> list:
+        """Add the depth frames stamped after the newest one in the map; the frames added."""
+        since = grid.last_stamp_s if grid.last_stamp_s is not None else self._map_start
+        frames = self.ports.depth_frames(since)
+        for frame in frames:
+            grid.integrate(frame, self.views_cfg["grid_stride_px"], self.views_cfg["grid_max_range_m"])
+        return frames
+
+    def _wait_frames(self, grid: OccupancyGrid) -> list:
+        """Wait up to map_timeout_s for new depth frames; the frames integrated ([] at the timeout)."""
+        deadline = self.ports.now() + self.views_cfg["map_timeout_s"]
+        while self.ports.now() < deadline and not self.stopping():
+            frames = self._integrate(grid)
+            if frames:
+                return frames
+            self.ports.sleep(1.0 / self.cfg["feature_rate_hz"])
+        return []
+
+    @staticmethod
+    def _fruit_depth(frames: list) -> float | None:
+        depths = [d for d in (fruit_depth_m(f) for f in frames) if d is not None]
+        return depths[-1] if depths else None
+
+
+class MoveToSee(ViewSearch):
+    """3D-Move-To-See style baseline: gradient ascent of the fruit area around the region (module docstring)."""
+
+    def execute(self, ud) -> str:
+        vc = self.views_cfg
+        if self.scan_seen_well(ud):
+            self.ports.log("info", f"MoveToSee: the scan saw the fruit well ({ud.best_area_px} px); no views needed")
+            return "fruit found"
+        t0 = self.ports.now()
+        centre, straight_on = self.region()
+        distance = float(vc["view_distances_m"][0])
+        ascent = GradientAscent(vc["mts_step_deg"], vc["mts_min_improvement_px"], vc["max_views"],
+                                (min(vc["view_elevations_deg"]), max(vc["view_elevations_deg"])),
+                                (min(vc["view_azimuths_deg"]), max(vc["view_azimuths_deg"])))
+        ascent.record((0.0, 0.0), float(ud.get("best_area_px") or 0) if ud.get("best_pose") is not None else 0.0)
+        seen: dict[tuple, Seen] = {}
+        while True:
+            if self.stopping():
+                return PREEMPTED
+            if self.ports.now() - t0 > vc["max_time_s"]:
+                return self._end(ud, seen, ascent, f"no view found within {vc['max_time_s']:.0f} s")
+            probe, why = ascent.next_probe()
+            if probe is None:
+                return self._end(ud, seen, ascent, why)
+            camera = geometry.camera_looking_at(centre + distance * view_direction(straight_on, *probe), centre)
+            if not self.camera_reachable(camera):
+                ascent.record(probe, -math.inf)
+                continue
+            reached, features, at, message = self.look(camera, f"MoveToSee probe {ascent.views}")
+            if reached is None:
+                return PREEMPTED
+            if not reached:
+                self.ports.log("warn", f"MoveToSee: probe not reached ({message})")
+                ascent.record(probe, -math.inf)
+                continue
+            area = float(features.size_px) if features is not None else 0.0
+            ascent.record(probe, area)
+            if features is not None:
+                seen[probe] = Seen(features.size_px, at, self.fruit_estimate(features, at, None))
+                if features.size_px >= vc["good_area_px"]:
+                    return self.hand_off(ud, seen[probe], f"seen well after {ascent.views} probe(s)")
+
+    def _end(self, ud, seen: dict, ascent: GradientAscent, why: str) -> str:
+        if seen:
+            best = max(seen.values(), key=lambda s: s.area_px)
+            return self.hand_off(ud, best, f"ascent stopped: {why}")
+        if ud.get("best_pose") is not None:
+            self.ports.log("info", f"MoveToSee: the scan's view stays the best ({why})")
+            return "fruit found"
+        return self.give_up(ud, f"fruit not found after {ascent.views} probe(s): {why}")
