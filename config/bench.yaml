@@ -33,3 +33,12 @@ speed:                      # the approach speed trade-off: cycle time vs centri
   trial_timeout_s: 300
   approach_max_speeds_mps: [0.03, 0.10, 0.15]  # --approach-max-speed of each variant, m/s, slowest first
                                                # (0.03 = forward_speed_mps: the paper's constant speed)
+views:                      # active perception (issue 15): the severe-occlusion set of config/scenes/occlusion/seeds.yaml,
+                            # test and train seeds reported apart, each scene with its own seed
+  strategies: [servo, mts, views]   # eyeinhand harvest --strategy: the fixed scan (paper), Move-To-See, the planner
+  quick_scenes:             # --quick: the first this many scenes of each split and kind
+    test: {view: 2, none: 1}
+    train: {view: 1, none: 0}
+  workers: 2
+  trial_timeout_s: 420      # wall clock per trial, s (the planner's cycle runs lsd_slam too)
+

@@ -71,11 +71,13 @@ def test_the_fixed_scan_does_not_see_the_fruit_behind_the_leaf():
 
 def test_plan_view_finds_the_fruit_and_the_servo_reaches_it():
     world = LeafWorld()
-    _, trace, _ = run_cycle(world, views_config())
+    machine, trace, _ = run_cycle(world, views_config())
     assert trace[trace.index("PlanView") + 1] == "VisualServo"
     assert "Error" not in trace
     views = [m for _, m in world.logs if m.startswith("PlanView: view ")]
     assert 1 <= len(views) <= 6
+    search = machine.userdata.get("view_search")
+    assert search["views"] == len(views) and search["outcome"] == "fruit found" and 0 < search["time_s"] < 15
     assert world.stop_distance_m() < 0.06 and world.lateral_error_m() < 0.01
 
 

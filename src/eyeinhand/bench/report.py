@@ -138,6 +138,53 @@ def _trial_table(trials: list[dict]) -> list[str]:
     return lines + [""]
 
 
+def _views_lines(details: dict, out_dir: Path) -> list[str]:
+    """The views section: per split, scene kind and strategy, found / harvested / views / time; a plot of the test
+    split's rates."""
+    lines = ["## Active perception: fixed scan vs Move-To-See vs the view planner", "",
+             "Severe-occlusion scenes (config/scenes/occlusion; `view`: a reachable view sees the fruit, `none`: none "
+             "does). Found: the strategy handed a view of the fruit to VisualServo; harvested: the scored success; "
+             "views: the search's moves (median over found trials); search s: sim time in PlanView / MoveToSee "
+             "(median over found trials); gave up: the cycle ended in Error from the search.", "",
+             "| split / kind | strategy | trials | found | harvested | views | search s | cycle s (median / max) | "
+             "gave up |", "|---|---|---|---|---|---|---|---|---|"]
+    for key, g in details["by_group"].items():
+        split, kind, name = key.split("/")
+        lines.append(f"| {split} / {kind} | {name} | {g['trials']} | {_fmt(g['found_rate'])} | "
+                     f"{_fmt(g['harvest_rate'])} | {_fmt(g['views_median'])} | {_fmt(g['search_s_median'])} | "
+                     f"{_fmt(g['cycle_time_s_median'])} / {_fmt(g['cycle_time_s_max'])} | {_fmt(g['gave_up_rate'])} |")
+    lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED --strategy "
+              "servo|mts|views --json`):", ""]
+    lines += _trial_table(details["trials"])
+    if _plot_views(details, out_dir / "views.png"):
+        lines += ["![found and harvested per strategy, test scenes with a reachable view](views.png)", ""]
+    return lines
+
+
+def _plot_views(details: dict, path: Path) -> bool:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = {k.split("/")[2]: g for k, g in details["by_group"].items() if k.startswith("test/view/")}
+    if not groups:
+        return False
+    names = list(groups)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    x = range(len(names))
+    ax.bar([i - 0.2 for i in x], [groups[n]["found_rate"] or 0 for n in names], 0.4, label="found")
+    ax.bar([i + 0.2 for i in x], [groups[n]["harvest_rate"] or 0 for n in names], 0.4, label="harvested")
+    ax.set_xticks(list(x), names)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("rate (test scenes with a reachable view)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return True
+
+
 def write(results: list[SectionResult], out_dir: Path, run: str, date: str | None = None) -> dict:
     """Write bench.json, report.md, the plots and results.json (every section's result, with the trials, for
     ``eyeinhand bench --rewrite``) into ``out_dir``; return the bench.json mapping."""
@@ -212,6 +259,9 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
         lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED "
                   "--approach-max-speed MPS --json`):", ""]
         lines += _trial_table(spd.details["trials"])
+    vw = by_name.get("views")
+    if vw and vw.details:
+        lines += _views_lines(vw.details, out_dir)
     for name in ("detection", "ibvs", "sim", "slam"):
         r = by_name.get(name)
         if r and r.details:

@@ -300,8 +300,89 @@ def speed_result(trials: list[dict]) -> SectionResult:
     return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
 
 
+# --- active perception: fixed scan vs Move-To-See vs the view planner on the severe-occlusion set ----------------
+VIEW_STRATEGIES = {"servo": "fixed", "mts": "mts", "views": "planner"}  # --strategy -> name in bench.json
+SEARCH_STATES = ("PlanView", "MoveToSee")
+
+
+def views(opts: Options) -> SectionResult:
+    """Every scene of config/scenes/occlusion (test and train seeds; --quick: the first few of each kind) with
+    each strategy of config/bench.yaml's views.strategies, each scene with its own seed (--seeds does not apply)."""
+    from eyeinhand.sim import occlusion
+
+    cfg = opts.settings["views"]
+    seeds = occlusion.load_seeds()
+    trials = []
+    for split in ("test", "train"):
+        for kind in ("view", "none"):
+            chosen = seeds[split][kind][: cfg["quick_scenes"][split][kind]] if opts.quick else seeds[split][kind]
+            for seed in chosen:
+                scene = occlusion.scene_path(split, seed).relative_to(PACKAGE_ROOT)
+                for strategy in cfg["strategies"]:
+                    trials.append({"id": f"views-{split}-s{seed:03d}-{strategy}", "scene": str(scene), "seed": seed,
+                                   "variant": VIEW_STRATEGIES[strategy], "split": split, "kind": kind,
+                                   "occlusion": "severe", "extra_args": ["--strategy", strategy]})
+    progress = Progress("views", len(trials))
+    return views_result(parallel_map(lambda t: run_trial(t, cfg["trial_timeout_s"]), trials, cfg["workers"], progress))
+
+
+def view_trial_facts(trial: dict) -> dict:
+    """found: the strategy handed a view of the fruit to VisualServo; harvested: the scored success; views: the
+    search's moves (0 for the fixed scan; None when the search's count was not published: it comes with the
+    servo's result); search_s: sim time in PlanView / MoveToSee; gave_up: the cycle ended in Error from the search."""
+    states = [s[0] for s in trial.get("states") or []]
+    search = ((trial.get("servo_result") or {}).get("view_search") or {})
+    search_s = sum(float(d) for name, d in trial.get("states") or [] if name in SEARCH_STATES)
+    gave_up = any(a in SEARCH_STATES and b == "Error" for a, b in zip(states, states[1:]))
+    views_taken = 0 if trial.get("variant") == "fixed" else search.get("views")
+    return {"found": "VisualServo" in states, "harvested": bool(trial.get("success")), "views": views_taken,
+            "search_s": search_s, "gave_up": gave_up}
+
+
+def views_group(trials: list[dict]) -> dict:
+    facts = [view_trial_facts(t) for t in trials]
+    found = [f for f in facts if f["found"]]
+    cycle = [float(t["cycle_time_s"]) for t in trials if t.get("cycle_time_s") is not None]
+    counted = [f["views"] for f in found if f["views"] is not None]
+    return {"trials": len(trials),
+            "found_rate": len(found) / len(trials) if trials else None,
+            "harvest_rate": sum(f["harvested"] for f in facts) / len(trials) if trials else None,
+            "views_median": statistics.median(counted) if counted else None,
+            "search_s_median": statistics.median([f["search_s"] for f in found]) if found else None,
+            "cycle_time_s_median": statistics.median(cycle) if cycle else None,
+            "cycle_time_s_max": max(cycle) if cycle else None,
+            "gave_up_rate": sum(f["gave_up"] for f in facts) / len(trials) if trials else None,
+            "failure_causes": dict(Counter(failure_cause(t) for t in trials if not t.get("success")).most_common())}
+
+
+def views_result(trials: list[dict]) -> SectionResult:
+    """The views section's numbers from its trials (also when re-rendering a stored run): per split, scene kind
+    (a reachable view sees the fruit, or none does) and strategy."""
+    table = {}
+    for split in ("test", "train"):
+        for kind in ("view", "none"):
+            for name in VIEW_STRATEGIES.values():
+                group = [t for t in trials if t["split"] == split and t["kind"] == kind and t["variant"] == name]
+                if group:
+                    table[f"{split}/{kind}/{name}"] = views_group(group)
+    values = {}
+    for split, prefix in (("test", "views"), ("train", "views.train")):
+        for name in VIEW_STRATEGIES.values():
+            g = table.get(f"{split}/view/{name}") or {}
+            values[f"{prefix}.{name}_found_rate"] = g.get("found_rate")
+            values[f"{prefix}.{name}_harvest_rate"] = g.get("harvest_rate")
+        planner = table.get(f"{split}/view/planner") or {}
+        values[f"{prefix}.extra_views_median"] = planner.get("views_median")
+        values[f"{prefix}.extra_time_s_median"] = planner.get("search_s_median")
+        none = table.get(f"{split}/none/planner") or {}
+        values[f"{prefix}.noview_gave_up_rate"] = none.get("gave_up_rate")
+        values[f"{prefix}.noview_cycle_time_s_max"] = none.get("cycle_time_s_max")
+    return SectionResult("views", values=values, details={"by_group": table, "trials": trials})
+
+
 # sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``
-FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result}
+FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result,
+               "views": views_result}
 
 SECTIONS = {
     "detection": detection,
@@ -313,4 +394,5 @@ SECTIONS = {
     "speed": speed,
     "slam": slam,
     "perception": perception,
+    "views": views,
 }

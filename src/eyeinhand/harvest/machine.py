@@ -30,5 +30,6 @@ def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     states = {label: cls(ports, cfg) for label, cls in STATES.items() if label in table.states}
     machine = build_state_machine(table, states, outcomes=("preempted",), log=log)
     machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
-                             "error_cause": "", "servo_result": None, "resume_from_current": False})
+                             "error_cause": "", "servo_result": None, "resume_from_current": False,
+                             "view_search": None})
     return machine

@@ -85,7 +85,7 @@ class ViewSearch(HarvestState):
     def __init__(self, ports, cfg):
         super().__init__(ports, cfg, ["fruit found", "no view", "no map", "goal not reached", PREEMPTED],
                          input_keys=["best_pose", "best_area_px"],
-                         output_keys=["best_pose", "best_area_px", "error_cause"])
+                         output_keys=["best_pose", "best_area_px", "error_cause", "view_search"])
         self.views_cfg = settings()
 
     def region(self) -> tuple[np.ndarray, np.ndarray]:
@@ -108,6 +108,7 @@ class ViewSearch(HarvestState):
         """Move the camera to ``camera`` and look for ``look_s``: (reached, largest fruit features or None, the
         camera pose at their stamp, the move's message). Preemption gives reached None."""
         tip_T_cam = self.ports.hand_eye()
+        self.views_taken += 1
         result = self.move(geometry.tip_for_camera(camera, tip_T_cam), what)
         if result.preempted:
             return None, None, None, result.message
@@ -141,6 +142,19 @@ class ViewSearch(HarvestState):
             centre = distance * ray / np.linalg.norm(ray)
         return camera[:3, :3] @ centre + camera[:3, 3]
 
+    def execute(self, ud) -> str:
+        """The search (:meth:`search`); ``view_search`` records how many views it moved to and how long it took
+        (application_control_node publishes it with the servo's result)."""
+        self.views_taken = 0
+        started = self.ports.now()
+        outcome = self.search(ud)
+        ud.view_search = {"state": self.label(), "views": self.views_taken,
+                          "time_s": round(self.ports.now() - started, 3), "outcome": outcome}
+        return outcome
+
+    def search(self, ud) -> str:
+        raise NotImplementedError
+
     def hand_off(self, ud, seen: Seen, why: str) -> str:
         """best_pose: the seen view's camera turned to the fruit estimate; VisualServo starts there."""
         start = geometry.camera_looking_at(seen.camera[:3, 3], seen.fruit)
@@ -165,7 +179,7 @@ class ViewSearch(HarvestState):
 class PlanView(ViewSearch):
     """Next-best-view search on the occupancy grid (module docstring)."""
 
-    def execute(self, ud) -> str:
+    def search(self, ud) -> str:
         vc = self.views_cfg
         if self.scan_seen_well(ud):
             self.ports.log("info", f"PlanView: the scan saw the fruit well ({ud.best_area_px} px); no views needed")
@@ -266,7 +280,7 @@ class PlanView(ViewSearch):
 class MoveToSee(ViewSearch):
     """3D-Move-To-See style baseline: gradient ascent of the fruit area around the region (module docstring)."""
 
-    def execute(self, ud) -> str:
+    def search(self, ud) -> str:
         vc = self.views_cfg
         if self.scan_seen_well(ud):
             self.ports.log("info", f"MoveToSee: the scan saw the fruit well ({ud.best_area_px} px); no views needed")

@@ -415,7 +415,9 @@ class ApplicationControlNode:
 
     def _on_transition(self, from_label: str, outcome: str, to: str) -> None:
         if from_label in ("VisualServo", "LookAndMove") and outcome == "goal reached":
-            result = self.machine.userdata.get("servo_result") or {}
+            result = dict(self.machine.userdata.get("servo_result") or {})
+            if self.machine.userdata.get("view_search"):  # PlanView / MoveToSee before the servo
+                result["view_search"] = self.machine.userdata.get("view_search")
             self.result_pub.publish(String(data=json.dumps(result)))
             rospy.loginfo("%s: visual servo ended: %s", rospy.get_name(), result)
 
