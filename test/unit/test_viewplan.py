@@ -243,3 +243,12 @@ def test_a_kinematic_keyframe_becomes_a_metric_depth_frame_with_the_fruit_box():
     assert out.fruit.sum() >= 0.9 * frame.fruit.sum()
     assert 0.4 - FRUIT_R < fruit_depth_m(out) < 0.4   # the median fruit pixel: between its nearest point and centre
     assert keyframe_depth_frame(kf).fruit is None
+
+
+def test_cells_lists_the_occupied_and_fruit_cells_for_the_viewer():
+    grid = OccupancyGrid(FRUIT_C, 0.6, 0.01)
+    grid.integrate(render(camera_at(0, 0, 0.4), leaf=False))
+    fruit = grid.cells(FRUIT)
+    assert len(fruit) == grid.counts()["fruit"] > 0
+    assert np.all(np.linalg.norm(fruit - FRUIT_C, axis=1) < FRUIT_R + 0.02)
+    assert len(grid.cells(OCCUPIED)) == grid.counts()["occupied"]

@@ -141,3 +141,8 @@ class HarvestPorts(ABC):
         first: the kinematic SLAM keyframes with the detector's fruit region. [] where no depth source runs (the
         paper's graph); only the view planner (config/transitions_views.yaml) needs them."""
         return []
+
+    def show_map(self, grid) -> None:
+        """Show the view planner's occupancy grid (:class:`eyeinhand.viewplan.grid.OccupancyGrid`), e.g. in rviz;
+        nothing by default."""
+        return None

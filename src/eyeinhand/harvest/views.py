@@ -259,6 +259,8 @@ class PlanView(ViewSearch):
         frames = self.ports.depth_frames(since)
         for frame in frames:
             grid.integrate(frame, self.views_cfg["grid_stride_px"], self.views_cfg["grid_max_range_m"])
+        if frames:
+            self.ports.show_map(grid)
         return frames
 
     def _wait_frames(self, grid: OccupancyGrid) -> list:

@@ -7,6 +7,8 @@ Published
     ``~current_state`` (eyeinhand/State, latched): on every transition (Error carries the cause as
     its description). ``~servo_result`` (std_msgs/String, latched JSON): how the last servo ended.
     ``~graph_dot`` (std_msgs/String, latched): the state machine in Graphviz DOT.
+    ``~occupancy_markers`` (visualization_msgs/MarkerArray, latched): PlanView's occupancy grid in ``base``,
+    occupied cells (leaf, stem) green, fruit cells red, after each map update.
 Subscribed
     ``/state_machine_start`` (std_msgs/String, as in the 2015 code; data "start"), ``~change_state``
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
@@ -42,10 +44,11 @@ import tf2_ros
 from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from baxter_core_msgs.msg import EndpointState
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from sensor_msgs.msg import CameraInfo
-from std_msgs.msg import String
+from std_msgs.msg import ColorRGBA, String
 from std_srvs.srv import Trigger, TriggerResponse
+from visualization_msgs.msg import Marker, MarkerArray
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
@@ -59,6 +62,7 @@ from eyeinhand.ros.lsd_slam import msg_to_keyframe
 from eyeinhand.ros.params import read_private
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
 from eyeinhand.viewplan.frames import keyframe_depth_frame
+from eyeinhand.viewplan.grid import FRUIT, OCCUPIED
 
 START_WORDS = ("start",)
 TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, GoalStatus.REJECTED,
@@ -150,6 +154,7 @@ class RosPorts(HarvestPorts):
         self.ik_service_name = "ExternalTools/right/PositionKinematicsNode/IKService"
         self.ik_service = rospy.ServiceProxy(self.ik_service_name, SolvePositionIK)
         self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
+        self.map_pub = rospy.Publisher("~occupancy_markers", MarkerArray, queue_size=1, latch=True)
         rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
         rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)
         rospy.Subscriber("fruit_depth", PointStamped, self._on_depth, queue_size=1)
@@ -367,6 +372,18 @@ class RosPorts(HarvestPorts):
         if depth is None or rospy.get_time() - depth[0] > self.cfg["fruit_depth_timeout_s"]:
             return None
         return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
+
+    def show_map(self, grid) -> None:
+        markers = MarkerArray()
+        for ns, state, colour in (("occupied", OCCUPIED, (0.2, 0.8, 0.2)), ("fruit", FRUIT, (0.9, 0.1, 0.1))):
+            marker = Marker(type=Marker.CUBE_LIST, action=Marker.ADD, ns=ns, id=0)
+            marker.header.frame_id, marker.header.stamp = self.base_frame, rospy.Time.now()
+            marker.pose.orientation.w = 1.0
+            marker.scale.x = marker.scale.y = marker.scale.z = grid.resolution
+            marker.color = ColorRGBA(*colour, 0.8)
+            marker.points = [Point(*map(float, c)) for c in grid.cells(state)]
+            markers.markers.append(marker)
+        self.map_pub.publish(markers)
 
     def depth_frames(self, since_s: float) -> list:
         with self._lock:

@@ -92,6 +92,10 @@ class OccupancyGrid:
             out[inside] = self.states()[tuple(idx[inside].T)]
         return out
 
+    def cells(self, state: int) -> np.ndarray:
+        """Centres (N, 3, base) of the cells in ``state`` (e.g. OCCUPIED, FRUIT: what rviz shows)."""
+        return self.centres(np.argwhere(self.states() == state))
+
     def counts(self) -> dict[str, int]:
         states = self.states()
         return {"unknown": int(np.sum(states == UNKNOWN)), "free": int(np.sum(states == FREE)),
