@@ -148,3 +148,12 @@ def test_move_to_see_ends_in_a_clear_state():
         assert any(m.startswith("MoveToSee: fruit not found") for _, m in world.logs)
     probes = sum(1 for _, m in world.logs if "MoveToSee probe" in m and "preempted" in m)
     assert probes == 0
+
+
+def test_a_fruit_the_scan_saw_well_goes_straight_to_the_servo():
+    world = LeafWorld()
+    world.hidden = lambda w: False   # no leaf in the way
+    machine, trace, _ = run_cycle(world, views_config())
+    assert trace[trace.index("PlanView") + 1] == "VisualServo" and "Error" not in trace
+    assert machine.userdata.get("view_search")["views"] == 0
+    assert any("no views needed" in m for _, m in world.logs)

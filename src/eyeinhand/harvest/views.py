@@ -147,7 +147,12 @@ class ViewSearch(HarvestState):
         (application_control_node publishes it with the servo's result)."""
         self.views_taken = 0
         started = self.ports.now()
-        outcome = self.search(ud)
+        if self.scan_seen_well(ud):
+            self.ports.log("info", f"{self.label()}: the scan saw the fruit well ({ud.best_area_px} px); "
+                                   "no views needed")
+            outcome = "fruit found"
+        else:
+            outcome = self.search(ud)
         ud.view_search = {"state": self.label(), "views": self.views_taken,
                           "time_s": round(self.ports.now() - started, 3), "outcome": outcome}
         return outcome
@@ -181,9 +186,6 @@ class PlanView(ViewSearch):
 
     def search(self, ud) -> str:
         vc = self.views_cfg
-        if self.scan_seen_well(ud):
-            self.ports.log("info", f"PlanView: the scan saw the fruit well ({ud.best_area_px} px); no views needed")
-            return "fruit found"
         t0 = self.ports.now()
         centre, straight_on = self.region()
         grid = OccupancyGrid(centre, vc["grid_size_m"], vc["grid_resolution_m"])
@@ -284,9 +286,6 @@ class MoveToSee(ViewSearch):
 
     def search(self, ud) -> str:
         vc = self.views_cfg
-        if self.scan_seen_well(ud):
-            self.ports.log("info", f"MoveToSee: the scan saw the fruit well ({ud.best_area_px} px); no views needed")
-            return "fruit found"
         t0 = self.ports.now()
         centre, straight_on = self.region()
         distance = float(vc["view_distances_m"][0])
