@@ -40,5 +40,6 @@ views:                      # active perception (issue 15): the severe-occlusion
     test: {view: 2, none: 1}
     train: {view: 1, none: 0}
   workers: 2
-  trial_timeout_s: 420      # wall clock per trial, s (the planner's cycle runs lsd_slam too)
+  trial_timeout_s: 900      # wall clock per trial, s (the planner's cycle runs lsd_slam too)
+  cycle_timeout_s: 840      # eyeinhand harvest --timeout of each trial: the cycle's wall-clock limit, s
 

@@ -25,7 +25,7 @@ SPEC = [
     config.Param("cluster", dict, "--scheduler: connect_timeout_s"),
     config.Param("speed", dict, "approach speed trials: the harvest keys plus approach_max_speeds_mps"),
     config.Param("views", dict, "active perception trials: strategies, quick_scenes per split and kind, workers, "
-                 "trial_timeout_s"),
+                 "trial_timeout_s, cycle_timeout_s"),
 ]
 
 

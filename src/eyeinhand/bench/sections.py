@@ -321,7 +321,8 @@ def views(opts: Options) -> SectionResult:
                 for strategy in cfg["strategies"]:
                     trials.append({"id": f"views-{split}-s{seed:03d}-{strategy}", "scene": str(scene), "seed": seed,
                                    "variant": VIEW_STRATEGIES[strategy], "split": split, "kind": kind,
-                                   "occlusion": "severe", "extra_args": ["--strategy", strategy]})
+                                   "occlusion": "severe",
+                                   "extra_args": ["--strategy", strategy, "--timeout", str(cfg["cycle_timeout_s"])]})
     progress = Progress("views", len(trials))
     return views_result(parallel_map(lambda t: run_trial(t, cfg["trial_timeout_s"]), trials, cfg["workers"], progress))
 
