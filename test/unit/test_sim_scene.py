@@ -19,7 +19,8 @@ GOOD = {
 
 
 def test_shipped_scenes_load():
-    paths = sorted((CONFIG_DIR / "scenes").rglob("*.yaml"))
+    # a generated set's seeds and check results sit beside its scenes (scenes/occlusion/{seeds,index}.yaml)
+    paths = sorted(p for p in (CONFIG_DIR / "scenes").rglob("*.yaml") if p.name not in ("seeds.yaml", "index.yaml"))
     assert DEFAULT_SCENE in paths
     for path in paths:
         scene = Scene.load(path)
