@@ -55,3 +55,14 @@ harvest_light:              # harvests under dim and colour-cast light: the defa
   variants:                 # name: extra `eyeinhand harvest` arguments of each run of a scene
     default: []             # today's defaults (config/*.yaml)
     baseline: [--no-target-tracking]    # the servo before target tracking (VisualServo takes the largest region)
+
+views:                      # active perception (issue 15): the severe-occlusion set of config/scenes/occlusion/seeds.yaml,
+                            # test and train seeds reported apart, each scene with its own seed
+  strategies: [servo, mts, views]   # eyeinhand harvest --strategy: the fixed scan (paper), Move-To-See, the planner
+  quick_scenes:             # --quick: the first this many scenes of each split and kind
+    test: {view: 2, none: 1}
+    train: {view: 1, none: 0}
+  workers: 2
+  trial_timeout_s: 900      # wall clock per trial, s (the planner's cycle runs lsd_slam too)
+  cycle_timeout_s: 840      # eyeinhand harvest --timeout of each trial: the cycle's wall-clock limit, s
+

@@ -14,6 +14,7 @@
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
   <arg name="respawn" default="false" doc="true = roslaunch restarts a node that dies (the next cycle succeeds once it is back)" />
+  <arg name="slam" default="false" doc="also run lsd_slam in kinematic mode: the view planner's depth (transitions_views.yaml)" />
   <arg name="output" default="log" doc="screen or log" />
   <!-- <machine> names (declared by the including file, e.g. harvest_machines.launch); empty = this machine -->
   <arg name="robot_machine" default="" doc="machine of robot_control_right_arm" />
@@ -50,9 +51,18 @@
     <param name="publish_hand_eye" value="$(arg publish_hand_eye)" />
   </node>
 
+  <!-- Kinematic SLAM's metric keyframes for the view planner's occupancy grid (no slam_bridge: the servo's
+       depth stays as without it). -->
+  <node if="$(arg slam)" name="lsd_slam" pkg="eyeinhand" type="lsd_slam" machine="$(arg planning_machine)"
+        output="$(arg output)" respawn="$(arg respawn)">
+    <rosparam command="load" file="$(find eyeinhand)/config/lsd_slam.yaml" />
+    <param name="mode" value="kinematic" />
+    <remap from="image" to="camera/image_rect_color" />
+    <remap from="camera_info" to="camera/camera_info" />
+  </node>
+
   <node name="application_control_node" pkg="eyeinhand" type="application_control_node" machine="$(arg planning_machine)"
-        output="$(arg output)"
-        required="false" respawn="$(arg respawn)">
+        output="$(arg output)" required="false" respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/application_control.yaml" />
     <param name="auto_start" value="$(arg auto_start)" />
     <param name="transitions_file" value="$(arg transitions)" if="$(eval arg('transitions') != '')" />

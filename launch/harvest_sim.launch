@@ -14,6 +14,7 @@
   <arg name="exposure_control" default="" doc="true/false: image_acquisition keeps the median brightness in a band by the simulator's exposure; empty = config/image_acquisition.yaml" />
   <arg name="real_time_factor" default="1.0" doc="1.0 = real time, 0 = as fast as possible" />
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
+  <arg name="slam" default="false" doc="also run lsd_slam in kinematic mode (the view planner's map, transitions_views.yaml)" />
   <arg name="rviz" default="false" doc="start rviz with config/harvest.rviz (needs a display)" />
   <arg name="respawn" default="false" doc="true = a node that dies is restarted (the simulator is required: its death ends the launch)" />
   <arg name="output" default="log" doc="screen or log" />
@@ -42,6 +43,7 @@
     <arg name="respawn" value="$(arg respawn)" />
     <arg name="track_target" value="$(arg track_target)" />
     <arg name="exposure_control" value="$(arg exposure_control)" />
+    <arg name="slam" value="$(arg slam)" />
     <arg name="output" value="$(arg output)" />
     <arg name="robot_machine" value="$(arg robot_machine)" />
     <arg name="vision_machine" value="$(arg vision_machine)" />

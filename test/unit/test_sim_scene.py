@@ -19,7 +19,9 @@ GOOD = {
 
 
 def test_shipped_scenes_load():
-    paths = sorted(p for p in (CONFIG_DIR / "scenes").rglob("*.yaml") if "sets" not in p.parts)  # sets: scene_sets
+    # not scenes: sets/ (scene_sets) and a generated set's seeds and check results (occlusion/{seeds,index}.yaml)
+    paths = sorted(p for p in (CONFIG_DIR / "scenes").rglob("*.yaml")
+                   if "sets" not in p.parts and p.name not in ("seeds.yaml", "index.yaml"))
     assert DEFAULT_SCENE in paths
     for path in paths:
         scene = Scene.load(path)

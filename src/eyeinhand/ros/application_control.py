@@ -7,13 +7,17 @@ Published
     ``~current_state`` (eyeinhand/State, latched): on every transition (Error carries the cause as
     its description). ``~servo_result`` (std_msgs/String, latched JSON): how the last servo ended.
     ``~graph_dot`` (std_msgs/String, latched): the state machine in Graphviz DOT.
+    ``~occupancy_markers`` (visualization_msgs/MarkerArray, latched): PlanView's occupancy grid in ``base``,
+    occupied cells (leaf, stem) green, fruit cells red, after each map update.
 Subscribed
     ``/state_machine_start`` (std_msgs/String, as in the 2015 code; data "start"), ``~change_state``
     (eyeinhand/ChangeState: force a state by label), ``features`` (eyeinhand/FruitFeatures),
     ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
     ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
     ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
-    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat).
+    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat),
+    ``lsd_slam/keyframes`` (eyeinhand/Keyframe, optional: kinematic SLAM's metric depth, the view planner's
+    map; with the detector's fruit box of the nearest features, config/views.yaml).
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -40,21 +44,26 @@ import tf2_ros
 from actionlib_msgs.msg import GoalStatus, GoalStatusArray
 from baxter_core_msgs.msg import EndpointState
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from sensor_msgs.msg import CameraInfo
-from std_msgs.msg import String
+from std_msgs.msg import ColorRGBA, String
 from std_srvs.srv import Trigger, TriggerResponse
+from visualization_msgs.msg import Marker, MarkerArray
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
-from eyeinhand.harvest import settings
+from eyeinhand.harvest import settings, views
 from eyeinhand.harvest.machine import build_machine
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
+from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.ros import conversions
+from eyeinhand.ros.lsd_slam import msg_to_keyframe
 from eyeinhand.ros.params import read_private
 from eyeinhand.ros.services import PersistentService
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
+from eyeinhand.viewplan.frames import keyframe_depth_frame
+from eyeinhand.viewplan.grid import FRUIT, OCCUPIED
 
 START_WORDS = ("start",)
 TERMINAL = (GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.PREEMPTED, GoalStatus.REJECTED,
@@ -135,6 +144,9 @@ class RosPorts(HarvestPorts):
         self._status = "idle"
         self._controller_heartbeat: float | None = None
         self._hand_eye: np.ndarray | None = None
+        self._views = views.settings()
+        self._recent_features: collections.deque = collections.deque(maxlen=self._views["features_kept"])
+        self._depth_frames: collections.deque = collections.deque(maxlen=self._views["depth_frames_kept"])
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.master = rosgraph.Master(rospy.get_name())
@@ -144,6 +156,7 @@ class RosPorts(HarvestPorts):
         self.ik_service_name = "ExternalTools/right/PositionKinematicsNode/IKService"
         self.ik_service = PersistentService(self.ik_service_name, SolvePositionIK)
         self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
+        self.map_pub = rospy.Publisher("~occupancy_markers", MarkerArray, queue_size=1, latch=True)
         rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
         rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)
         rospy.Subscriber("fruit_depth", PointStamped, self._on_depth, queue_size=1)
@@ -151,6 +164,7 @@ class RosPorts(HarvestPorts):
         rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
         # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
         rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
+        rospy.Subscriber("lsd_slam/keyframes", KeyframeMsg, self._on_keyframe, queue_size=20)
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -162,6 +176,24 @@ class RosPorts(HarvestPorts):
                             int(msg.image_width) or 640, int(msg.image_height) or 480)
         with self._lock:
             self._features = features
+            self._recent_features.append(features)
+
+    def _on_keyframe(self, msg: KeyframeMsg) -> None:
+        """A metric SLAM keyframe -> a depth frame, its fruit marked by the box of the features nearest in time."""
+        with self._lock:
+            recent = list(self._recent_features)
+        near = min(recent, key=lambda f: abs(f.stamp_s - msg.time), default=None)
+        gap_s = self._views["keyframe_feature_gap_s"]
+        if near is not None and not (near.found and abs(near.stamp_s - msg.time) <= gap_s):
+            near = None
+        try:
+            frame = keyframe_depth_frame(msg_to_keyframe(msg), near.bbox if near else None,
+                                         (near.image_width, near.image_height) if near else (640, 480))
+        except (InputError, ValueError) as err:
+            rospy.logwarn_throttle(10.0, "%s: keyframe ignored: %s", rospy.get_name(), err)
+            return
+        with self._lock:
+            self._depth_frames.append(frame)
 
     def _on_camera_info(self, msg: CameraInfo) -> None:
         with self._lock:
@@ -350,6 +382,22 @@ class RosPorts(HarvestPorts):
             return None
         return depth[1] if math.isfinite(depth[1]) and depth[1] > 0 else None
 
+    def show_map(self, grid) -> None:
+        markers = MarkerArray()
+        for ns, state, colour in (("occupied", OCCUPIED, (0.2, 0.8, 0.2)), ("fruit", FRUIT, (0.9, 0.1, 0.1))):
+            marker = Marker(type=Marker.CUBE_LIST, action=Marker.ADD, ns=ns, id=0)
+            marker.header.frame_id, marker.header.stamp = self.base_frame, rospy.Time.now()
+            marker.pose.orientation.w = 1.0
+            marker.scale.x = marker.scale.y = marker.scale.z = grid.resolution
+            marker.color = ColorRGBA(*colour, 0.8)
+            marker.points = [Point(*map(float, c)) for c in grid.cells(state)]
+            markers.markers.append(marker)
+        self.map_pub.publish(markers)
+
+    def depth_frames(self, since_s: float) -> list:
+        with self._lock:
+            return [f for f in self._depth_frames if f.stamp_s > since_s]
+
     def log(self, level: str, message: str) -> None:
         {"debug": rospy.logdebug, "info": rospy.loginfo, "warn": rospy.logwarn,
          "error": rospy.logerr}.get(level, rospy.loginfo)("%s: %s", rospy.get_name(), message)
@@ -393,7 +441,9 @@ class ApplicationControlNode:
 
     def _on_transition(self, from_label: str, outcome: str, to: str) -> None:
         if from_label in ("VisualServo", "LookAndMove") and outcome == "goal reached":
-            result = self.machine.userdata.get("servo_result") or {}
+            result = dict(self.machine.userdata.get("servo_result") or {})
+            if self.machine.userdata.get("view_search"):  # PlanView / MoveToSee before the servo
+                result["view_search"] = self.machine.userdata.get("view_search")
             self.result_pub.publish(String(data=json.dumps(result)))
             rospy.loginfo("%s: visual servo ended: %s", rospy.get_name(), result)
 
