@@ -9,6 +9,31 @@ detector: cielab_blob
 # Node only: publish the ~segmentation overlay (Fig. 6/9 style) in streaming mode.
 publish_segmentation: true
 
+# Every fruit region for the world model (node: ~detections; eyeinhand.detection.regions), each with a
+# ripeness class. A class runs the pipeline of a detector below (colour rule, smoothing, colour
+# constancy, opening, min_region_px, shape priors) with `params` merged over that detector's entry;
+# `min_solidity` (area / convex hull area, [0, 1]; 0 = off) refuses regions that are not convex.
+# A pixel belongs to the first class in this order whose colour rule it meets. ~features (the servo's
+# largest ripe region) comes from `detector` above and is not affected by these classes.
+ripeness_classes:
+  - name: ripe                # red sweet pepper: the paper's CIELab rule, as the servo's detector
+    detector: cielab_blob
+  - name: yellow              # yellow cultivars: hue 40-75 deg (hsv_range's defaults below)
+    detector: hsv_range
+  - name: unripe              # green fruit: green hue, and round and convex, unlike a leaf blade
+    detector: hsv_range
+    params:
+      hue_min_deg: 75.0       # deg
+      hue_max_deg: 150.0      # deg
+      saturation_min: 0.5     # [0, 1]
+      value_min: 0.15         # [0, 1]
+      opening_diameter_px: 9  # px: cuts the thin links to touching leaves and peduncles
+      max_elongation: 1.8     # a fruit's equivalent ellipse is about round
+    min_solidity: 0.9
+
+# Node only: ~detections are computed at most this often (on the newest image), Hz.
+detections_max_rate_hz: 10.0
+
 detectors:
   # The paper's pipeline: RGB -> CIELab by eq. (2)-(6) (no gamma, no white point), a in [a_min, a_max],
   # opening with a round element, largest region; before it a 3x3 box smoothing and white-patch colour

@@ -12,6 +12,9 @@
   <arg name="servo_backend" default="visp" doc="visual servo backend: visp or numpy" />
   <arg name="camera_device" default="0" doc="opencv source: V4L2 device (index or path)" />
   <arg name="output" default="log" doc="screen or log" />
+  <arg name="world_model" default="false" doc="start the world model, fed by fruit_detection_node/detections" />
+  <arg name="plant_id" default="" doc="world model: key of the plant in the map file; empty = config" />
+  <arg name="map_file" default="" doc="world model: the SQLite map file; empty = config" />
 
   <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/image_acquisition.yaml" />
@@ -22,6 +25,15 @@
   <node name="fruit_detection_node" pkg="eyeinhand" type="fruit_detection_node" output="$(arg output)">
     <rosparam command="load" file="$(find eyeinhand)/config/fruit_detection.yaml" />
     <remap from="image" to="camera/image_rect_color" />
+  </node>
+
+  <!-- The world model (issue 14): every fruit region of fruit_detection_node fused into a map of the plant. -->
+  <node name="world_model" pkg="eyeinhand" type="world_model" output="$(arg output)" if="$(arg world_model)">
+    <rosparam command="load" file="$(find eyeinhand)/config/world_model.yaml" />
+    <param name="plant_id" value="$(arg plant_id)" if="$(eval arg('plant_id') != '')" />
+    <param name="db_path" value="$(arg map_file)" if="$(eval arg('map_file') != '')" />
+    <remap from="fruit_detections" to="fruit_detection_node/detections" />
+    <remap from="camera_info" to="camera/camera_info" />
   </node>
 
   <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" output="$(arg output)">

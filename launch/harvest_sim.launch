@@ -14,6 +14,9 @@
   <arg name="renderer" default="auto" doc="auto, egl, tiny or gl (config/baxter_sim.yaml says what each is)" />
   <arg name="rviz" default="false" doc="start rviz (needs a display)" />
   <arg name="output" default="log" doc="screen or log" />
+  <arg name="world_model" default="false" doc="start the world model (harvest_nodes.launch)" />
+  <arg name="plant_id" default="" doc="world model: key of the plant in the map file; empty = config" />
+  <arg name="map_file" default="" doc="world model: the SQLite map file; empty = config" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
   <include file="$(find eyeinhand)/launch/baxter_sim.launch">
@@ -32,6 +35,9 @@
     <arg name="transitions" value="$(arg transitions)" />
     <arg name="approach_max_speed" value="$(arg approach_max_speed)" />
     <arg name="output" value="$(arg output)" />
+    <arg name="world_model" value="$(arg world_model)" />
+    <arg name="plant_id" value="$(arg plant_id)" />
+    <arg name="map_file" value="$(arg map_file)" />
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-f base" />

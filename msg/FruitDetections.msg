@@ -10,6 +10,9 @@ float64[] bbox_y         # top row, px
 float64[] bbox_width     # px
 float64[] bbox_height    # px
 string[] ripeness        # ripeness class of each region (a colour class of the detector, e.g. ripe, unripe)
+float64[] mean_red       # mean colour of each region's pixels in the image, [0, 1]
+float64[] mean_green     # [0, 1]
+float64[] mean_blue      # [0, 1]
 float64[] depth          # optional: metric depth of each region's visible surface on its centre ray as the
                          # optical-frame z (kinematic SLAM's), m; 0 = unknown; an empty array = unknown for all
 string detector          # name of the detector that produced the regions

@@ -156,16 +156,27 @@ def _choose(areas: np.ndarray, min_region_px: int, priors: ShapePriors | None,
     return label, 1 + np.flatnonzero(keep), rejected
 
 
-def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-                  want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
-    """Fast path: (H, W) uint8/bool segmentation -> features of the largest region after the opening.
+@dataclass(frozen=True)
+class Components:
+    """The labelled regions of one segmentation after the opening (OpenCV's connected components).
 
-    Regions smaller than ``min_region_px`` after the opening are ignored (1 keeps all); regions the
-    ``priors`` refuse are listed in ``rejected`` and not chosen.
+    ``labels`` (H, W) int32 (0 = background), ``stats`` (N + 1, 5) x, y, w, h, area per label,
+    ``centroids`` (N + 1, 2) column, row; ``chosen`` the largest accepted label (0 = none),
+    ``accepted`` the labels the size limit and the shape priors kept, ``rejected`` the priors' reasons.
     """
-    start = time.perf_counter()
+
+    labels: np.ndarray
+    stats: np.ndarray
+    centroids: np.ndarray
+    chosen: int
+    accepted: np.ndarray
+    rejected: list
+
+
+def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
+               priors: ShapePriors | None = None) -> Components:
+    """Open, label (8-neighbourhood) and judge the regions of an (H, W) uint8/bool segmentation."""
     mask = segmented.view(np.uint8) if segmented.dtype == np.bool_ else segmented
-    height, width = mask.shape
     if opening_diameter_px > 1:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(opening_diameter_px),
                                 borderType=cv2.BORDER_CONSTANT, borderValue=0)
@@ -178,6 +189,21 @@ def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px
         return priors.reason(area, m["mu20"], m["mu02"], m["mu11"], *centroids[index + 1])
 
     label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
+    return Components(labels, stats, centroids, label, accepted, rejected)
+
+
+def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
+                  want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
+    """Fast path: (H, W) uint8/bool segmentation -> features of the largest region after the opening.
+
+    Regions smaller than ``min_region_px`` after the opening are ignored (1 keeps all); regions the
+    ``priors`` refuse are listed in ``rejected`` and not chosen.
+    """
+    start = time.perf_counter()
+    height, width = segmented.shape
+    found = components(segmented, opening_diameter_px, min_region_px, priors)
+    labels, stats, centroids = found.labels, found.stats, found.centroids
+    label, accepted, rejected = found.chosen, found.accepted, found.rejected
 
     def features():
         x, y, w, h, area = (int(v) for v in stats[label])

@@ -4,6 +4,8 @@ Parameters (defaults and ranges in config/fruit_detection.yaml)
     ~detector (str): detector name (cielab_blob, hsv_range, hsi_range) or "package.module:factory".
     ~detectors (dict): parameters per detector name, merged key by key over the YAML defaults.
     ~publish_segmentation (bool): publish the ~segmentation overlay in streaming mode.
+    ~ripeness_classes (list): the colour classes of ~detections (eyeinhand.detection.regions).
+    ~detections_max_rate_hz (Hz): ~detections are computed at most this often.
 
 Subscribes
     image (sensor_msgs/Image, rgb8/bgr8/mono8): remap to the rectified camera stream.
@@ -13,12 +15,16 @@ Publishes
     ``rejected`` lists the regions the shape priors refused (stems, peduncles, slivers) with the reason.
     ~segmentation (sensor_msgs/Image, rgb8): the image with the segmentation tinted and the chosen
     region outlined (paper Fig. 6/9); only computed while someone subscribes.
+    ~detections (eyeinhand/FruitDetections): every fruit region of a streamed image with its ripeness
+    class, header copied from the image (the world model's input); computed on a thread of its own,
+    after ~features, on the latest image, only while someone subscribes. depth is empty (unknown).
 
 Services
     ~request_features (eyeinhand/RequestFeatures): image in, features out (the 2015 code's service).
 
 A rejected image (unsupported encoding, truncated data, NaN) gives features with found = false and
-``error`` naming the problem; the node logs one throttled line and keeps serving.
+``error`` naming the problem and no ~detections (an empty one would tell the world model that
+nothing was there); the node logs one throttled line and keeps serving.
 """
 from __future__ import annotations
 
@@ -32,8 +38,9 @@ from eyeinhand.config import Param
 from eyeinhand.detection import registry
 from eyeinhand.detection.blob import BlobFeatures
 from eyeinhand.detection.overlay import draw_overlay
+from eyeinhand.detection.regions import Detections, RegionDetector
 from eyeinhand.errors import InputError
-from eyeinhand.msg import FruitFeatures
+from eyeinhand.msg import FruitDetections, FruitFeatures
 from eyeinhand.ros.conversions import array_to_image, image_to_rgb
 from eyeinhand.srv import RequestFeatures, RequestFeaturesResponse
 
@@ -41,6 +48,8 @@ SPEC = (
     Param("detector", str, "detector name or 'package.module:factory'"),
     Param("detectors", dict, "parameters of each detector, by name"),
     Param("publish_segmentation", bool, "publish ~segmentation overlays in streaming mode"),
+    Param("ripeness_classes", list, "colour classes of ~detections (eyeinhand.detection.regions)"),
+    Param("detections_max_rate_hz", float, "~detections are computed at most this often, Hz", 0.1, 100.0),
 )
 
 
@@ -62,6 +71,46 @@ def features_to_msg(features: BlobFeatures, header) -> FruitFeatures:
                          rejected="; ".join(features.rejected))
 
 
+def detections_to_msg(detections: Detections, header, detector: str) -> FruitDetections:
+    """Core regions -> eyeinhand/FruitDetections with the image's header (depth empty: unknown)."""
+    regions = detections.regions
+    return FruitDetections(header=header, image_width=detections.image_width, image_height=detections.image_height,
+                           centre_x=[r.centre_px[0] for r in regions], centre_y=[r.centre_px[1] for r in regions],
+                           area_px=[float(r.area_px) for r in regions], bbox_x=[float(r.bbox[0]) for r in regions],
+                           bbox_y=[float(r.bbox[1]) for r in regions], bbox_width=[float(r.bbox[2]) for r in regions],
+                           bbox_height=[float(r.bbox[3]) for r in regions], ripeness=[r.ripeness for r in regions],
+                           mean_red=[r.mean_rgb[0] for r in regions], mean_green=[r.mean_rgb[1] for r in regions],
+                           mean_blue=[r.mean_rgb[2] for r in regions], depth=[], detector=detector)
+
+
+class _Latest:
+    """A slot holding the newest image for a worker thread (older ones are dropped)."""
+
+    def __init__(self):
+        self._cond = threading.Condition()
+        self._msg: Image | None = None
+        self._stopped = False
+
+    def put(self, msg: Image) -> None:
+        with self._cond:
+            self._msg = msg
+            self._cond.notify()
+
+    def take(self) -> Image | None:
+        """The newest image (None after a second without one); raises StopIteration once stopped."""
+        with self._cond:
+            self._cond.wait_for(lambda: self._msg is not None or self._stopped, timeout=1.0)
+            if self._stopped or rospy.is_shutdown():
+                raise StopIteration
+            msg, self._msg = self._msg, None
+            return msg
+
+    def stop(self) -> None:
+        with self._cond:
+            self._stopped = True
+            self._cond.notify_all()
+
+
 class FruitDetectionNode:
     """The ROS face of :mod:`eyeinhand.detection` (see the module docstring for its interface)."""
 
@@ -69,20 +118,25 @@ class FruitDetectionNode:
         params = read_detection_config()
         self.detector = registry.from_config(params)
         self.detector_name = getattr(self.detector, "name", params["detector"])
+        self.regions = RegionDetector(params["ripeness_classes"])
         self.publish_segmentation = params["publish_segmentation"]
+        self.detections_period_s = 1.0 / params["detections_max_rate_hz"]
         prepare = getattr(self.detector, "prepare", None)
         if callable(prepare):
             prepare()  # build the colour table now, not on the first image
-        self._cond = threading.Condition()
-        self._latest: Image | None = None
-        self._stopped = False
+        self.regions.prepare()
+        self._features_slot, self._detections_slot = _Latest(), _Latest()
         self.features_pub = rospy.Publisher("~features", FruitFeatures, queue_size=5)
         self.segmentation_pub = rospy.Publisher("~segmentation", Image, queue_size=2)
+        self.detections_pub = rospy.Publisher("~detections", FruitDetections, queue_size=5)
         self.service = rospy.Service("~request_features", RequestFeatures, self._on_request)
-        self._worker = threading.Thread(target=self._stream_loop, name="fruit_detection_stream", daemon=True)
-        self._worker.start()
+        self._workers = [threading.Thread(target=self._stream_loop, name="fruit_detection_stream", daemon=True),
+                         threading.Thread(target=self._detections_loop, name="fruit_detection_regions", daemon=True)]
+        for worker in self._workers:
+            worker.start()
         self.subscriber = rospy.Subscriber("image", Image, self._on_image, queue_size=1, buff_size=1 << 24)
-        rospy.loginfo("%s: detector %s ready", rospy.get_name(), self.detector_name)
+        rospy.loginfo("%s: detector %s ready; ripeness classes %s", rospy.get_name(), self.detector_name,
+                      self.regions.description)
 
     # --- core call, shared by both modes -----------------------------------------------------------
     def analyse(self, msg: Image, want_masks: bool = False) -> tuple[FruitFeatures, BlobFeatures | None, object]:
@@ -102,19 +156,16 @@ class FruitDetectionNode:
         features, _, _ = self.analyse(request.image)
         return RequestFeaturesResponse(features=features)
 
-    # --- streaming mode: the callback only stores the latest image; a worker thread analyses it ----------
+    # --- streaming mode: the callback only stores the latest image; worker threads analyse it ----------
     def _on_image(self, msg: Image) -> None:
-        with self._cond:
-            self._latest = msg
-            self._cond.notify()
+        self._features_slot.put(msg)
 
     def _stream_loop(self) -> None:
         while True:
-            with self._cond:
-                self._cond.wait_for(lambda: self._latest is not None or self._stopped, timeout=1.0)
-                if self._stopped or rospy.is_shutdown():
-                    return
-                msg, self._latest = self._latest, None
+            try:
+                msg = self._features_slot.take()
+            except StopIteration:
+                return
             if msg is None:
                 continue
             want_overlay = self.publish_segmentation and self.segmentation_pub.get_num_connections() > 0
@@ -123,8 +174,29 @@ class FruitDetectionNode:
             if want_overlay and features is not None:
                 overlay = draw_overlay(rgb, features)
                 self.segmentation_pub.publish(array_to_image(overlay, "rgb8", msg.header))
+            if features is not None and self.detections_pub.get_num_connections() > 0:
+                self._detections_slot.put(msg)   # after ~features: the servo's stream goes first
+
+    def _detections_loop(self) -> None:
+        last = None
+        while True:
+            try:
+                msg = self._detections_slot.take()
+            except StopIteration:
+                return
+            if msg is None:
+                continue
+            stamp = msg.header.stamp.to_sec()
+            if last is not None and 0.0 <= stamp - last < self.detections_period_s:
+                continue
+            try:
+                detections = self.regions.detect(image_to_rgb(msg))
+            except InputError as err:
+                rospy.logwarn_throttle(5.0, f"{rospy.get_name()}: image rejected for detections: {err}")
+                continue
+            last = stamp
+            self.detections_pub.publish(detections_to_msg(detections, msg.header, self.regions.description))
 
     def shutdown(self) -> None:
-        with self._cond:
-            self._stopped = True
-            self._cond.notify_all()
+        self._features_slot.stop()
+        self._detections_slot.stop()

@@ -1,0 +1,164 @@
+"""Every fruit region of an image with its ripeness class, for the world model (issue 14).
+
+The servo's detector reports the largest ripe region only (:mod:`eyeinhand.detection.detectors`).
+:class:`RegionDetector` reports all of them, each with a ripeness class from configurable colour
+classes (``ripeness_classes`` in config/fruit_detection.yaml: ripe red, unripe green, yellow). A
+class is a registered detector (its colour rule, smoothing, colour constancy, opening, size limit
+and shape priors) with parameters of its own, plus an optional ``min_solidity`` (area over convex
+hull area; a round fruit is close to 1, a leaf blade folded or merged with its neighbours is not).
+A pixel belongs to the first class in the configured order whose colour rule it meets, so two
+classes never share a pixel. Each region gives its centre of gravity, area, bounding box and mean
+colour (of the image as received, [0, 1]). ROS-free.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from eyeinhand import config
+from eyeinhand.config import Param
+from eyeinhand.detection import registry
+from eyeinhand.detection.blob import check_rgb, components
+from eyeinhand.errors import ConfigError
+
+CLASS_SPEC = (
+    Param("name", str, "ripeness class name, e.g. ripe"),
+    Param("detector", str, "registered detector whose pipeline finds this class's regions"),
+    Param("params", dict, "parameters of that detector for this class, over detectors.<detector>"),
+    Param("min_solidity", float, "regions with a smaller area / convex hull area are refused; 0 = off", 0.0, 1.0),
+)
+
+
+@dataclass(frozen=True)
+class Region:
+    """One fruit region: centre (column, row) px, area px, box (x, y, w, h) px, ripeness class, mean RGB [0, 1]."""
+
+    ripeness: str
+    centre_px: tuple[float, float]
+    area_px: int
+    bbox: tuple[int, int, int, int]
+    mean_rgb: tuple[float, float, float]
+
+    def as_dict(self) -> dict:
+        return {"ripeness": self.ripeness, "centre_px": [round(v, 3) for v in self.centre_px],
+                "area_px": self.area_px, "bbox": list(self.bbox), "mean_rgb": [round(v, 4) for v in self.mean_rgb]}
+
+
+@dataclass(frozen=True)
+class Detections:
+    """Every region of one image (largest first within each class, classes in the configured order)."""
+
+    regions: tuple[Region, ...]
+    image_width: int
+    image_height: int
+    time_ms: float
+    rejected: tuple[str, ...] = ()   # "class: reason" of every region a class refused
+
+    def of_class(self, name: str) -> list[Region]:
+        return [r for r in self.regions if r.ripeness == name]
+
+
+@dataclass(frozen=True)
+class _Class:
+    name: str
+    detector: object
+    min_solidity: float
+
+
+def solidity(mask: np.ndarray) -> float:
+    """Area over the area of the convex hull of one region's (H, W) bool/uint8 mask (1 for a convex shape)."""
+    mask = np.ascontiguousarray(mask, dtype=np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return 0.0
+    hull = cv2.convexHull(np.vstack(contours))
+    # the hull of pixel centres misses half a pixel all round: compare with the region's pixels inside it
+    hull_mask = np.zeros_like(mask)
+    cv2.fillConvexPoly(hull_mask, hull, 1)
+    return float(np.count_nonzero(mask)) / max(float(np.count_nonzero(hull_mask)), 1.0)
+
+
+def read_classes(data: Sequence) -> list[dict]:
+    """The checked ``ripeness_classes`` list of a detection config (ConfigError naming the entry)."""
+    if not isinstance(data, (list, tuple)) or not data:
+        raise ConfigError("ripeness_classes must be a non-empty list of {name, detector, params, min_solidity}")
+    out, names = [], set()
+    for index, entry in enumerate(data):
+        where = f"ripeness_classes[{index}]"
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{where} must be a mapping, got {entry!r}")
+        checked = config.check(CLASS_SPEC, {"params": {}, "min_solidity": 0.0, **entry}, where=where)
+        if not checked["name"] or checked["name"] in names:
+            raise ConfigError(f"{where}.name must be a new, non-empty class name, got {checked['name']!r}")
+        if checked["detector"] not in registry.available():
+            raise ConfigError(f"{where}.detector {checked['detector']!r} is not one of "
+                              f"{', '.join(registry.available())}")
+        names.add(checked["name"])
+        out.append(checked)
+    return out
+
+
+class RegionDetector:
+    """Every fruit region of an image, classified by ripeness (see the module docstring)."""
+
+    def __init__(self, classes: Sequence[Mapping]):
+        self.classes = [_Class(c["name"], registry.create(c["detector"], c["params"]), float(c["min_solidity"]))
+                        for c in read_classes(classes)]
+
+    @classmethod
+    def from_config(cls, data: Mapping) -> RegionDetector:
+        """From a detection config (config/fruit_detection.yaml's shape)."""
+        return cls(data.get("ripeness_classes"))
+
+    @property
+    def names(self) -> list[str]:
+        return [c.name for c in self.classes]
+
+    @property
+    def description(self) -> str:
+        """The classes and their detectors, e.g. "ripe:cielab_blob unripe:hsv_range"."""
+        return " ".join(f"{c.name}:{c.detector.name}" for c in self.classes)
+
+    def prepare(self) -> None:
+        """Build (or load) every class's colour table now rather than on the first image."""
+        for c in self.classes:
+            c.detector.prepare()
+
+    def detect(self, rgb: np.ndarray) -> Detections:
+        """All regions of an (H, W, 3) RGB image (InputError if the image is unusable)."""
+        start = time.perf_counter()
+        rgb = check_rgb(rgb)
+        height, width = rgb.shape[:2]
+        normalised: dict[tuple, np.ndarray] = {}   # detectors with the same smoothing and constancy share it
+        claimed = np.zeros((height, width), bool)
+        regions, rejected = [], []
+        for c in self.classes:
+            d = c.detector
+            key = (d.smoothing_px, d.constancy, d.percentile, d.max_gain)
+            if key not in normalised:
+                normalised[key] = d.normalise(rgb)
+            mask = d.segment(normalised[key]).astype(bool)
+            mask &= ~claimed
+            claimed |= mask
+            found = components(mask, d.opening_diameter_px, d.min_region_px, d.priors)
+            rejected += [f"{c.name}: {reason}" for reason in found.rejected]
+            if not len(found.accepted):
+                continue
+            for label in sorted(found.accepted, key=lambda j: -int(found.stats[j, cv2.CC_STAT_AREA])):
+                x, y, w, h, area = (int(v) for v in found.stats[label])
+                pixels = found.labels[y:y + h, x:x + w] == label
+                if c.min_solidity > 0:
+                    value = solidity(pixels)
+                    if value < c.min_solidity:
+                        cx, cy = found.centroids[label]
+                        rejected.append(f"{c.name}: not convex (solidity {value:.2f} < {c.min_solidity:g}), "
+                                        f"{area} px at ({cx:.0f}, {cy:.0f})")
+                        continue
+                mean = tuple(float(v) / 255.0 for v in rgb[y:y + h, x:x + w][pixels].mean(axis=0))
+                regions.append(Region(c.name, (float(found.centroids[label, 0]), float(found.centroids[label, 1])),
+                                      area, (x, y, w, h), mean))
+        return Detections(tuple(regions), width, height, (time.perf_counter() - start) * 1e3, tuple(rejected))
