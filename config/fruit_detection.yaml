@@ -11,15 +11,23 @@ publish_segmentation: true
 
 # Every fruit region for the world model (node: ~detections; eyeinhand.detection.regions), each with a
 # ripeness class. A class runs the pipeline of a detector below (colour rule, smoothing, colour
-# constancy, opening, min_region_px, shape priors) with `params` merged over that detector's entry;
-# `min_solidity` (area / convex hull area, [0, 1]; 0 = off) refuses regions that are not convex.
-# A pixel belongs to the first class in this order whose colour rule it meets. ~features (the servo's
-# largest ripe region) comes from `detector` above and is not affected by these classes.
+# constancy, opening, min_region_px, shape priors) with `params` merged over that detector's entry.
+# min_solidity: regions with a smaller area / convex hull area are refused, [0, 1]; 0 = off.
+# split_touching: a region of touching fruits is split at the peaks of its distance transform (inscribed
+# circles of at least split_min_radius_fraction of the largest one's radius, [0.05, 1]) and the shape priors
+# judge each part. A pixel belongs to the first class in this order whose colour rule it meets. ~features
+# (the servo's largest ripe region) comes from `detector` above and is not affected by these classes.
 ripeness_classes:
   - name: ripe                # red sweet pepper: the paper's CIELab rule, as the servo's detector
     detector: cielab_blob
+    min_solidity: 0.0         # a ripe fruit behind a leaf is not convex; keep it
+    split_touching: true
+    split_min_radius_fraction: 0.35
   - name: yellow              # yellow cultivars: hue 40-75 deg (hsv_range's defaults below)
     detector: hsv_range
+    min_solidity: 0.0
+    split_touching: true
+    split_min_radius_fraction: 0.35
   - name: unripe              # green fruit: green hue, and round and convex, unlike a leaf blade
     detector: hsv_range
     params:
@@ -30,6 +38,8 @@ ripeness_classes:
       opening_diameter_px: 9  # px: cuts the thin links to touching leaves and peduncles
       max_elongation: 1.8     # a fruit's equivalent ellipse is about round
     min_solidity: 0.9
+    split_touching: true
+    split_min_radius_fraction: 0.35
 
 # Node only: ~detections are computed at most this often (on the newest image), Hz.
 detections_max_rate_hz: 10.0

@@ -29,3 +29,6 @@ update_rate_hz: 10.0               # rate at which queued detections are fused a
 queue_size: 30                     # detection messages kept for the next update (the oldest are dropped), messages
 save_period_s: 5.0                 # the map is saved this often when it changed (status changes are saved at once), s
 marker_alpha: 0.8                  # opacity of the fruit spheres, [0, 1]
+
+# scoring a map against a scene's ground truth (eyeinhand.world.score.score_map; bench/bench_world.py)
+score_gate_m: 0.05                 # a map fruit farther than this from a true fruit's centre is not that fruit, m

@@ -75,8 +75,9 @@ def test_green_leaf_shapes_are_not_unripe_fruit(detector):
 
 
 def test_no_pixel_belongs_to_two_classes():
-    classes = [{"name": "ripe", "detector": "cielab_blob"},
-               {"name": "everything", "detector": "hsv_range",
+    plain = PLAIN
+    classes = [{"name": "ripe", "detector": "cielab_blob", **plain},
+               {"name": "everything", "detector": "hsv_range", **plain,
                 "params": {"hue_min_deg": 0.0, "hue_max_deg": 360.0, "saturation_min": 0.3, "value_min": 0.1,
                            "max_elongation": 0.0, "min_width_px": 0.0}}]
     both = RegionDetector(classes)
@@ -100,6 +101,17 @@ def test_bad_images_are_refused_with_the_reason(detector):
         detector.detect(np.zeros((480, 640, 4), np.uint8))
 
 
+def test_touching_fruits_are_split_into_one_region_each(detector):
+    rgb = image((RED, (200, 200), 50), (RED, (290, 210), 40), (RED, (350, 150), 30), (GREEN, (480, 330), 40),
+                (GREEN, (548, 330), 28))
+    found = detector.detect(rgb)
+    ripe = found.of_class("ripe")
+    assert len(ripe) == 3
+    for region, (cx, cy) in zip(ripe, [(200, 200), (290, 210), (350, 150)]):
+        assert region.centre_px == pytest.approx((cx, cy), abs=6.0)   # the shared boundary shifts them a little
+    assert sorted(r.centre_px[0] for r in found.of_class("unripe")) == pytest.approx([480, 548], abs=6.0)
+
+
 def test_solidity():
     square = np.zeros((50, 50), bool)
     square[10:40, 10:40] = True
@@ -109,12 +121,17 @@ def test_solidity():
     assert solidity(ell) == pytest.approx(600 / 750, abs=0.02)   # the hull cuts the corner off (150 px)
 
 
+PLAIN = {"min_solidity": 0.0, "split_touching": False, "split_min_radius_fraction": 0.35}
+
+
 @pytest.mark.parametrize("classes, message", [
     ([], "non-empty list"),
-    ([{"name": "ripe", "detector": "cielab_blob"}, {"name": "ripe", "detector": "hsv_range"}], "new, non-empty"),
-    ([{"name": "ripe", "detector": "no_such"}], "is not one of"),
-    ([{"name": "ripe", "detector": "cielab_blob", "colour": "red"}], "colour"),
-    ([{"name": "ripe", "detector": "cielab_blob", "min_solidity": 2.0}], "min_solidity"),
+    ([{"name": "ripe", "detector": "cielab_blob", **PLAIN}, {"name": "ripe", "detector": "hsv_range", **PLAIN}],
+     "new, non-empty"),
+    ([{"name": "ripe", "detector": "no_such", **PLAIN}], "is not one of"),
+    ([{"name": "ripe", "detector": "cielab_blob", "colour": "red", **PLAIN}], "colour"),
+    ([{"name": "ripe", "detector": "cielab_blob", **PLAIN, "min_solidity": 2.0}], "min_solidity"),
+    ([{"name": "ripe", "detector": "cielab_blob"}], "is missing"),
     (["ripe"], "must be a mapping"),
 ])
 def test_bad_classes_are_config_errors(classes, message):

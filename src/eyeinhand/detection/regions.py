@@ -30,6 +30,9 @@ CLASS_SPEC = (
     Param("detector", str, "registered detector whose pipeline finds this class's regions"),
     Param("params", dict, "parameters of that detector for this class, over detectors.<detector>"),
     Param("min_solidity", float, "regions with a smaller area / convex hull area are refused; 0 = off", 0.0, 1.0),
+    Param("split_touching", bool, "split regions of touching fruits, then judge each part's shape"),
+    Param("split_min_radius_fraction", float, "a part's inscribed radius is at least this fraction of the largest",
+          0.05, 1.0),
 )
 
 
@@ -67,6 +70,8 @@ class _Class:
     name: str
     detector: object
     min_solidity: float
+    split: bool
+    split_min_radius_fraction: float
 
 
 def solidity(mask: np.ndarray) -> float:
@@ -91,7 +96,7 @@ def read_classes(data: Sequence) -> list[dict]:
         where = f"ripeness_classes[{index}]"
         if not isinstance(entry, Mapping):
             raise ConfigError(f"{where} must be a mapping, got {entry!r}")
-        checked = config.check(CLASS_SPEC, {"params": {}, "min_solidity": 0.0, **entry}, where=where)
+        checked = config.check(CLASS_SPEC, {"params": {}, **entry}, where=where)
         if not checked["name"] or checked["name"] in names:
             raise ConfigError(f"{where}.name must be a new, non-empty class name, got {checked['name']!r}")
         if checked["detector"] not in registry.available():
@@ -106,8 +111,8 @@ class RegionDetector:
     """Every fruit region of an image, classified by ripeness (see the module docstring)."""
 
     def __init__(self, classes: Sequence[Mapping]):
-        self.classes = [_Class(c["name"], registry.create(c["detector"], c["params"]), float(c["min_solidity"]))
-                        for c in read_classes(classes)]
+        self.classes = [_Class(c["name"], registry.create(c["detector"], c["params"]), c["min_solidity"],
+                               c["split_touching"], c["split_min_radius_fraction"]) for c in read_classes(classes)]
 
     @classmethod
     def from_config(cls, data: Mapping) -> RegionDetector:
@@ -144,21 +149,82 @@ class RegionDetector:
             mask = d.segment(normalised[key]).astype(bool)
             mask &= ~claimed
             claimed |= mask
-            found = components(mask, d.opening_diameter_px, d.min_region_px, d.priors)
+            # split classes judge the shape of each part, not of the touching group
+            found = components(mask, d.opening_diameter_px, d.min_region_px, None if c.split else d.priors)
             rejected += [f"{c.name}: {reason}" for reason in found.rejected]
-            if not len(found.accepted):
-                continue
-            for label in sorted(found.accepted, key=lambda j: -int(found.stats[j, cv2.CC_STAT_AREA])):
-                x, y, w, h, area = (int(v) for v in found.stats[label])
+            mine = []
+            for label in found.accepted:
+                x, y, w, h, _ = (int(v) for v in found.stats[label])
                 pixels = found.labels[y:y + h, x:x + w] == label
-                if c.min_solidity > 0:
-                    value = solidity(pixels)
-                    if value < c.min_solidity:
-                        cx, cy = found.centroids[label]
-                        rejected.append(f"{c.name}: not convex (solidity {value:.2f} < {c.min_solidity:g}), "
-                                        f"{area} px at ({cx:.0f}, {cy:.0f})")
-                        continue
-                mean = tuple(float(v) / 255.0 for v in rgb[y:y + h, x:x + w][pixels].mean(axis=0))
-                regions.append(Region(c.name, (float(found.centroids[label, 0]), float(found.centroids[label, 1])),
-                                      area, (x, y, w, h), mean))
+                parts = split_touching(pixels, c.split_min_radius_fraction) if c.split else [pixels]
+                for part in parts:
+                    region, reason = self._region(c, part, (x, y), rgb, judge_shape=c.split)
+                    if region is not None:
+                        mine.append(region)
+                    elif reason:
+                        rejected.append(f"{c.name}: {reason}")
+            regions += sorted(mine, key=lambda r: -r.area_px)
         return Detections(tuple(regions), width, height, (time.perf_counter() - start) * 1e3, tuple(rejected))
+
+    @staticmethod
+    def _region(c: _Class, pixels: np.ndarray, offset: tuple[int, int], rgb: np.ndarray,
+                judge_shape: bool) -> tuple[Region | None, str]:
+        """The region of one mask (crop at ``offset``) or (None, why not); the priors only when ``judge_shape``."""
+        d = c.detector
+        m = cv2.moments(pixels.view(np.uint8), binaryImage=True)
+        area = int(round(m["m00"]))
+        if area < d.min_region_px:
+            return None, ""
+        cx, cy = m["m10"] / m["m00"] + offset[0], m["m01"] / m["m00"] + offset[1]
+        if judge_shape and d.priors.active:
+            reason = d.priors.reason(area, m["mu20"], m["mu02"], m["mu11"], cx, cy)
+            if reason:
+                return None, reason
+        if c.min_solidity > 0:
+            value = solidity(pixels)
+            if value < c.min_solidity:
+                return None, (f"not convex (solidity {value:.2f} < {c.min_solidity:g}), {area} px "
+                              f"at ({cx:.0f}, {cy:.0f})")
+        bx, by, bw, bh = cv2.boundingRect(pixels.view(np.uint8))
+        x, y = offset[0] + bx, offset[1] + by
+        inside = pixels[by:by + bh, bx:bx + bw]
+        mean = tuple(float(v) / 255.0 for v in rgb[y:y + bh, x:x + bw][inside].mean(axis=0))
+        return Region(c.name, (float(cx), float(cy)), area, (x, y, bw, bh), mean), ""
+
+
+NECK = 0.75  # two touching round fruits narrow to well under this fraction of the smaller radius
+
+
+def split_touching(mask: np.ndarray, min_radius_fraction: float) -> list[np.ndarray]:
+    """Split one region of touching round fruits into one mask per fruit (a single fruit stays whole).
+
+    The centres are the peaks of the distance transform (inscribed circles) that have at least
+    ``min_radius_fraction`` of the largest radius and lie outside the inscribed circle of every larger
+    peak, with the region narrowing between the two (a neck under NECK of the smaller radius: an
+    elongated leaf keeps its width and stays whole); every pixel goes to the circle it lies deepest in
+    (its radius minus the distance to its centre).
+    """
+    padded = np.pad(mask.view(np.uint8), 1)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 5)[1:-1, 1:-1]
+    top = float(dist.max())
+    peaks = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= max(min_radius_fraction * top, 1.0))
+    rows, cols = np.nonzero(peaks)
+    order = np.argsort(-dist[rows, cols], kind="stable")
+    centres: list[tuple[float, float, float]] = []   # (column, row, radius)
+    steps = np.linspace(0.0, 1.0, 24)
+
+    def pinched(a: float, b: float, col: float, row: float, radius: float) -> bool:
+        """The region narrows between the two centres to under NECK of the smaller radius."""
+        path = dist[np.rint(b + steps * (row - b)).astype(int), np.rint(a + steps * (col - a)).astype(int)]
+        return float(path.min()) < NECK * radius
+
+    for k in order:
+        col, row, radius = float(cols[k]), float(rows[k]), float(dist[rows[k], cols[k]])
+        if all(np.hypot(col - a, row - b) > r and pinched(a, b, col, row, radius) for a, b, r in centres):
+            centres.append((col, row, radius))
+    if len(centres) <= 1:
+        return [mask]
+    grid_rows, grid_cols = np.mgrid[0:mask.shape[0], 0:mask.shape[1]]
+    depth = np.stack([r - np.hypot(grid_cols - a, grid_rows - b) for a, b, r in centres])
+    owner = np.argmax(depth, axis=0)
+    return [mask & (owner == i) for i in range(len(centres))]
