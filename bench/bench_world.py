@@ -8,10 +8,14 @@ does during ScanPlant. Each view (with the simulator's noise) goes through the n
 (eyeinhand.detection.regions, config/fruit_detection.yaml) and into eyeinhand.world.model.WorldModel
 (config/world_model.yaml) with the camera's true pose, as the world model node gets it from tf. The
 map is scored with eyeinhand.world.score.score_map: per fruit the distance of the mapped centre from
-the true one, mm, and over all fruits of all seeds the median and 90th percentile.
+the true one, mm, and over all fruits of all seeds the median and 90th percentile. The stem
+segmentation (eyeinhand.detection.stems) of every view is scored per pixel against the simulator's
+stem labels (the pole and the peduncles; eyeinhand.detection.evaluate.score_stems), and the mapped
+stems against the true axes (eyeinhand.world.score.score_stems).
 
 Prints one line per seed and a final JSON line (map_error_mm_median, map_error_mm_p90,
-fruits_mapped, fruits_missed, false_fruits, seeds). Tune on --seeds 1-10, report on --seeds 101-110.
+fruits_mapped, fruits_missed, false_fruits, stem_pixel_precision, stem_pixel_recall, stems_mapped,
+stems_true, stems_false, stem_axes_found, stem_axes, seeds, views). Tune on --seeds 1-10, report on --seeds 101-110.
 
 Run: scripts/eyeinhand exec python bench/bench_world.py [--seeds 101-110] [--frames 6] [--json FILE]
 """
@@ -26,13 +30,14 @@ import sys
 import numpy as np
 
 from eyeinhand import config
-from eyeinhand.detection import registry
+from eyeinhand.detection import evaluate, registry
 from eyeinhand.detection.regions import RegionDetector
+from eyeinhand.detection.stems import StemDetector
 from eyeinhand.harvest.geometry import scan_camera_poses
 from eyeinhand.sim import Scene, Simulator
 from eyeinhand.sim.scene import DEFAULT_SCENE
 from eyeinhand.world import model as world
-from eyeinhand.world.score import scene_truth, score_map
+from eyeinhand.world.score import scene_stems, scene_truth, score_map, score_stems
 
 
 def seed_range(text: str) -> list[int]:
@@ -97,12 +102,20 @@ def to_detections(found) -> list[world.Detection]:
             for r in found.regions]
 
 
-def map_plant(sim: Simulator, detector: RegionDetector, poses: list[np.ndarray]) -> world.WorldModel:
+def map_plant(sim: Simulator, detector: RegionDetector, stem_detector: StemDetector,
+              poses: list[np.ndarray]) -> tuple[world.WorldModel, np.ndarray]:
+    """The map of a scan, and the (tp, fp, fn) stem pixels of its views against the simulator's labels."""
     model = world.WorldModel()
+    pixels = np.zeros(3, int)
     for k, pose in enumerate(poses):
         rgb, _ = sim.render_from(pose, effects=True, segmentation=False)
-        model.update(world.View(0.1 * k, pose, sim.camera), to_detections(detector.detect(rgb)))
-    return model
+        cache = {}
+        found, stems = detector.detect(rgb, cache), stem_detector.detect(rgb, want_mask=True, cache=cache)
+        _, labels = evaluate.sim_labels(sim, pose)
+        pixels += evaluate.score_stems(labels, stems.mask)
+        segments = [world.StemDetection(g.start_px, g.end_px, g.width_px) for g in stems.segments]
+        model.update(world.View(0.1 * k, pose, sim.camera), to_detections(found), segments)
+    return model, pixels
 
 
 def main(argv=None) -> int:
@@ -112,30 +125,42 @@ def main(argv=None) -> int:
     parser.add_argument("--heights", type=float, nargs="+", default=[0.25], help="scan heights, m (base z)")
     parser.add_argument("--json", metavar="FILE", help="also write the per-seed results here")
     args = parser.parse_args(argv)
-    detector = RegionDetector.from_config(registry.load_config())
+    detection_config = registry.load_config()
+    detector, stem_detector = RegionDetector.from_config(detection_config), StemDetector.from_config(detection_config)
     detector.prepare()
+    stem_detector.prepare()
     poses = scan_views(args.frames, args.heights)
     errors, results = [], []
     missed = false = 0
+    stem_pixels = np.zeros(3, int)
+    stem_totals = np.zeros(5, int)   # mapped, true, false, axes found, axes
     for seed in seed_range(args.seeds):
         scene = plant_scene(seed)
         sim = Simulator(scene, {"real_time_factor": 0.0})
         try:
-            model = map_plant(sim, detector, poses)
+            model, pixels = map_plant(sim, detector, stem_detector, poses)
         finally:
             sim.close()
         score = score_map(model.fruits(), scene_truth(scene))
+        stems = score_stems(model.stems(), scene_stems(scene))
+        stem_pixels += pixels
+        stem_totals += (len(stems.errors_mm), stems.true_stems, stems.false_stems, stems.axes_found, stems.axes)
         errors += score.errors_mm
         missed += len(score.missed)
         false += len(score.false_ids)
-        results.append({"seed": seed, **score.as_dict()})
+        results.append({"seed": seed, **score.as_dict(), **stems.as_dict(), "stem_pixels_tp_fp_fn": pixels.tolist()})
         per = ", ".join(f"{f.kind[0]}{f.index}:{'-' if f.error_mm is None else f'{f.error_mm:.1f}'}"
                         for f in score.fruits)
-        print(f"seed {seed}: {len(scene.fruits)} fruits, errors mm {per}; false {len(score.false_ids)}", flush=True)
+        print(f"seed {seed}: {len(scene.fruits)} fruits, errors mm {per}; false {len(score.false_ids)}; stems "
+              f"{stems.as_dict()}", flush=True)
     summary = {"map_error_mm_median": round(float(np.median(errors)), 2) if errors else None,
                "map_error_mm_p90": round(float(np.percentile(errors, 90)), 2) if errors else None,
                "fruits_mapped": len(errors), "fruits_missed": missed, "false_fruits": false,
-               "seeds": args.seeds, "views": len(poses)}
+               "stem_pixel_precision": round(float(stem_pixels[0] / max(stem_pixels[0] + stem_pixels[1], 1)), 3),
+               "stem_pixel_recall": round(float(stem_pixels[0] / max(stem_pixels[0] + stem_pixels[2], 1)), 3),
+               "stems_mapped": int(stem_totals[0]), "stems_true": int(stem_totals[1]),
+               "stems_false": int(stem_totals[2]), "stem_axes_found": int(stem_totals[3]),
+               "stem_axes": int(stem_totals[4]), "seeds": args.seeds, "views": len(poses)}
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"summary": summary, "plants": results}, out, indent=1)

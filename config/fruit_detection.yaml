@@ -41,8 +41,23 @@ ripeness_classes:
     split_touching: true
     split_min_radius_fraction: 0.35
 
+# Stems and peduncles (eyeinhand.detection.stems; node: in ~detections): the thin parts of each class's
+# colour mask (what an opening with a max_width_px disc removes) that are long, elongated and straight.
+stems:
+  classes:                    # a class: the colour rule and colour constancy of a detector below, with params
+    - name: brown             # the wooden stem
+      detector: hsv_range
+      params: {hue_min_deg: 15.0, hue_max_deg: 40.0, saturation_min: 0.3, saturation_max: 0.85, value_min: 0.25}
+    - name: green             # peduncles (and a green stem)
+      detector: hsv_range
+      params: {hue_min_deg: 75.0, hue_max_deg: 150.0, saturation_min: 0.5, value_min: 0.12}
+  max_width_px: 41            # stems are narrower than this in the image, px (odd)
+  min_length_px: 30.0         # px
+  min_elongation: 4.0         # length / mean width
+  min_fill: 0.6               # area / minimum-area rectangle area, [0, 1] (a straight bar fills it)
+
 # Node only: ~detections are computed at most this often (on the newest image), Hz.
-detections_max_rate_hz: 10.0
+detections_max_rate_hz: 5.0
 
 detectors:
   # The paper's pipeline: RGB -> CIELab by eq. (2)-(6) (no gamma, no white point), a in [a_min, a_max],

@@ -18,6 +18,11 @@ visibility_margin_px: 20.0       # a hypothesis should be seen when it projects 
 visibility_max_range_m: 1.0      # ... and lies at most this far in front of the camera, m
 revisit_sigma_m: 0.01            # position standard deviation added to a stored fruit when its map is loaded for
                                  #   another visit (the plant may have grown or been touched), m
+stem_gate_m: 0.02                # a stem detection (the plane through the camera and its image line) joins a mapped
+                                 #   stem whose axis lies this close to the plane, m
+stem_angle_gate_deg: 8.0         # ... and whose axis is within this angle of the plane, deg
+stem_extent_margin_m: 0.1        # ... and where both ends of the image line meet the axis at most this far beyond
+                                 #   the stem's ends (a stem is seen a piece at a time), m
 
 # the world_model node's (eyeinhand.ros.world_model.NODE_SPEC)
 plant_id: default                  # key of the plant in the map file

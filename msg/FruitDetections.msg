@@ -1,4 +1,5 @@
-# Every fruit region found in one image, for the world model (issue 14). Region i is entry i of each array.
+# Every fruit region and stem found in one image, for the world model (issue 14). Region i is entry i of
+# each region array, stem j entry j of each stem array.
 Header header            # copied from the image: stamp of the image, frame_id = its optical frame
 uint32 image_width       # width of the analysed image, px
 uint32 image_height      # height of the analysed image, px
@@ -15,4 +16,9 @@ float64[] mean_green     # [0, 1]
 float64[] mean_blue      # [0, 1]
 float64[] depth          # optional: metric depth of each region's visible surface on its centre ray as the
                          # optical-frame z (kinematic SLAM's), m; 0 = unknown; an empty array = unknown for all
+float64[] stem_start_x    # stems and peduncles: one end of each stem's axis, image column, px
+float64[] stem_start_y    # row, px
+float64[] stem_end_x      # the other end, px
+float64[] stem_end_y      # px
+float64[] stem_width_px   # mean width of each stem in the image, px
 string detector          # name of the detector that produced the regions

@@ -8,7 +8,7 @@ from visualization_msgs.msg import Marker
 
 from eyeinhand.errors import InputError
 from eyeinhand.msg import FruitDetections
-from eyeinhand.ros.world_model import STATUS_COLOURS, detections_from_msg, fruit_to_msg, markers_of
+from eyeinhand.ros.world_model import STATUS_COLOURS, detections_from_msg, fruit_to_msg, markers_of, stems_from_msg
 from eyeinhand.world.model import WorldModel
 
 
@@ -38,6 +38,12 @@ def test_arrays_of_different_lengths_are_refused():
     msg.depth = [0.3, 0.4]
     with pytest.raises(InputError, match="depth"):
         detections_from_msg(msg)
+    msg.stem_start_x, msg.stem_start_y, msg.stem_end_x, msg.stem_end_y = [10.0], [20.0], [10.0], []
+    msg.stem_width_px = [5.0]
+    with pytest.raises(InputError, match="stem arrays.*stem_end_y"):
+        stems_from_msg(msg)
+    msg.stem_end_y = [200.0]
+    assert [(s.start_px, s.end_px, s.width_px) for s in stems_from_msg(msg)] == [((10.0, 20.0), (10.0, 200.0), 5.0)]
 
 
 def test_map_message_and_markers():

@@ -191,3 +191,14 @@ class Totals:
                 "iou": round(self.iou, 4), "found_frames": self.found_frames, "fruit_frames": self.fruit_frames,
                 "missed_frames": self.missed_frames, "wrong_object_frames": self.wrong_object_frames,
                 "chosen": dict(sorted(self.chosen.items()))}
+
+
+def score_stems(labels: np.ndarray, mask: np.ndarray) -> tuple[int, int, int]:
+    """(true positive, false positive, false negative) pixels of a stem segmentation against the
+    :data:`STEM` pixels (the pole and the peduncles) of a label image."""
+    labels, mask = np.asarray(labels), np.asarray(mask, bool)
+    if labels.shape != mask.shape:
+        raise InputError(f"truth {labels.shape} and stem mask {mask.shape} differ in size")
+    truth = labels == STEM
+    return (int(np.count_nonzero(truth & mask)), int(np.count_nonzero(mask & ~truth)),
+            int(np.count_nonzero(truth & ~mask)))

@@ -87,6 +87,15 @@ def solidity(mask: np.ndarray) -> float:
     return float(np.count_nonzero(mask)) / max(float(np.count_nonzero(hull_mask)), 1.0)
 
 
+def segment(detector, rgb: np.ndarray, cache: dict) -> np.ndarray:
+    """A colour detector's (H, W) uint8 mask of ``rgb``; ``cache`` keeps the smoothed, colour-corrected image
+    per (smoothing, constancy) setting so that detectors with the same setting compute it once per image."""
+    key = (detector.smoothing_px, detector.constancy, detector.percentile, detector.max_gain)
+    if key not in cache:
+        cache[key] = detector.normalise(rgb)
+    return detector.segment(cache[key])
+
+
 def read_classes(data: Sequence) -> list[dict]:
     """The checked ``ripeness_classes`` list of a detection config (ConfigError naming the entry)."""
     if not isinstance(data, (list, tuple)) or not data:
@@ -133,20 +142,19 @@ class RegionDetector:
         for c in self.classes:
             c.detector.prepare()
 
-    def detect(self, rgb: np.ndarray) -> Detections:
-        """All regions of an (H, W, 3) RGB image (InputError if the image is unusable)."""
+    def detect(self, rgb: np.ndarray, cache: dict | None = None) -> Detections:
+        """All regions of an (H, W, 3) RGB image (InputError if the image is unusable).
+
+        ``cache``: the image's normalised versions (see :func:`segment`), shared with other detectors of it."""
         start = time.perf_counter()
         rgb = check_rgb(rgb)
         height, width = rgb.shape[:2]
-        normalised: dict[tuple, np.ndarray] = {}   # detectors with the same smoothing and constancy share it
+        cache = {} if cache is None else cache
         claimed = np.zeros((height, width), bool)
         regions, rejected = [], []
         for c in self.classes:
+            mask = segment(c.detector, rgb, cache).astype(bool)
             d = c.detector
-            key = (d.smoothing_px, d.constancy, d.percentile, d.max_gain)
-            if key not in normalised:
-                normalised[key] = d.normalise(rgb)
-            mask = d.segment(normalised[key]).astype(bool)
             mask &= ~claimed
             claimed |= mask
             # split classes judge the shape of each part, not of the touching group

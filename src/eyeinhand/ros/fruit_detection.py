@@ -5,6 +5,7 @@ Parameters (defaults and ranges in config/fruit_detection.yaml)
     ~detectors (dict): parameters per detector name, merged key by key over the YAML defaults.
     ~publish_segmentation (bool): publish the ~segmentation overlay in streaming mode.
     ~ripeness_classes (list): the colour classes of ~detections (eyeinhand.detection.regions).
+    ~stems (dict): the stem segmentation of ~detections (eyeinhand.detection.stems).
     ~detections_max_rate_hz (Hz): ~detections are computed at most this often.
 
 Subscribes
@@ -16,8 +17,9 @@ Publishes
     ~segmentation (sensor_msgs/Image, rgb8): the image with the segmentation tinted and the chosen
     region outlined (paper Fig. 6/9); only computed while someone subscribes.
     ~detections (eyeinhand/FruitDetections): every fruit region of a streamed image with its ripeness
-    class, header copied from the image (the world model's input); computed on a thread of its own,
-    after ~features, on the latest image, only while someone subscribes. depth is empty (unknown).
+    class, and its stems and peduncles as segments, header copied from the image (the world model's
+    input); computed on a thread of its own, after ~features, on the latest image, only while someone
+    subscribes. depth is empty (unknown).
 
 Services
     ~request_features (eyeinhand/RequestFeatures): image in, features out (the 2015 code's service).
@@ -39,6 +41,7 @@ from eyeinhand.detection import registry
 from eyeinhand.detection.blob import BlobFeatures
 from eyeinhand.detection.overlay import draw_overlay
 from eyeinhand.detection.regions import Detections, RegionDetector
+from eyeinhand.detection.stems import StemDetector, Stems
 from eyeinhand.errors import InputError
 from eyeinhand.msg import FruitDetections, FruitFeatures
 from eyeinhand.ros.conversions import array_to_image, image_to_rgb
@@ -49,6 +52,7 @@ SPEC = (
     Param("detectors", dict, "parameters of each detector, by name"),
     Param("publish_segmentation", bool, "publish ~segmentation overlays in streaming mode"),
     Param("ripeness_classes", list, "colour classes of ~detections (eyeinhand.detection.regions)"),
+    Param("stems", dict, "stem and peduncle segmentation of ~detections (eyeinhand.detection.stems)"),
     Param("detections_max_rate_hz", float, "~detections are computed at most this often, Hz", 0.1, 100.0),
 )
 
@@ -71,16 +75,20 @@ def features_to_msg(features: BlobFeatures, header) -> FruitFeatures:
                          rejected="; ".join(features.rejected))
 
 
-def detections_to_msg(detections: Detections, header, detector: str) -> FruitDetections:
-    """Core regions -> eyeinhand/FruitDetections with the image's header (depth empty: unknown)."""
-    regions = detections.regions
+def detections_to_msg(detections: Detections, stems: Stems, header, detector: str) -> FruitDetections:
+    """Core regions and stems -> eyeinhand/FruitDetections with the image's header (depth empty: unknown)."""
+    regions, segments = detections.regions, stems.segments
     return FruitDetections(header=header, image_width=detections.image_width, image_height=detections.image_height,
                            centre_x=[r.centre_px[0] for r in regions], centre_y=[r.centre_px[1] for r in regions],
                            area_px=[float(r.area_px) for r in regions], bbox_x=[float(r.bbox[0]) for r in regions],
                            bbox_y=[float(r.bbox[1]) for r in regions], bbox_width=[float(r.bbox[2]) for r in regions],
                            bbox_height=[float(r.bbox[3]) for r in regions], ripeness=[r.ripeness for r in regions],
                            mean_red=[r.mean_rgb[0] for r in regions], mean_green=[r.mean_rgb[1] for r in regions],
-                           mean_blue=[r.mean_rgb[2] for r in regions], depth=[], detector=detector)
+                           mean_blue=[r.mean_rgb[2] for r in regions], depth=[],
+                           stem_start_x=[g.start_px[0] for g in segments],
+                           stem_start_y=[g.start_px[1] for g in segments],
+                           stem_end_x=[g.end_px[0] for g in segments], stem_end_y=[g.end_px[1] for g in segments],
+                           stem_width_px=[g.width_px for g in segments], detector=detector)
 
 
 class _Latest:
@@ -119,12 +127,14 @@ class FruitDetectionNode:
         self.detector = registry.from_config(params)
         self.detector_name = getattr(self.detector, "name", params["detector"])
         self.regions = RegionDetector(params["ripeness_classes"])
+        self.stems = StemDetector(params["stems"])
         self.publish_segmentation = params["publish_segmentation"]
         self.detections_period_s = 1.0 / params["detections_max_rate_hz"]
         prepare = getattr(self.detector, "prepare", None)
         if callable(prepare):
             prepare()  # build the colour table now, not on the first image
         self.regions.prepare()
+        self.stems.prepare()
         self._features_slot, self._detections_slot = _Latest(), _Latest()
         self.features_pub = rospy.Publisher("~features", FruitFeatures, queue_size=5)
         self.segmentation_pub = rospy.Publisher("~segmentation", Image, queue_size=2)
@@ -190,12 +200,13 @@ class FruitDetectionNode:
             if last is not None and 0.0 <= stamp - last < self.detections_period_s:
                 continue
             try:
-                detections = self.regions.detect(image_to_rgb(msg))
+                rgb, cache = image_to_rgb(msg), {}
+                detections, stems = self.regions.detect(rgb, cache), self.stems.detect(rgb, cache=cache)
             except InputError as err:
                 rospy.logwarn_throttle(5.0, f"{rospy.get_name()}: image rejected for detections: {err}")
                 continue
             last = stamp
-            self.detections_pub.publish(detections_to_msg(detections, msg.header, self.regions.description))
+            self.detections_pub.publish(detections_to_msg(detections, stems, msg.header, self.regions.description))
 
     def shutdown(self) -> None:
         self._features_slot.stop()

@@ -6,14 +6,16 @@ Parameters (defaults and ranges in config/world_model.yaml)
     The fusion's (eyeinhand.world.model.SPEC): ~centre_sigma_px (px), ~centre_sigma_fraction,
     ~depth_sigma_m (m), ~depth_sigma_fraction, ~nominal_radius_m (m), ~size_depth_sigma_fraction,
     ~min_ray_spread_deg (deg), ~association_gate, ~merge_gate (sigma), ~drop_after_misses (views),
-    ~visibility_margin_px (px), ~visibility_max_range_m (m), ~revisit_sigma_m (m).
+    ~visibility_margin_px (px), ~visibility_max_range_m (m), ~revisit_sigma_m (m), ~stem_gate_m (m),
+    ~stem_angle_gate_deg (deg), ~stem_extent_margin_m (m).
     The node's: ~plant_id (str), ~db_path (str, the SQLite map file), ~load_on_start (bool: start
     from the plant's stored map), ~base_frame (str), ~tf_timeout_s (s), ~update_rate_hz (Hz),
     ~queue_size (messages), ~save_period_s (s), ~marker_alpha.
 
 Subscribes
-    fruit_detections (eyeinhand/FruitDetections): every fruit region of one image; header.frame_id is
-    the image's optical frame, looked up in tf (base_frame <- frame) at header.stamp.
+    fruit_detections (eyeinhand/FruitDetections): every fruit region and stem of one image (remap to
+    fruit_detection_node/detections); header.frame_id is the image's optical frame, looked up in tf
+    (base_frame <- frame) at header.stamp.
     camera_info (sensor_msgs/CameraInfo): the intrinsics of those images (the rectified camera's P).
 
 Publishes
@@ -84,6 +86,18 @@ def detections_from_msg(msg: FruitDetections) -> list[world.Detection]:
     return [world.Detection((msg.centre_x[i], msg.centre_y[i]), msg.area_px[i],
                             (msg.bbox_x[i], msg.bbox_y[i], msg.bbox_width[i], msg.bbox_height[i]), msg.ripeness[i],
                             None if depth[i] == 0.0 else depth[i]) for i in range(count)]
+
+
+def stems_from_msg(msg: FruitDetections) -> list[world.StemDetection]:
+    """The stem detections of an eyeinhand/FruitDetections; InputError when their arrays do not line up."""
+    count = len(msg.stem_start_x)
+    arrays = {"stem_start_y": msg.stem_start_y, "stem_end_x": msg.stem_end_x, "stem_end_y": msg.stem_end_y,
+              "stem_width_px": msg.stem_width_px}
+    wrong = [name for name, values in arrays.items() if len(values) != count]
+    if wrong:
+        raise InputError(f"stem arrays of different lengths ({count} starts; {', '.join(wrong)} differ)")
+    return [world.StemDetection((msg.stem_start_x[i], msg.stem_start_y[i]), (msg.stem_end_x[i], msg.stem_end_y[i]),
+                                msg.stem_width_px[i]) for i in range(count)]
 
 
 def fruit_to_msg(fruit: world.FruitHypothesis) -> FruitHypothesis:
@@ -212,12 +226,12 @@ class WorldModelNode:
                 if (msg.image_width, msg.image_height) != (camera.width, camera.height):
                     raise InputError(f"detections of a {msg.image_width}x{msg.image_height} image, camera_info "
                                      f"{camera.width}x{camera.height}")
-                detections = detections_from_msg(msg)
+                detections, stems = detections_from_msg(msg), stems_from_msg(msg)
                 base_T_camera = self._camera_pose(msg)
                 if base_T_camera is None:
                     continue
                 with self._model_lock:
-                    self.model.update(world.View(msg.header.stamp.to_sec(), base_T_camera, camera), detections)
+                    self.model.update(world.View(msg.header.stamp.to_sec(), base_T_camera, camera), detections, stems)
                     self._stamp = max(self._stamp, msg.header.stamp)
                 changed = True
             except InputError as err:

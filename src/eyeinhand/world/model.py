@@ -23,6 +23,21 @@ hypothesis that should have been seen (in front of the camera, within range, ins
 behind a nearer known fruit or inside a detected region) and was not, ``drop_after_misses`` views in
 a row, is dropped, unless harvested. Harvested fruit are kept as records and take part in nothing.
 
+Stems: a stem detection (the two ends of its axis in the image and its width) defines the plane
+through the camera and that image line. It joins the mapped stem whose axis lies in that plane
+(within ``stem_gate_m`` and ``stem_angle_gate_deg``; both ends of the image line within
+``stem_extent_margin_m`` of its ends) and runs along the image line
+(within ``stem_angle_gate_deg``); a stem not mapped yet is placed
+from a track: detections of consecutive views whose planes and middle rays turn by at most
+``stem_angle_gate_deg`` from the track's latest one (the camera moves a little between views). Once
+a track has three detections, one plane at least ``min_ray_spread_deg`` from the first, the stem is placed where
+they meet (the axis direction is the one most perpendicular to every plane's normal, its point the
+least-squares one), provided that every plane passes within ``stem_gate_m`` of it, every view's
+stretch lies in front of its camera within ``visibility_max_range_m``, and the views saw overlapping
+stretches. Its ends
+span every view's stretch, its radius is the median of the widths at their ranges. Stems are
+obstacles: never dropped, never merged with fruit.
+
 Bad input (NaN, impossible sizes, a pose that is not rigid) raises InputError and leaves the model
 unchanged.
 """
@@ -56,6 +71,9 @@ SPEC = (
     Param("visibility_margin_px", float, "a hypothesis should be seen this far inside the image, px", 0.0, 10000.0),
     Param("visibility_max_range_m", float, "a hypothesis should be seen up to this range, m", 0.01, 100.0),
     Param("revisit_sigma_m", float, "position std added to a stored fruit on another visit, m", 0.0, 10.0),
+    Param("stem_gate_m", float, "a stem's image line joins a mapped stem this close to its plane, m", 0.001, 1.0),
+    Param("stem_angle_gate_deg", float, "... and within this angle of it, deg", 0.1, 90.0),
+    Param("stem_extent_margin_m", float, "... and within this far beyond its ends along it, m", 0.0, 10.0),
 )
 
 #: every status of a fruit; ``failed`` carries a reason
@@ -90,6 +108,15 @@ class Detection:
     bbox: tuple[float, float, float, float]
     ripeness: str
     depth_m: float | None = None
+
+
+@dataclass(frozen=True)
+class StemDetection:
+    """One stem or peduncle in one image: the ends of its axis (u, v) px and its mean width px."""
+
+    start_px: tuple[float, float]
+    end_px: tuple[float, float]
+    width_px: float
 
 
 @dataclass(frozen=True)
@@ -148,6 +175,7 @@ class Update:
     created: tuple[int, ...]
     merged: tuple[tuple[int, int], ...]   # (kept, absorbed)
     dropped: tuple[int, ...]
+    stems: tuple[int, ...] = ()           # the mapped stem of each stem detection (0: not mapped yet)
 
 
 @dataclass(frozen=True)
@@ -170,6 +198,52 @@ class _Track:
     frames: set[int] = field(default_factory=set)
     prior: tuple[np.ndarray, np.ndarray] | None = None   # (position, covariance) of a stored map
     misses: int = 0
+
+
+@dataclass(frozen=True)
+class _StemRay:
+    """One stem detection as the estimator uses it: the plane through the camera and the image line (base)."""
+
+    origin: np.ndarray
+    normal: np.ndarray        # unit normal of the plane
+    ends: np.ndarray          # (2, 3) unit directions of the rays through the two ends
+    half_width_rad: float     # half the stem's width as an angle
+
+
+@dataclass
+class _StemTrack:
+    rays: list[_StemRay] = field(default_factory=list)
+    stem: Stem | None = None  # None until rays of enough spread place it
+
+
+def check_stem_detection(stem: StemDetection, camera: PinholeCamera) -> None:
+    """InputError naming what is wrong with a stem detection in an image of ``camera``."""
+    values = (*stem.start_px, *stem.end_px, stem.width_px)
+    if len(stem.start_px) != 2 or len(stem.end_px) != 2 or not all(math.isfinite(v) for v in values):
+        raise InputError(f"stem detection must have finite ends (u, v) and a width, got {stem}")
+    for u, v in (stem.start_px, stem.end_px):
+        if not (-1.0 <= u <= camera.width + 1.0 and -1.0 <= v <= camera.height + 1.0):
+            raise InputError(f"stem end ({u:g}, {v:g}) px lies outside the {camera.width}x{camera.height} image")
+    if not 0.0 < stem.width_px <= max(camera.width, camera.height):
+        raise InputError(f"stem width {stem.width_px:g} px must be > 0 and fit the image")
+    if math.hypot(stem.end_px[0] - stem.start_px[0], stem.end_px[1] - stem.start_px[1]) < 1.0:
+        raise InputError(f"stem ends {stem.start_px} and {stem.end_px} px coincide")
+
+
+def _middle(ray: _StemRay) -> np.ndarray:
+    """Unit direction of the ray through the middle of a stem detection's image line."""
+    middle = ray.ends[0] + ray.ends[1]
+    return middle / np.linalg.norm(middle)
+
+
+def _closest_on_line(point: np.ndarray, direction: np.ndarray, origin: np.ndarray, ray: np.ndarray) -> float:
+    """Parameter t of the point of the line point + t direction closest to the ray origin + s ray."""
+    w = point - origin
+    b, d, e = float(direction @ ray), float(direction @ w), float(ray @ w)
+    denominator = 1.0 - b * b
+    if denominator < 1e-12:
+        return -d
+    return (b * e - d) / denominator
 
 
 def check_detection(detection: Detection, camera: PinholeCamera) -> None:
@@ -218,6 +292,7 @@ class WorldModel:
         self.settings = load_settings(settings)
         self._tracks: dict[int, _Track] = {}
         self._stems: dict[int, Stem] = {}
+        self._stem_tracks: list[_StemTrack] = []
         self._next_id = 1
         self._frame = 0
 
@@ -253,6 +328,7 @@ class WorldModel:
         for track in self._tracks.values():
             track.record = replace(track.record, covariance=track.prior[1])
         self._stems = {s.id: s for s in stems}
+        self._stem_tracks = [_StemTrack(stem=s) for s in stems]
         self._next_id = max([0, *self._tracks, *self._stems]) + 1
 
     def set_status(self, fruit_id: int, status: str, reason: str = "", stamp_s: float | None = None) -> FruitHypothesis:
@@ -279,14 +355,17 @@ class WorldModel:
             raise InputError("stem start and end coincide")
         stem = Stem(self._next_id, start, end, float(radius_m))
         self._stems[stem.id] = stem
+        self._stem_tracks.append(_StemTrack(stem=stem))
         self._next_id += 1
         return stem
 
-    def update(self, view: View, detections: Sequence[Detection]) -> Update:
-        """Fuse one frame's detections (possibly none); InputError on bad input, the model unchanged."""
+    def update(self, view: View, detections: Sequence[Detection], stems: Sequence[StemDetection] = ()) -> Update:
+        """Fuse one frame's fruit and stem detections (possibly none); InputError on bad input, the model unchanged."""
         base_T_camera = check_view(view)
         for detection in detections:
             check_detection(detection, view.camera)
+        for stem in stems:
+            check_stem_detection(stem, view.camera)
         self._frame += 1
         rays = [self._ray(base_T_camera, view.camera, d) for d in detections]
         live = [i for i, t in sorted(self._tracks.items()) if t.record.status != "harvested"]
@@ -311,7 +390,114 @@ class WorldModel:
             assigned.append(fruit_id)
         dropped = self._count_misses(base_T_camera, view.camera, set(live) - set(assigned), detections)
         merged = self._merge()
-        return Update(tuple(assigned), tuple(created), tuple(merged), tuple(dropped))
+        stem_ids = [self._fuse_stem(self._stem_ray(base_T_camera, view.camera, stem)) for stem in stems]
+        return Update(tuple(assigned), tuple(created), tuple(merged), tuple(dropped), tuple(stem_ids))
+
+    # --- stems -----------------------------------------------------------------------------------
+    def _stem_ray(self, base_T_camera: np.ndarray, camera: PinholeCamera, stem: StemDetection) -> _StemRay:
+        ends = []
+        for u, v in (stem.start_px, stem.end_px):
+            x, y = camera.to_normalized(u, v)
+            ray = base_T_camera[:3, :3] @ np.array([float(x), float(y), 1.0])
+            ends.append(ray / np.linalg.norm(ray))
+        normal = np.cross(ends[0], ends[1])
+        focal = 0.5 * (camera.fx + camera.fy)
+        return _StemRay(base_T_camera[:3, 3].copy(), normal / np.linalg.norm(normal), np.array(ends),
+                        0.5 * stem.width_px / focal)
+
+    def _fits(self, stem: Stem, ray: _StemRay) -> float | None:
+        """Distance (m) of a mapped stem from a detection's plane near its image line, None outside the gates."""
+        s = self.settings
+        axis = stem.end - stem.start
+        length = float(np.linalg.norm(axis))
+        direction = axis / length
+        gate = math.radians(s["stem_angle_gate_deg"])
+        if abs(float(ray.normal @ direction)) > math.sin(gate):
+            return None
+        middle = _middle(ray)
+        # the stem's line in the image runs along the detection's (a stem and a peduncle may share a plane)
+        seen, mapped = ray.ends[1] - ray.ends[0], direction - (direction @ middle) * middle
+        if abs(float(seen @ mapped)) < math.cos(gate) * float(np.linalg.norm(seen) * np.linalg.norm(mapped)):
+            return None
+        margin = s["stem_extent_margin_m"]
+        if not all(-margin <= _closest_on_line(stem.start, direction, ray.origin, e) <= length + margin
+                   for e in ray.ends):
+            return None
+        t = _closest_on_line(stem.start, direction, ray.origin, middle)
+        distance = abs(float(ray.normal @ (stem.start + t * direction - ray.origin)))
+        return distance if distance <= s["stem_gate_m"] else None
+
+    def _place(self, rays: Sequence[_StemRay], stem_id: int) -> Stem | None:
+        """The stem segment the planes of ``rays`` meet in, None without enough spread or if a ray misses it."""
+        s = self.settings
+        normals = np.array([r.normal for r in rays])
+        turns = np.abs(normals @ normals[0])
+        if len(rays) < 2 or float(turns.min()) > math.cos(math.radians(s["min_ray_spread_deg"])):
+            return None   # every plane within min_ray_spread_deg of the first: they meet anywhere along it
+        direction = np.linalg.eigh(normals.T @ normals)[1][:, 0]
+        origins = np.array([r.origin for r in rays])
+        centre = origins.mean(axis=0)
+        a = normals.T @ normals + np.outer(direction, direction)
+        b = normals.T @ np.einsum("ij,ij->i", normals, origins) + direction * float(direction @ centre)
+        point = np.linalg.solve(a, b)
+        intervals, radii = [], []
+        for r in rays:
+            ends = sorted(_closest_on_line(point, direction, r.origin, e) for e in r.ends)
+            middle = point + 0.5 * (ends[0] + ends[1]) * direction
+            for t, ray in zip(ends, r.ends):  # the ends lie in front of the camera, within range
+                if not 0.0 < float((point + t * direction - r.origin) @ ray) <= s["visibility_max_range_m"]:
+                    return None
+            if abs(float(r.normal @ (middle - r.origin))) > s["stem_gate_m"]:
+                return None
+            intervals.append(ends)
+            radii.append(r.half_width_rad * float(np.linalg.norm(middle - r.origin)))
+        # every view saw a part of the same stretch: two planes always meet, two stems' lines need not overlap
+        first = intervals[0]
+        for low, high in intervals[1:]:
+            if min(high, first[1]) - max(low, first[0]) < 0.5 * min(high - low, first[1] - first[0]):
+                return None
+        ts = [t for interval in intervals for t in interval]
+        start, end = point + min(ts) * direction, point + max(ts) * direction
+        if np.linalg.norm(end - start) <= 0.0:
+            return None
+        return Stem(stem_id, start, end, float(np.median(radii)))
+
+    def _fuse_stem(self, ray: _StemRay) -> int:
+        """Add one stem detection: to the mapped stem it fits best, else to a stem not placed yet that it
+        places, else as the first ray of a new one. Returns the mapped stem's id, 0 while not placed."""
+        best, best_distance = None, math.inf
+        for track in self._stem_tracks:
+            if track.stem is not None:
+                distance = self._fits(track.stem, ray)
+                if distance is not None and distance < best_distance:
+                    best, best_distance = track, distance
+        if best is not None:
+            best.rays.append(ray)
+            placed = self._place(best.rays, best.stem.id)
+            if placed is not None:
+                best.stem = placed
+            self._stems[best.stem.id] = best.stem
+            return best.stem.id
+        # not mapped yet: follow the stem from view to view (the plane turns a little as the camera moves)
+        cos_gate = math.cos(math.radians(self.settings["stem_angle_gate_deg"]))
+        best, best_cos = None, cos_gate
+        for track in self._stem_tracks:
+            if track.stem is None:
+                last = track.rays[-1]
+                turn = abs(float(last.normal @ ray.normal))
+                if turn >= best_cos and float(_middle(last) @ _middle(ray)) >= cos_gate:
+                    best, best_cos = track, turn
+        if best is None:
+            self._stem_tracks.append(_StemTrack([ray]))
+            return 0
+        best.rays.append(ray)
+        placed = self._place(best.rays, self._next_id) if len(best.rays) >= 3 else None
+        if placed is None:
+            return 0
+        best.stem = placed
+        self._stems[placed.id] = placed
+        self._next_id += 1
+        return placed.id
 
     # --- the estimator ---------------------------------------------------------------------------
     def _ray(self, base_T_camera: np.ndarray, camera: PinholeCamera, detection: Detection) -> _Ray:

@@ -1,4 +1,4 @@
-"""A world map scored against a scene's ground truth: fruit position error, misses and false fruit.
+"""A world map scored against a scene's ground truth: fruit position error, misses and false fruit; stems.
 
 :func:`score_map` pairs the map's fruit hypotheses with the scene's fruits (an optimal one-to-one
 assignment on the distance of the centres, within ``gate_m``) and reports, per ground-truth fruit,
@@ -6,7 +6,10 @@ its error (mm) or that the map has no fruit there, and over all fruits the media
 percentile of the error (``map_error_mm_median``, ``map_error_mm_p90``), the missed fruits and the
 hypotheses that match no fruit (a leaf taken for an unripe fruit, a duplicate). It takes the map as
 eyeinhand.world.model.FruitHypothesis records or anything with ``id`` and ``position`` (an (3,)
-array or an object with x, y, z such as a geometry_msgs/Point of a WorldMap message). ROS-free.
+array or an object with x, y, z such as a geometry_msgs/Point of a WorldMap message).
+
+:func:`score_stems` measures each mapped stem's distance from the true axes (the pole and the
+peduncles of :func:`scene_stems`): the farther of its two ends from the nearest true axis, mm. ROS-free.
 """
 from __future__ import annotations
 
@@ -115,3 +118,55 @@ def scene_truth(scene, present: Sequence[int] | None = None) -> list[TruthFruit]
     given, e.g. those not harvested yet; positions as in the scene file)."""
     indices = range(len(scene.fruits)) if present is None else present
     return [TruthFruit(i, scene.fruits[i].kind, tuple(float(v) for v in scene.fruits[i].position)) for i in indices]
+
+
+def _segment_distance(point: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:
+    axis = end - start
+    t = float(np.clip((point - start) @ axis / max(float(axis @ axis), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(point - (start + t * axis)))
+
+
+@dataclass(frozen=True)
+class StemScore:
+    errors_mm: tuple[float, ...]    # per mapped stem: its farther end's distance from the nearest true axis
+    true_stems: int                 # mapped stems within the gate of a true axis
+    false_stems: int
+    axes_found: int                 # true axes (pole, peduncles) with a mapped stem's middle within the gate
+    axes: int
+
+    def as_dict(self) -> dict:
+        return {"stems_mapped": len(self.errors_mm), "stems_true": self.true_stems, "stems_false": self.false_stems,
+                "stem_axes_found": self.axes_found, "stem_axes": self.axes,
+                "stem_error_mm_median": round(float(np.median(self.errors_mm)), 2) if self.errors_mm else None}
+
+
+def score_stems(stems: Sequence, axes: Sequence[tuple[Sequence[float], Sequence[float]]],
+                gate_m: float | None = None) -> StemScore:
+    """Mapped stems (``start``, ``end`` positions) against true axes (start, end), m; ``gate_m`` None =
+    config/world_model.yaml's score_gate_m."""
+    if gate_m is None:
+        gate_m = float(config.defaults("world_model")["score_gate_m"])
+    axes = [(_xyz(a), _xyz(b)) for a, b in axes]
+    errors, found = [], set()
+    for stem in stems:
+        start, end = _xyz(stem.start), _xyz(stem.end)
+        errors.append(max(min(_segment_distance(p, a, b) for a, b in axes) for p in (start, end)) * 1e3
+                      if axes else np.inf)
+        middle = 0.5 * (start + end)
+        found |= {k for k, (a, b) in enumerate(axes) if _segment_distance(middle, a, b) <= gate_m}
+    true = sum(e <= gate_m * 1e3 for e in errors)
+    return StemScore(tuple(errors), true, len(errors) - true, len(found), len(axes))
+
+
+def scene_stems(scene) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The true stem axes of a scene as the simulator builds them: the pole (foot to top) and each
+    fruit's peduncle (fruit top to the pole), m in base."""
+    from eyeinhand.sim import plant
+
+    foot = np.asarray(scene.plant.position, float)
+    axes = [(foot, foot + np.array([0.0, 0.0, scene.plant.stem_height_m]))]
+    for fruit in scene.fruits:
+        if fruit.peduncle:
+            top = plant.pepper_top(fruit)
+            axes.append((top, plant.stem_point_towards(scene.plant, top)))
+    return axes
