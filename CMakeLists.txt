@@ -90,6 +90,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_camera_calibration
     test/integration/test_harvest_signals
     test/integration/test_world_model
+    test/integration/test_world_model_detection
     test/integration/test_bag_playback
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
@@ -115,5 +116,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/slam_sim_time.test)
   add_rostest(test/integration/camera_calibration.test)
   add_rostest(test/integration/world_model.test)
+  add_rostest(test/integration/world_model_detection.test)
   add_rostest(test/integration/bag_playback.test)
 endif()

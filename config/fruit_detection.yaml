@@ -25,6 +25,8 @@ ripeness_classes:
     split_min_radius_fraction: 0.35
   - name: yellow              # yellow cultivars: hue 40-75 deg (hsv_range's defaults below)
     detector: hsv_range
+    params:
+      min_region_px: 400      # px: not the yellowish specks where stem and peduncles meet
     min_solidity: 0.0
     split_touching: true
     split_min_radius_fraction: 0.35
@@ -37,7 +39,8 @@ ripeness_classes:
       value_min: 0.15         # [0, 1]
       opening_diameter_px: 9  # px: cuts the thin links to touching leaves and peduncles
       max_elongation: 1.8     # a fruit's equivalent ellipse is about round
-    min_solidity: 0.9
+      min_region_px: 400      # px
+    min_solidity: 0.85
     split_touching: true
     split_min_radius_fraction: 0.35
 

@@ -133,8 +133,6 @@ class FruitDetectionNode:
         prepare = getattr(self.detector, "prepare", None)
         if callable(prepare):
             prepare()  # build the colour table now, not on the first image
-        self.regions.prepare()
-        self.stems.prepare()
         self._features_slot, self._detections_slot = _Latest(), _Latest()
         self.features_pub = rospy.Publisher("~features", FruitFeatures, queue_size=5)
         self.segmentation_pub = rospy.Publisher("~segmentation", Image, queue_size=2)
@@ -188,6 +186,9 @@ class FruitDetectionNode:
                 self._detections_slot.put(msg)   # after ~features: the servo's stream goes first
 
     def _detections_loop(self) -> None:
+        # the colour tables of the classes are built here, not before ~features starts streaming
+        self.regions.prepare()
+        self.stems.prepare()
         last = None
         while True:
             try:
