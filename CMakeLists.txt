@@ -94,6 +94,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_camera_calibration
     test/integration/test_harvest_signals
     test/integration/test_world_model
+    test/integration/test_world_model_detection
     test/integration/test_bag_playback
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
   )
@@ -123,6 +124,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/slam_sim_time.test)
   add_rostest(test/integration/camera_calibration.test)
   add_rostest(test/integration/world_model.test)
+  add_rostest(test/integration/world_model_detection.test)
   add_rostest(test/integration/bag_playback.test)
   add_rostest(test/integration/harvest_machines.test)
 endif()

@@ -9,6 +9,59 @@ detector: cielab_blob
 # Node only: publish the ~segmentation overlay (Fig. 6/9 style) in streaming mode.
 publish_segmentation: true
 
+# Every fruit region for the world model (node: ~detections; eyeinhand.detection.regions), each with a
+# ripeness class. A class runs the pipeline of a detector below (colour rule, smoothing, colour
+# constancy, opening, min_region_px, shape priors) with `params` merged over that detector's entry.
+# min_solidity: regions with a smaller area / convex hull area are refused, [0, 1]; 0 = off.
+# split_touching: a region of touching fruits is split at the peaks of its distance transform (inscribed
+# circles of at least split_min_radius_fraction of the largest one's radius, [0.05, 1]) and the shape priors
+# judge each part. A pixel belongs to the first class in this order whose colour rule it meets. ~features
+# (the servo's largest ripe region) comes from `detector` above and is not affected by these classes.
+ripeness_classes:
+  - name: ripe                # red sweet pepper: the paper's CIELab rule, as the servo's detector
+    detector: cielab_blob
+    min_solidity: 0.0         # a ripe fruit behind a leaf is not convex; keep it
+    split_touching: true
+    split_min_radius_fraction: 0.35
+  - name: yellow              # yellow cultivars: hue 40-75 deg (hsv_range's defaults below)
+    detector: hsv_range
+    params:
+      min_region_px: 400      # px: not the yellowish specks where stem and peduncles meet
+    min_solidity: 0.0
+    split_touching: true
+    split_min_radius_fraction: 0.35
+  - name: unripe              # green fruit: green hue, and round and convex, unlike a leaf blade
+    detector: hsv_range
+    params:
+      hue_min_deg: 75.0       # deg
+      hue_max_deg: 150.0      # deg
+      saturation_min: 0.5     # [0, 1]
+      value_min: 0.15         # [0, 1]
+      opening_diameter_px: 9  # px: cuts the thin links to touching leaves and peduncles
+      max_elongation: 1.8     # a fruit's equivalent ellipse is about round
+      min_region_px: 400      # px
+    min_solidity: 0.85
+    split_touching: true
+    split_min_radius_fraction: 0.35
+
+# Stems and peduncles (eyeinhand.detection.stems; node: in ~detections): the thin parts of each class's
+# colour mask (what an opening with a max_width_px disc removes) that are long, elongated and straight.
+stems:
+  classes:                    # a class: the colour rule and colour constancy of a detector below, with params
+    - name: brown             # the wooden stem
+      detector: hsv_range
+      params: {hue_min_deg: 15.0, hue_max_deg: 40.0, saturation_min: 0.3, saturation_max: 0.85, value_min: 0.25}
+    - name: green             # peduncles (and a green stem)
+      detector: hsv_range
+      params: {hue_min_deg: 75.0, hue_max_deg: 150.0, saturation_min: 0.5, value_min: 0.12}
+  max_width_px: 41            # stems are narrower than this in the image, px (odd)
+  min_length_px: 30.0         # px
+  min_elongation: 4.0         # length / mean width
+  min_fill: 0.6               # area / minimum-area rectangle area, [0, 1] (a straight bar fills it)
+
+# Node only: ~detections are computed at most this often (on the newest image), Hz.
+detections_max_rate_hz: 5.0
+
 detectors:
   # The paper's pipeline: RGB -> CIELab by eq. (2)-(6) (no gamma, no white point), a in [a_min, a_max],
   # opening with a round element, largest region; before it a 3x3 box smoothing and white-patch colour

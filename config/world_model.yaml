@@ -18,6 +18,11 @@ visibility_margin_px: 20.0       # a hypothesis should be seen when it projects 
 visibility_max_range_m: 1.0      # ... and lies at most this far in front of the camera, m
 revisit_sigma_m: 0.01            # position standard deviation added to a stored fruit when its map is loaded for
                                  #   another visit (the plant may have grown or been touched), m
+stem_gate_m: 0.02                # a stem detection (the plane through the camera and its image line) joins a mapped
+                                 #   stem whose axis lies this close to the plane, m
+stem_angle_gate_deg: 8.0         # ... and whose axis is within this angle of the plane, deg
+stem_extent_margin_m: 0.1        # ... and where both ends of the image line meet the axis at most this far beyond
+                                 #   the stem's ends (a stem is seen a piece at a time), m
 
 # the world_model node's (eyeinhand.ros.world_model.NODE_SPEC)
 plant_id: default                  # key of the plant in the map file
@@ -29,3 +34,6 @@ update_rate_hz: 10.0               # rate at which queued detections are fused a
 queue_size: 30                     # detection messages kept for the next update (the oldest are dropped), messages
 save_period_s: 5.0                 # the map is saved this often when it changed (status changes are saved at once), s
 marker_alpha: 0.8                  # opacity of the fruit spheres, [0, 1]
+
+# scoring a map against a scene's ground truth (eyeinhand.world.score.score_map; bench/bench_world.py)
+score_gate_m: 0.05                 # a map fruit farther than this from a true fruit's centre is not that fruit, m

@@ -20,6 +20,9 @@
   <arg name="robot_machine" default="" doc="machine of robot_control_right_arm" />
   <arg name="vision_machine" default="" doc="machine of image_acquisition_node and fruit_detection_node" />
   <arg name="planning_machine" default="" doc="machine of application_control_node and visual_servo_control_node" />
+  <arg name="world_model" default="false" doc="start the world model, fed by fruit_detection_node/detections" />
+  <arg name="plant_id" default="" doc="world model: key of the plant in the map file; empty = config" />
+  <arg name="map_file" default="" doc="world model: the SQLite map file; empty = config" />
 
   <node name="image_acquisition_node" pkg="eyeinhand" type="image_acquisition_node" machine="$(arg vision_machine)"
         output="$(arg output)" respawn="$(arg respawn)">
@@ -33,6 +36,16 @@
         output="$(arg output)" respawn="$(arg respawn)">
     <rosparam command="load" file="$(find eyeinhand)/config/fruit_detection.yaml" />
     <remap from="image" to="camera/image_rect_color" />
+  </node>
+
+  <!-- The world model (issue 14): every fruit region of fruit_detection_node fused into a map of the plant. -->
+  <node name="world_model" pkg="eyeinhand" type="world_model" machine="$(arg planning_machine)" output="$(arg output)"
+        respawn="$(arg respawn)" if="$(arg world_model)">
+    <rosparam command="load" file="$(find eyeinhand)/config/world_model.yaml" />
+    <param name="plant_id" value="$(arg plant_id)" if="$(eval arg('plant_id') != '')" />
+    <param name="db_path" value="$(arg map_file)" if="$(eval arg('map_file') != '')" />
+    <remap from="fruit_detections" to="fruit_detection_node/detections" />
+    <remap from="camera_info" to="camera/camera_info" />
   </node>
 
   <node name="visual_servo_control_node" pkg="eyeinhand" type="visual_servo_control_node" machine="$(arg planning_machine)"

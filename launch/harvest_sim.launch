@@ -21,6 +21,9 @@
   <arg name="robot_machine" default="" doc="machine names of the node groups (harvest_machines.launch declares them); empty = here" />
   <arg name="vision_machine" default="" />
   <arg name="planning_machine" default="" />
+  <arg name="world_model" default="false" doc="start the world model (harvest_nodes.launch)" />
+  <arg name="plant_id" default="" doc="world model: key of the plant in the map file; empty = config" />
+  <arg name="map_file" default="" doc="world model: the SQLite map file; empty = config" />
 
   <!-- sim time: the cycle runs at real_time_factor (slower or faster than real time) -->
   <include file="$(find eyeinhand)/launch/baxter_sim.launch">
@@ -48,6 +51,9 @@
     <arg name="robot_machine" value="$(arg robot_machine)" />
     <arg name="vision_machine" value="$(arg vision_machine)" />
     <arg name="planning_machine" value="$(arg planning_machine)" />
+    <arg name="world_model" value="$(arg world_model)" />
+    <arg name="plant_id" value="$(arg plant_id)" />
+    <arg name="map_file" value="$(arg map_file)" />
   </include>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
