@@ -49,6 +49,11 @@ camera_noise_std: 0.01          # additive Gaussian noise, fraction of full scal
 camera_exposure_ms: 50.0        # exposure (a scene may override); brightness scales with exposure/reference
 camera_reference_exposure_ms: 50.0
 camera_noise_seed: 1
+# the harvest action (/sim/harvest): the fruit nearest the optical axis comes off the plant when its centre
+# lies within harvest_max_lateral_m of the axis and its surface within harvest_max_distance_m of the camera
+# (the cycle scorer's "reached": lateral error <= 10 mm, stop distance <= 60 mm)
+harvest_max_lateral_m: 0.010    # m
+harvest_max_distance_m: 0.060   # m
 
 # --- node only ---
 state_topic: /application_control_node/current_state   # eyeinhand/State; entering a state starts scene events

@@ -47,6 +47,11 @@ Services:
     ``/ExternalTools/left/PositionKinematicsNode/IKService`` (stand-in: the parked left arm answers
     RESULT_INVALID), ``/cameras/list`` (right_hand_camera only), ``/cameras/open`` and ``/cameras/close``
     (start and stop its images; requested settings are not applied), ``/cameras/reset`` (std_srvs/Empty).
+    ``/sim/harvest`` (std_srvs/Trigger): the harvest action (``Simulator.harvest``): the fruit the camera is
+    centred on at the stand-off (``~harvest_max_lateral_m``, ``~harvest_max_distance_m``) comes off the plant;
+    success says whether one did, message names the fruit. Each call is also published on
+    ``/sim/harvest_events`` (std_msgs/String, JSON: time_s, fruit, kind, lateral_m, distance_m, detached;
+    evaluation only, like the ground truth).
 
 Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
 cause (one line per kind of problem per 2 s wall); a rejected command or value changes nothing and the
@@ -58,6 +63,7 @@ whatever arrives (:mod:`eyeinhand.sim.joints`). IK: bad quaternions and unknown 
 """
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -90,9 +96,9 @@ from baxter_core_msgs.srv import (
 from geometry_msgs.msg import Point, Twist, Vector3
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Bool, Empty, Float64, Header
+from std_msgs.msg import Bool, Empty, Float64, Header, String
 from std_srvs.srv import Empty as EmptyService
-from std_srvs.srv import EmptyResponse
+from std_srvs.srv import EmptyResponse, Trigger, TriggerResponse
 
 from eyeinhand.config import PACKAGE_ROOT, Param
 from eyeinhand.errors import ConfigError, InputError
@@ -113,6 +119,7 @@ NODE_SPEC = [Param("state_topic", str, "application State topic that starts time
 CAMERA = "right_hand_camera"   # the one camera of this simulator (Baxter also has left_hand_camera, head_camera)
 ENODEV = 19                    # OpenCamera/CloseCamera err for a camera that is not there
 IK_FRAMES = ("base", "/base", "torso", "/torso")  # torso_t0 is a fixed identity joint: torso == base
+HARVEST_WAIT_S = 2.0           # wall time the /sim/harvest service waits for the loop, s
 MODES = {JointCommand.POSITION_MODE: "position", JointCommand.RAW_POSITION_MODE: "position",
          JointCommand.VELOCITY_MODE: "velocity"}
 
@@ -151,6 +158,7 @@ class BaxterSimNode:
         self._pending_enable = None
         self._pending_states: list[str] = []
         self._pending_pushes: list[np.ndarray] = []
+        self._pending_harvests: list[tuple[threading.Event, list]] = []  # (done, [HarvestResult]) for the loop
         self._q_snapshot = self.sim.joint_positions()
         self._warned: dict[str, float] = {}
         self.estop = EStop()
@@ -176,6 +184,7 @@ class BaxterSimNode:
         self.pub_info = rospy.Publisher("/cameras/right_hand_camera/camera_info", CameraInfo, queue_size=2)
         self.pub_truth = rospy.Publisher("/sim/ground_truth", SimGroundTruth, queue_size=10)
         self.pub_started = rospy.Publisher("/robot/sim/started", Empty, queue_size=1, latch=True)
+        self.pub_harvest = rospy.Publisher("/sim/harvest_events", String, queue_size=20)
         rospy.Subscriber("/robot/limb/right/joint_command", JointCommand, self._on_command, queue_size=1,
                          tcp_nodelay=True)
         rospy.Subscriber("/robot/limb/right/set_speed_ratio", Float64, self._on_speed_ratio, queue_size=1)
@@ -195,6 +204,7 @@ class BaxterSimNode:
                                 rospy.Service("/cameras/open", OpenCamera, self._on_open_camera),
                                 rospy.Service("/cameras/close", CloseCamera, self._on_close_camera),
                                 rospy.Service("/cameras/reset", EmptyService, lambda _req: EmptyResponse())]
+        self.harvest_service = rospy.Service("/sim/harvest", Trigger, self._on_harvest)
         rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, %s",
                       self.scene.name, self.sim.renderer_name, self.sim.camera.width, self.sim.camera.height,
                       self.params["camera_rate_hz"], "wall clock (real time, no /clock)" if self.wall_clock
@@ -263,6 +273,21 @@ class BaxterSimNode:
             return
         with self._lock:
             self._pending_pushes.append(offset)
+
+    def _on_harvest(self, _req) -> TriggerResponse:
+        """The harvest action, done by the loop at its next step (the simulator is single-threaded)."""
+        done, slot = threading.Event(), []
+        with self._lock:
+            self._pending_harvests.append((done, slot))
+        if not done.wait(HARVEST_WAIT_S) or not slot:
+            return TriggerResponse(success=False,
+                                   message=f"the simulation loop did not answer within {HARVEST_WAIT_S} s")
+        result = slot[0]
+        self.pub_harvest.publish(String(data=json.dumps(
+            {"time_s": result.time_s, "fruit": result.fruit, "kind": result.kind, "lateral_m": result.lateral_m,
+             "distance_m": result.distance_m, "detached": result.detached})))
+        rospy.loginfo("baxter_sim: harvest: %s", result.message)
+        return TriggerResponse(success=result.detached, message=result.message)
 
     # peripherals: applied under the lock at once (the loop only reads them)
     def _on_gripper_command(self, msg: EndEffectorCommand) -> None:
@@ -375,6 +400,7 @@ class BaxterSimNode:
             enable, self._pending_enable = self._pending_enable, None
             states, self._pending_states = self._pending_states, []
             pushes, self._pending_pushes = self._pending_pushes, []
+            harvests, self._pending_harvests = self._pending_harvests, []
             stopped = self.estop.stopped
         if enable is not None:
             self.sim.set_enabled(enable and not stopped)
@@ -382,6 +408,9 @@ class BaxterSimNode:
             self.sim.notify_state(name)
         for offset in pushes:
             self.sim.push_fruit(self.sim.scene.target_index, offset)
+        for done, slot in harvests:
+            slot.append(self.sim.harvest())
+            done.set()
         for topic, value, apply in (("set_speed_ratio", ratio, self.sim.set_speed_ratio),
                                     ("joint_command_timeout", timeout, self.sim.set_command_timeout)):
             if value is not None:

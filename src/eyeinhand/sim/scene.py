@@ -139,9 +139,10 @@ class Fruit:
     colour: tuple
     lobes: int
     lobe_depth: float          # relative depth of the lobes, 0..0.3
-    kind: str                  # "red" (ripe) or "green" (unripe)
+    kind: str                  # "red" (ripe) or "green" (unripe), at the scene's visit
     target: bool
     peduncle: bool             # a short green stem from the fruit top to the plant stem
+    ripens_at_visit: int = 0   # a green fruit that is red from this visit on (0 = never)
 
 
 @dataclass(frozen=True)
@@ -192,6 +193,9 @@ class Scene:
     events: tuple
     robot_home: tuple | None
     source: str = field(default="<dict>", compare=False)
+    visit: int = 1                 # which visit to the plant this is (fruits ripen by ripens_at_visit)
+    harvested: tuple = ()          # indices of the fruits harvested on earlier visits (absent from the plant)
+    seeds: dict = field(default_factory=dict, compare=False)  # informational: named seed sets (train, test)
 
     @property
     def target_index(self) -> int:
@@ -210,8 +214,10 @@ class Scene:
     def from_dict(cls, data: dict, source: str = "scene") -> Scene:
         data = copy.deepcopy(data)
         top = _Fields(data, source, ("name", "seed", "plant", "leaves", "fruits", "lighting", "camera", "backdrop",
-                                     "floor_z_m", "events", "robot_home", "description"))
+                                     "floor_z_m", "events", "robot_home", "description", "generate", "visit",
+                                     "harvested", "seeds"))
         seed = top.integer("seed", 0, 0)
+        visit = top.integer("visit", 1, 1, 100)
         p = _Fields(data.get("plant"), f"{source}: plant", ("position", "stem_height_m", "stem_radius_m",
                                                               "stem_colour"))
         if "position" not in p.data:
@@ -219,9 +225,20 @@ class Scene:
         plant = Plant(p.vector("position", None, 3, -5, 5), p.number("stem_height_m", 1.6, 0.2, 4.0),
                       p.number("stem_radius_m", 0.008, 0.002, 0.05),
                       p.vector("stem_colour", (0.55, 0.40, 0.26), 3, 0, 1))
-        fruits = tuple(_fruit(f, f"{source}: fruits[{i}]") for i, f in enumerate(top.items("fruits")))
+        entries = top.items("fruits")
+        if data.get("generate") is not None:
+            generated = _generated(data["generate"], f"{source}: generate", seed, plant)
+            if not any(isinstance(e, dict) and e.get("target") for e in entries):
+                next(g for g in generated if g["kind"] == "red")["target"] = True  # the ground truth's fruit
+            entries = list(entries) + generated
+        fruits = tuple(_fruit(f, f"{source}: fruits[{i}]", visit) for i, f in enumerate(entries))
+        harvested = tuple(sorted(set(top.items("harvested"))))
+        if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < len(fruits) for i in harvested):
+            raise ConfigError(f"{source}: harvested must list fruit indices in [0, {len(fruits) - 1}], "
+                              f"got {list(harvested)}")
         if not fruits:
             raise ConfigError(f"{source}: fruits must list at least one fruit")
+        seeds = _seed_sets(data.get("seeds"), f"{source}: seeds")
         if sum(f.target for f in fruits) > 1:
             raise ConfigError(f"{source}: fruits: at most one fruit may have target: true")
         leaves, occluders = _leaves(data.get("leaves"), f"{source}: leaves", seed, plant, len(fruits))
@@ -243,20 +260,62 @@ class Scene:
             if abs(math.sqrt(sum(v * v for v in home[3:])) - 1.0) > 1e-3:
                 raise ConfigError(f"{source}: robot_home quaternion (last 4 values) must be normalised")
         return cls(top.string("name", Path(source).stem), seed, plant, leaves, occluders, fruits, lighting, camera,
-                   top.boolean("backdrop", True), top.number("floor_z_m", -0.92, -3, 1), events, home, source)
+                   top.boolean("backdrop", True), top.number("floor_z_m", -0.92, -3, 1), events, home, source,
+                   visit, harvested, seeds)
 
 
-def _fruit(data, where) -> Fruit:
+def _seed_sets(data, where) -> dict:
+    """``seeds``: named lists of seeds (e.g. train, test) of a seeded scene."""
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping of named seed lists, got {type(data).__name__}")
+    for name, values in data.items():
+        if not isinstance(values, list) or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
+                                                   for v in values):
+            raise ConfigError(f"{where}.{name}: must be a list of seeds (integers >= 0), got {values!r}")
+    return {str(k): list(v) for k, v in data.items()}
+
+
+def _generated(data, where, seed: int, plant: Plant) -> list[dict]:
+    """The fruit entries of a ``generate`` section (:mod:`eyeinhand.sim.plant_generator`), seeded by ``seed``."""
+    from eyeinhand.sim.plant_generator import GENERATE_DEFAULTS, generate_fruits
+
+    f = _Fields(data, where, tuple(GENERATE_DEFAULTS))
+    settings = {}
+    for key, (default, low, high) in GENERATE_DEFAULTS.items():
+        if isinstance(default, tuple):
+            pair = f.vector(key, default, 2, low, high)
+            if pair[0] > pair[1]:
+                raise ConfigError(f"{where}.{key}: the first value must not exceed the second")
+            settings[key] = pair
+        else:
+            settings[key] = f.number(key, default, low, high)
+    return generate_fruits(settings, seed, plant.position, plant.stem_radius_m)
+
+
+RED = (0.62, 0.05, 0.04)
+GREEN = (0.16, 0.36, 0.07)
+
+
+def _fruit(data, where, visit: int = 1) -> Fruit:
     f = _Fields(data, where, ("position", "diameter_m", "height_m", "colour", "lobes", "lobe_depth", "kind",
-                              "target", "peduncle"))
+                              "target", "peduncle", "ripens_at_visit"))
     if "position" not in f.data:
         raise ConfigError(f"{where}.position is required ([x, y, z] of the fruit centre in base, m)")
     kind = f.string("kind", "red", ("red", "green"))
-    colour = (0.62, 0.05, 0.04) if kind == "red" else (0.16, 0.36, 0.07)
+    ripens = f.integer("ripens_at_visit", 0, 0, 100)
+    if ripens and kind != "green":
+        raise ConfigError(f"{where}.ripens_at_visit: only a green fruit ripens (kind is {kind})")
+    if ripens and visit >= ripens:
+        kind = "red"
+        colour = RED  # the ripe colour replaces any given one
+    else:
+        colour = f.vector("colour", RED if kind == "red" else GREEN, 3, 0, 1)
     diameter = f.number("diameter_m", 0.09, 0.04, 0.14)
     return Fruit(f.vector("position", None, 3, -5, 5), diameter, f.number("height_m", diameter, 0.04, 0.16),
-                 f.vector("colour", colour, 3, 0, 1), f.integer("lobes", 4, 0, 6), f.number("lobe_depth", 0.08, 0, 0.3),
-                 kind, f.boolean("target", False), f.boolean("peduncle", True))
+                 colour, f.integer("lobes", 4, 0, 6), f.number("lobe_depth", 0.08, 0, 0.3),
+                 kind, f.boolean("target", False), f.boolean("peduncle", True), ripens)
 
 
 _LEAF_KEYS = ("height_m", "azimuth_deg", "petiole_length_m", "petiole_rise_deg", "length_m", "width_m", "pitch_deg",

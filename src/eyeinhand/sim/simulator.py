@@ -79,6 +79,10 @@ SPEC = [
     Param("camera_exposure_ms", float, "exposure time, ms", 0.1, 1000.0),
     Param("camera_reference_exposure_ms", float, "exposure at which brightness is as rendered, ms", 0.1, 1000.0),
     Param("camera_noise_seed", int, "seed of the camera noise generator", 0),
+    Param("harvest_max_lateral_m", float, "harvest: the fruit centre lies at most this far from the optical axis, m",
+          0.0, 0.2),
+    Param("harvest_max_distance_m", float, "harvest: the camera is at most this far from the fruit surface, m",
+          0.0, 0.5),
 ]
 def load_params(overrides: dict | None = None) -> dict:
     """config/baxter_sim.yaml merged with ``overrides`` and checked against SPEC."""
@@ -95,6 +99,26 @@ def load_params(overrides: dict | None = None) -> dict:
     if out["camera_near_m"] >= out["camera_far_m"]:
         raise ConfigError("baxter_sim: camera_near_m must be smaller than camera_far_m")
     return out
+
+
+@dataclass(frozen=True)
+class HarvestResult:
+    """What one harvest action did: the fruit nearest the optical axis in front of the camera (or None)."""
+
+    time_s: float
+    fruit: int | None             # scene index of that fruit
+    kind: str                     # its kind (red, green), '' without one
+    lateral_m: float              # its centre's distance from the optical axis, m (nan without one)
+    distance_m: float             # camera origin to its surface, m (nan without one)
+    detached: bool                # it was within reach (harvest_max_lateral_m, harvest_max_distance_m) and came off
+
+    @property
+    def message(self) -> str:
+        if self.fruit is None:
+            return "no fruit in front of the camera"
+        where = f"fruit {self.fruit} ({self.kind}) {self.lateral_m * 1000:.1f} mm off the axis, " \
+                f"{self.distance_m * 1000:.1f} mm from the camera"
+        return ("harvested " if self.detached else "not harvested: ") + where
 
 
 @dataclass
@@ -244,6 +268,30 @@ class Simulator:
         if not 0 <= index < len(self.world.fruit_bodies):
             raise InputError(f"no fruit {index}")
         self.world.move_fruit(index, offset_m)
+
+    def harvest(self) -> HarvestResult:
+        """The harvest action (the gripper cuts the fruit it is centred on): the fruit still on the plant whose
+        centre lies nearest the optical axis in front of the camera comes off (:meth:`World.detach_fruit`)
+        when it lies within ``harvest_max_lateral_m`` of the axis and its surface within
+        ``harvest_max_distance_m`` of the camera."""
+        pose = self.camera_pose()
+        best = None
+        for index, fruit in enumerate(self.scene.fruits):
+            if index in self.world.detached:
+                continue
+            local = pose[:3, :3].T @ (self.fruit_position(index) - pose[:3, 3])
+            if local[2] <= 0.0:
+                continue
+            lateral = float(math.hypot(local[0], local[1]))
+            if best is None or lateral < best[1]:
+                best = (index, lateral, float(np.linalg.norm(local)) - 0.5 * fruit.diameter_m)
+        if best is None:
+            return HarvestResult(self.time_s, None, "", float("nan"), float("nan"), False)
+        index, lateral, distance = best
+        ok = lateral <= self.params["harvest_max_lateral_m"] and distance <= self.params["harvest_max_distance_m"]
+        if ok:
+            self.world.detach_fruit(index)
+        return HarvestResult(self.time_s, index, self.scene.fruits[index].kind, lateral, distance, ok)
 
     def fruit_position(self, index: int | None = None) -> np.ndarray:
         return self.world.fruit_position(self.scene.target_index if index is None else index)

@@ -20,6 +20,7 @@ from eyeinhand.sim.scene import Scene
 
 PEDUNCLE_GREEN = (0.20, 0.38, 0.10)
 PETIOLE_GREEN = (0.30, 0.36, 0.22)
+DETACHED_DROP_M = 100.0  # a harvested fruit's bodies go this far down, out of every view, m
 
 
 _MESH_NUMBERS = itertools.count(1)
@@ -63,7 +64,10 @@ class World:
             client.resetJointState(self.robot, self.joint_index[name], value)
         self._arm_q = None
         self.fruit_offsets = [np.zeros(3) for _ in scene.fruits]
+        self.detached: set[int] = set()
         self._build_plant()
+        for index in scene.harvested:  # picked on an earlier visit: not on the plant any more
+            self.detach_fruit(index)
 
     # --- the robot ------------------------------------------------------------------------------------
     def set_arm(self, q, q_dot) -> None:
@@ -98,6 +102,22 @@ class World:
                 continue
             pos, orn = self._p.getBasePositionAndOrientation(body)
             self._p.resetBasePositionAndOrientation(body, list(np.asarray(pos) + delta), orn)
+
+    def detach_fruit(self, index: int) -> None:
+        """Take fruit ``index`` and its peduncle off the plant (harvested): out of every view and every contact.
+
+        The bodies move far below the floor (the renderers keep their body lists); ``fruit_position`` keeps
+        where the fruit hung."""
+        if index in self.detached:
+            return
+        self.detached.add(index)
+        for body in (self.fruit_bodies[index], self.peduncle_bodies[index]):
+            if body < 0:
+                continue
+            pos, orn = self._p.getBasePositionAndOrientation(body)
+            self._p.resetBasePositionAndOrientation(body, [pos[0], pos[1], pos[2] - DETACHED_DROP_M], orn)
+        if self.peduncle_bodies[index] in self.obstacles:
+            self.obstacles.remove(self.peduncle_bodies[index])
 
     # --- building -------------------------------------------------------------------------------------
     def _texture(self, name: str, base_rgb, contrast: float, blob_px: int, seed: int, detail: float = 0.3,
