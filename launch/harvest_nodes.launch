@@ -49,5 +49,6 @@
     <remap from="features" to="fruit_detection_node/features" />
     <remap from="camera_info" to="camera/camera_info" />
     <remap from="request_servo_velocity_vector" to="visual_servo_control_node/request_servo_velocity_vector" />
+    <remap from="detections" to="fruit_detection_node/detections" />
   </node>
 </launch>

@@ -85,16 +85,19 @@ class HarvestState(State):
                                    "(is robot_control_right_arm alive?)")
             self.ports.sleep(period)
 
-    def scan_cameras(self) -> list[np.ndarray]:
-        """Camera poses of the scan waypoints (angle 0 = home), from the plant position or home_pose."""
+    def scan_cameras(self, angles=None) -> list[np.ndarray]:
+        """Camera poses of the scan waypoints (angle 0 = home), from the plant position or home_pose.
+
+        ``angles``: entries like ``scan_angles_deg``'s (the default)."""
         cfg = self.cfg
+        angles = cfg["scan_angles_deg"] if angles is None else angles
         plant = cfg["plant_position_m"][:2]
         home = self.home_camera()
         origin = home[:2, 3]
         radius = float(np.linalg.norm(np.asarray(plant, float) - origin))
-        cameras = geometry.scan_camera_poses(plant, float(home[2, 3]), origin, radius, cfg["scan_angles_deg"])
+        cameras = geometry.scan_camera_poses(plant, float(home[2, 3]), origin, radius, angles)
         return [home if max(abs(a) for a in geometry.scan_angle_pair(entry)) < 1e-9 else cam
-                for entry, cam in zip(cfg["scan_angles_deg"], cameras)]
+                for entry, cam in zip(angles, cameras)]
 
     def home_camera(self) -> np.ndarray:
         cfg = self.cfg

@@ -1,17 +1,20 @@
-"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states` and
-:mod:`eyeinhand.harvest.look_and_move` by their labels, wired by the transition table."""
+"""The harvest state machine: the states of :mod:`eyeinhand.harvest.states`,
+:mod:`eyeinhand.harvest.look_and_move` and :mod:`eyeinhand.harvest.plant_session` by their labels, wired by
+the transition table."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from eyeinhand.config import CONFIG_DIR
 from eyeinhand.fsm import StateMachine, build_state_machine, load_transitions
+from eyeinhand.harvest import plant_session
 from eyeinhand.harvest.look_and_move import LookAndMove
 from eyeinhand.harvest.ports import HarvestPorts
 from eyeinhand.harvest.states import ColdBoot, ErrorState, MoveToHome, Ready, RecoverView, ScanPlant, VisualServo
 
 STATES = {"ColdBoot": ColdBoot, "Ready": Ready, "MoveToHome": MoveToHome, "ScanPlant": ScanPlant,
-          "VisualServo": VisualServo, "RecoverView": RecoverView, "LookAndMove": LookAndMove, "Error": ErrorState}
+          "VisualServo": VisualServo, "RecoverView": RecoverView, "LookAndMove": LookAndMove, "Error": ErrorState,
+          **plant_session.STATES}
 """The state classes by their labels in config/transitions*.yaml."""
 
 
@@ -26,5 +29,7 @@ def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     states = {label: cls(ports, cfg) for label, cls in STATES.items() if label in table.states}
     machine = build_state_machine(table, states, outcomes=("preempted",), log=log)
     machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
-                             "error_cause": "", "servo_result": None, "resume_from_current": False})
+                             "error_cause": "", "servo_result": None, "resume_from_current": False,
+                             "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
+                             "tried": set(), "approach_line": None})
     return machine

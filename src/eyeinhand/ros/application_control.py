@@ -13,7 +13,8 @@ Subscribed
     ``camera_info`` (sensor_msgs/CameraInfo), ``fruit_depth`` (geometry_msgs/PointStamped, optional),
     ``robot/limb/right/endpoint_state`` (baxter_core_msgs/EndpointState),
     ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
-    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat).
+    (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat);
+    the plant session's (``detections``, the world map): :mod:`eyeinhand.ros.plant_ports`.
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -23,7 +24,7 @@ Actions used
     ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped).
 Parameters
     config/application_control.yaml (documented there); ``~camera_frame``, ``~tip_frame`` name the
-    frames of the hand-eye transform.
+    frames of the hand-eye transform; the plant session's: config/plant_session.yaml.
 """
 from __future__ import annotations
 
@@ -47,12 +48,13 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
-from eyeinhand.harvest import settings
+from eyeinhand.harvest import plant_session, settings
 from eyeinhand.harvest.machine import build_machine
-from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
+from eyeinhand.harvest.ports import Features, HarvestFault, MoveHandle, MoveOutcome
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
 from eyeinhand.ros import conversions
 from eyeinhand.ros.params import read_private
+from eyeinhand.ros.plant_ports import RosPlantPorts
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
 
 START_WORDS = ("start",)
@@ -116,8 +118,8 @@ class RosMove(MoveHandle):
             self.client.cancel_goal()
 
 
-class RosPorts(HarvestPorts):
-    """The harvest states' ports implemented with ROS topics, services, actions and tf."""
+class RosPorts(RosPlantPorts):
+    """The harvest states' ports implemented with ROS topics, services, actions and tf (with the plant session's)."""
 
     def __init__(self, cfg: dict, camera_frame: str, tip_frame: str, base_frame: str):
         self.cfg = cfg
@@ -149,6 +151,7 @@ class RosPorts(HarvestPorts):
         rospy.Subscriber("robot_control_right_arm/servo_status", String, self._on_status, queue_size=1)
         # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
         rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
+        self.init_plant(cfg["plant"])
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -351,6 +354,7 @@ class ApplicationControlNode:
 
     def __init__(self):
         cfg = settings.placed(read_private("application_control", settings.SPEC))
+        cfg["plant"] = read_private("plant_session", plant_session.SPEC)  # the plant session's (its own file)
         self.cfg = cfg
         camera_frame = rospy.get_param("~camera_frame", "eih_camera_optical")
         tip_frame = rospy.get_param("~tip_frame", "right_gripper")

@@ -1,0 +1,22 @@
+# The whole-plant session (src/eyeinhand/harvest/plant_session.py, config/transitions_plant.yaml): read by
+# application_control_node as its private parameters (these are the defaults).
+ripe_classes: [ripe]                 # ripeness classes of the fruit detector that are harvested
+time_budget_s: 300.0                 # the session ends this long after its scan began (robot clock), s
+max_attempts: 2                      # approaches to one fruit in one session (a retry takes another direction)
+start_distance_m: 0.20               # an approach starts with the camera this far from the fruit centre, m
+approach_azimuths_deg: [0.0, -20.0, 20.0, -35.0, 35.0]  # approach directions, about z from the straight-on
+                                     # one (home camera to fruit), tried for reach and clearance, deg
+stem_clearance_m: 0.02               # the camera's path from the start to the stand-off keeps this far from the
+                                     # surface of every stem of the map and of every other fruit, m
+pole_radius_m: 0.008                 # the pole at plant_position_m is a vertical stem this thick; 0 = not known, m
+map_settle_s: 0.5                    # after the scan the world model gets this long to fuse the last frames, s
+revisit_scan_angles_deg: [0.0]       # scan waypoints of a visit that starts from a stored map (deg, as scan_angles_deg)
+target_gate_px: 60.0                 # the target's region: its centre within this of the predicted or tracked one, px
+harvest_action: sim                  # sim: call harvest_service (the simulator detaches the fruit the camera is
+                                     # centred on); gripper: send gripper_command (a real robot)
+harvest_service: /sim/harvest        # sim: std_srvs/Trigger
+gripper_command: grip                # gripper: baxter_core_msgs/EndEffectorCommand command
+gripper_args: ""                     # gripper: its args (JSON)
+gripper_time_s: 1.0                  # gripper: the harvest action takes this long, s
+world_model_node: /world_model       # the world model node: its ~query, ~set_status services and ~map topic
+service_timeout_s: 2.0               # wait for a world-model or harvest service at most this long, s

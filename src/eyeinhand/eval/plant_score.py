@@ -1,0 +1,185 @@
+"""Score one whole-plant session (issue 14) from ground truth: the scene, the harvest events, the map.
+
+The records: the state trace (:class:`~eyeinhand.eval.cycle_score.StateEvent`, the session is the
+cycle from its start event to the next Ready), the simulator's harvest events (``/sim/harvest_events``:
+each call of the harvest action, with the fruit nearest the optical axis and whether it came off), its
+ground truth samples (stem contact) and the world model's map at the end. Definitions:
+
+* ``fruits_ripe``: red fruits on the plant at this visit (the ones picked on earlier visits are gone);
+* ``reachable``: a fruit is reachable when, for some approach within +-``REACH_AZIMUTH_DEG`` of the
+  straight-on one (horizontal, from the scene's home pose, else the right shoulder, to the fruit; every
+  ``REACH_STEP_DEG``), the robot's IK
+  reaches the camera ``REACH_STANDOFF_M`` from the fruit's surface, looking at its centre, and the
+  camera's straight path from ``REACH_START_M`` to there keeps ``REACH_CLEARANCE_M`` from the pole and
+  from every other fruit on the plant. This is the scorer's own, generous test, not the session's;
+* ``fruits_harvested``: ripe fruits the harvest action detached in this session; ``harvest_rate``:
+  those over the ripe reachable fruits (None without any);
+* ``unripe_attempts``: harvest actions whose nearest fruit was green within ``ATTEMPT_LATERAL_M`` of the
+  optical axis (an approach that ended at an unripe fruit), detached or not;
+* ``stem_contacts``: ground-truth samples of the session that start a contact with a hard obstacle (the
+  pole or a peduncle), i.e. contact episodes;
+* ``map_error_mm_*``: for every fruit on the plant, the distance to the nearest map fruit within
+  ``MAP_MATCH_M`` (unmatched fruits are counted in ``fruits_unmapped``); median and p90;
+* ``time_per_fruit_s_*``: sim time from the session's start (its scan included) to the first harvest,
+  and from each harvest to the next; ``session_time_s``: the session's start to its Ready.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from eyeinhand.eval.cycle_score import StateEvent, TruthSample, cycle_end, cycle_start
+
+REACH_AZIMUTH_DEG = 45.0
+REACH_STEP_DEG = 5.0
+REACH_STANDOFF_M = 0.04
+REACH_START_M = 0.20
+REACH_CLEARANCE_M = 0.01
+ATTEMPT_LATERAL_M = 0.03
+MAP_MATCH_M = 0.05
+
+
+@dataclass(frozen=True)
+class HarvestEvent:
+    """One call of the simulator's harvest action (/sim/harvest_events)."""
+
+    time_s: float
+    fruit: int | None
+    kind: str
+    lateral_m: float
+    distance_m: float
+    detached: bool
+
+
+@dataclass(frozen=True)
+class MappedFruit:
+    """One fruit of the world model's map at the end of the session."""
+
+    id: int
+    position: np.ndarray
+    ripeness: str
+    status: str
+
+
+def _segment_point_distance(a, b, p) -> float:
+    a, b, p = (np.asarray(v, float) for v in (a, b, p))
+    ab = b - a
+    s = float(np.clip(np.dot(p - a, ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + s * ab - p))
+
+
+def reference_point(scene) -> np.ndarray:
+    """Where the straight-on approaches come from: the scene's robot_home, else the right shoulder (base, m)."""
+    if scene.robot_home is not None:
+        return np.asarray(scene.robot_home[:3], float)
+    from eyeinhand import config
+
+    return np.array([*config.defaults("application_control")["approach_origin_m"][:2], 0.0])
+
+
+def reachable_fruits(scene, home_camera_position, kinematics) -> list[bool]:
+    """Which fruits of ``scene`` are reachable (the module docstring's test), by scene index; the approaches
+    are straight-on from ``home_camera_position``."""
+    from eyeinhand.geometry import matrix_to_quat
+    from eyeinhand.harvest.geometry import camera_looking_at
+
+    pole = np.asarray(scene.plant.position, float)
+    on_plant = [i for i in range(len(scene.fruits)) if i not in scene.harvested]
+    out = []
+    for index, fruit in enumerate(scene.fruits):
+        centre = np.asarray(fruit.position, float)
+        radius = 0.5 * fruit.diameter_m
+        straight = centre[:2] - np.asarray(home_camera_position, float)[:2]
+        straight /= max(np.linalg.norm(straight), 1e-9)
+        ok = False
+        steps = int(round(REACH_AZIMUTH_DEG / REACH_STEP_DEG))
+        for k in sorted(range(-steps, steps + 1), key=abs):
+            a = math.radians(k * REACH_STEP_DEG)
+            d = np.array([straight[0] * math.cos(a) - straight[1] * math.sin(a),
+                          straight[0] * math.sin(a) + straight[1] * math.cos(a), 0.0])
+            start, end = centre - REACH_START_M * d, centre - (radius + REACH_STANDOFF_M) * d
+            # the pole: the horizontal distance of the path from the stem axis
+            if _segment_point_distance(start[:2], end[:2], pole[:2]) < scene.plant.stem_radius_m + REACH_CLEARANCE_M:
+                continue
+            if any(_segment_point_distance(start, end, scene.fruits[j].position)
+                   < 0.5 * scene.fruits[j].diameter_m + REACH_CLEARANCE_M for j in on_plant if j != index):
+                continue
+            camera = camera_looking_at(end, centre)
+            if kinematics.ik(camera[:3, 3], matrix_to_quat(camera[:3, :3]), link="eih_camera_optical").valid:
+                ok = True
+                break
+        out.append(ok and index not in scene.harvested)
+    return out
+
+
+def _percentile(values: Sequence[float], q: float) -> float | None:
+    return round(float(np.percentile(values, q)), 2) if len(values) else None
+
+
+def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent], events: Sequence[HarvestEvent],
+                  truth: Sequence[TruthSample], mapped: Sequence[MappedFruit],
+                  requested_s: float | None = None) -> dict:
+    """The session's score (the module docstring's definitions) and a per-fruit list."""
+    first = cycle_start(states, requested_s)
+    end = cycle_end(states, first) if first is not None else None
+    t0 = states[first].time_s if first is not None else math.nan
+    t1 = states[end].time_s if end is not None else math.inf
+    session = states[first:end + 1] if first is not None else []
+    events = [e for e in events if t0 <= e.time_s <= t1]
+    on_plant = [i for i in range(len(scene.fruits)) if i not in scene.harvested]
+    ripe = [i for i in on_plant if scene.fruits[i].kind == "red"]
+    reachable_ripe = [i for i in ripe if reachable[i]]
+    harvested = {e.fruit: e.time_s for e in events if e.detached and e.fruit is not None}
+    harvested_ripe = sorted(i for i in harvested if scene.fruits[i].kind == "red")
+    unripe = [e for e in events if e.fruit is not None and scene.fruits[e.fruit].kind == "green"
+              and (e.detached or e.lateral_m <= ATTEMPT_LATERAL_M)]
+    contacts, before = 0, False
+    for sample in truth:
+        if t0 <= sample.time_s <= t1:
+            contacts += sample.stem_contact and not before
+            before = sample.stem_contact
+    fruits, errors = [], []
+    for i in on_plant:
+        centre = np.asarray(scene.fruits[i].position, float)
+        nearest = min(mapped, key=lambda m: float(np.linalg.norm(m.position - centre)), default=None)
+        error = float(np.linalg.norm(nearest.position - centre)) if nearest is not None else math.inf
+        matched = error <= MAP_MATCH_M
+        if matched:
+            errors.append(error * 1000.0)
+        fruits.append({"index": i, "kind": scene.fruits[i].kind, "position": [round(float(v), 4) for v in centre],
+                       "reachable": bool(reachable[i]), "harvested": i in harvested,
+                       "harvest_time_s": round(harvested[i] - t0, 2) if i in harvested else None,
+                       "map_id": nearest.id if matched else None, "map_status": nearest.status if matched else None,
+                       "map_ripeness": nearest.ripeness if matched else None,
+                       "map_error_mm": round(error * 1000.0, 1) if matched else None})
+    times, last = [], t0
+    for t in sorted(harvested.values()):
+        times.append(t - last)
+        last = t
+    complete = end is not None and not any(s.name == "Error" for s in session)
+    return {
+        "fruits_on_plant": len(on_plant),
+        "fruits_ripe": len(ripe),
+        "fruits_ripe_reachable": len(reachable_ripe),
+        "fruits_harvested": len(harvested_ripe),
+        "harvest_rate": round(len(set(harvested_ripe) & set(reachable_ripe)) / len(reachable_ripe), 3)
+        if reachable_ripe else None,
+        "harvested_unreachable": len(set(harvested_ripe) - set(reachable_ripe)),
+        "unripe_attempts": len(unripe),
+        "harvest_actions": len(events),
+        "stem_contacts": int(contacts),
+        "map_error_mm_median": _percentile(errors, 50),
+        "map_error_mm_p90": _percentile(errors, 90),
+        "fruits_unmapped": len(on_plant) - len(errors),
+        "map_fruits": len(mapped),
+        "time_per_fruit_s_median": _percentile(times, 50),
+        "session_time_s": round(t1 - t0, 2) if end is not None else None,
+        "complete": complete,
+        "failure": next((s.description for s in session if s.name == "Error"), None) if session else
+        "the session never started",
+        "states": [(s.name, round(s.time_s - t0, 2)) for s in session],
+        "fruits": fruits,
+    }
