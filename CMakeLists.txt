@@ -89,6 +89,7 @@ if(CATKIN_ENABLE_TESTING)
     test/integration/test_slam
     test/integration/test_camera_calibration
     test/integration/test_harvest_signals
+    test/integration/test_harvest_plant
     test/integration/test_world_model
     test/integration/test_bag_playback
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
@@ -110,6 +111,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/harvest_fault_servo.test)
   add_rostest(test/integration/harvest_push.test)
   add_rostest(test/integration/harvest_signals.test)
+  add_rostest(test/integration/harvest_plant.test)
   add_rostest(test/integration/slam.test)
   add_rostest(test/integration/slam_monocular.test)
   add_rostest(test/integration/slam_sim_time.test)

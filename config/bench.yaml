@@ -33,3 +33,10 @@ speed:                      # the approach speed trade-off: cycle time vs centri
   trial_timeout_s: 300
   approach_max_speeds_mps: [0.03, 0.10, 0.15]  # --approach-max-speed of each variant, m/s, slowest first
                                                # (0.03 = forward_speed_mps: the paper's constant speed)
+plant:                      # whole-plant sessions (issue 14): eyeinhand harvest-plant --seed N --visit 3
+  scene: config/scenes/plant/plant.yaml   # its seeds.test are plant.*, its seeds.train plant.train.*
+  visits: 3                 # visits per plant: 1 maps and harvests, 2 finds what ripened, 3 finds nothing new
+  quick_test_seeds: 2       # --quick: the first 2 test seeds
+  quick_train_seeds: 1      # --quick: and the first training seed
+  workers: 2
+  session_timeout_s: 600    # wall clock per session (each visit), s; a timeout counts as an incomplete session

@@ -24,6 +24,8 @@ SPEC = [
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
     config.Param("cluster", dict, "--scheduler: connect_timeout_s"),
     config.Param("speed", dict, "approach speed trials: the harvest keys plus approach_max_speeds_mps"),
+    config.Param("plant", dict, "whole-plant sessions: scene, visits, quick_test_seeds, quick_train_seeds, workers, "
+                 "session_timeout_s"),
 ]
 
 

@@ -138,6 +138,37 @@ def _trial_table(trials: list[dict]) -> list[str]:
     return lines + [""]
 
 
+def _plant_lines(details: dict) -> list[str]:
+    """The plant section: how it was measured, the test and training groups, every session."""
+    lines = ["## Whole-plant sessions (issue 14)", "",
+             "Each trial is `scripts/eyeinhand harvest-plant --seed SEED --visit N --json` on "
+             "config/scenes/plant/plant.yaml: visit 1 maps and harvests the plant, visit 2 finds the fruit that "
+             "ripened, visit 3 finds nothing new. Scored from ground truth by src/eyeinhand/eval/plant_score.py "
+             "(its docstring defines every number): the harvest rate pools the first visits' ripe fruit that the "
+             "scorer's own IK test reaches; unripe attempts and stem contacts count every visit; the map error is "
+             "each fruit's distance to the nearest map fruit at the end of visit 1; the time per fruit runs from "
+             "the session's start (scan included) to each harvest; the revisit ratio is the last visit's session "
+             "time over the first's. Bags are not recorded.", "",
+             "| group | sessions | ripe reachable | harvested | rate | unripe attempts | stem contacts | "
+             "map mm (median, p90) | s per fruit | session s | revisit ratio |", "|---" * 11 + "|"]
+    for group, g in details["by_group"].items():
+        lines.append(f"| {group} | {g['sessions']} | {g['fruits_ripe_reachable']} | {g['fruits_harvested']} | "
+                     f"{_fmt(g['harvest_rate'])} | {g['unripe_attempts']} | {g['stem_contacts']} | "
+                     f"{_fmt(g['map_error_mm_median'])}, {_fmt(g['map_error_mm_p90'])} | "
+                     f"{_fmt(g['time_per_fruit_s_median'])} | {_fmt(g['session_time_s'])} | "
+                     f"{_fmt(g['revisit_time_ratio'])} |")
+    lines += ["", "| trial | visit | ripe | reachable | harvested | unripe | contacts | map mm | s per fruit | "
+              "session s | failure |", "|---" * 11 + "|"]
+    for t in details["trials"]:
+        for v in t.get("visits") or [{}]:
+            lines.append(f"| {t['id']} | {v.get('visit', '')} | {v.get('fruits_ripe', '')} | "
+                         f"{v.get('fruits_ripe_reachable', '')} | {v.get('fruits_harvested', '')} | "
+                         f"{v.get('unripe_attempts', '')} | {v.get('stem_contacts', '')} | "
+                         f"{_fmt(v.get('map_error_mm_median'))} | {_fmt(v.get('time_per_fruit_s_median'))} | "
+                         f"{_fmt(v.get('session_time_s'))} | {v.get('failure') or t.get('failure') or ''} |")
+    return lines + [""]
+
+
 def write(results: list[SectionResult], out_dir: Path, run: str, date: str | None = None) -> dict:
     """Write bench.json, report.md, the plots and results.json (every section's result, with the trials, for
     ``eyeinhand bench --rewrite``) into ``out_dir``; return the bench.json mapping."""
@@ -212,6 +243,9 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
         lines += ["", "Every trial (rerun one with `scripts/eyeinhand harvest --scene SCENE --seed SEED "
                   "--approach-max-speed MPS --json`):", ""]
         lines += _trial_table(spd.details["trials"])
+    plant = by_name.get("plant")
+    if plant and plant.details:
+        lines += _plant_lines(plant.details)
     for name in ("detection", "ibvs", "sim", "slam"):
         r = by_name.get(name)
         if r and r.details:

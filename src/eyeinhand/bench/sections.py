@@ -114,14 +114,9 @@ def scene_occlusion(path: Path) -> str:
     return "unknown"
 
 
-def run_trial(trial: dict, timeout_s: float) -> dict:
-    """One ``eyeinhand harvest`` run; any crash or timeout is returned as a failed trial with its cause."""
-    args = [EIH, "harvest", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--json"]
-    if trial.get("bag"):
-        args += ["--record", trial["bag"]]
-    args += trial.get("extra_args", [])
-    started = time.monotonic()
-    result = {"success": False, "reached": False, "failure": None}
+def run_json(args: list[str], timeout_s: float, result: dict) -> dict:
+    """``result`` updated with the last JSON line the command ``args`` prints; a crash, a timeout or malformed
+    JSON sets its ``failure`` instead."""
     try:
         proc = CHILDREN.run(args, timeout_s, cwd=PACKAGE_ROOT)
         lines = [ln for ln in proc.stdout.strip().splitlines() if ln.startswith("{")]
@@ -134,6 +129,17 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
         result["failure"] = f"trial timed out after {timeout_s:.0f} s"
     except json.JSONDecodeError:
         result["failure"] = "trial printed malformed JSON"
+    return result
+
+
+def run_trial(trial: dict, timeout_s: float) -> dict:
+    """One ``eyeinhand harvest`` run; any crash or timeout is returned as a failed trial with its cause."""
+    args = [EIH, "harvest", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--json"]
+    if trial.get("bag"):
+        args += ["--record", trial["bag"]]
+    args += trial.get("extra_args", [])
+    started = time.monotonic()
+    result = run_json(args, timeout_s, {"success": False, "reached": False, "failure": None})
     result.setdefault("wall_time_s", time.monotonic() - started)
     if trial.get("bag") and "cycle_time_s" in result:  # the live run scored the cycle: so must its bag
         result["rescore_mismatch"] = rescore(trial["bag"], result)
@@ -300,8 +306,86 @@ def speed_result(trials: list[dict]) -> SectionResult:
     return SectionResult("speed", values=values, details={"by_speed": per, "trials": trials})
 
 
+# --- whole-plant sessions (issue 14) ----------------------------------------------------------------
+PLANT_GRACE_S = 120.0  # wall clock a plant trial gets beyond its visits' limits (start-up, stops), s
+PLANT_KEYS = ("fruits_ripe", "fruits_ripe_reachable", "fruits_harvested", "harvest_rate", "unripe_attempts",
+              "stem_contacts", "map_error_mm_median", "map_error_mm_p90", "time_per_fruit_s_median",
+              "session_time_s", "revisit_time_ratio", "revisit_harvested_again", "sessions", "complete_sessions")
+
+
+def run_plant_trial(trial: dict, timeout_s: float) -> dict:
+    """One ``eyeinhand harvest-plant`` run (visits 1..N); a crash or timeout is a failed trial with its cause."""
+    args = [EIH, "harvest-plant", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--visit",
+            str(trial["visits"]), "--json", "--timeout", str(timeout_s)]
+    # each visit has its own limit (harvest-plant --timeout); this one only catches a hung run
+    result = run_json(args, timeout_s * trial["visits"] + PLANT_GRACE_S, {"complete": False, "failure": None,
+                                                                          "visits": []})
+    return {**result, **trial}
+
+
+def plant_summary(trials: list[dict]) -> dict:
+    """PLANT_KEYS over the trials: counts summed, the rate pooled over fruits, medians over fruits or sessions.
+
+    The harvest, map and time numbers are of each trial's first visit; ``revisit_time_ratio`` is the median
+    over trials of the last visit's session time over the first's (the last visit finds nothing newly ripe:
+    the scenes ripen their fruit by visit 2); ``revisit_harvested_again`` sums the later visits'
+    ``harvested_again`` (fruits picked earlier whose map record is not harvested any more)."""
+    firsts = [t["visits"][0] for t in trials if t.get("visits")]
+    reachable = sum(v["fruits_ripe_reachable"] for v in firsts)
+    harvested_reachable = sum(sum(f["harvested"] and f["reachable"] and f["kind"] == "red" for f in v["fruits"])
+                              for v in firsts)
+    errors = [f["map_error_mm"] for v in firsts for f in v["fruits"] if f["map_error_mm"] is not None]
+    times = [x for v in firsts for x in v.get("time_per_fruit_s", [])]
+    sessions = [v["session_time_s"] for v in firsts if v.get("session_time_s") is not None]
+    ratios = [t["revisit_time_ratio"] for t in trials if t.get("revisit_time_ratio") is not None]
+    again = sum(v.get("harvested_again", 0) for t in trials for v in t.get("visits", [])[1:])
+    return {
+        "sessions": len(trials), "complete_sessions": sum(bool(t.get("visits")) and all(
+            v.get("complete") for v in t["visits"]) for t in trials),
+        "fruits_ripe": sum(v["fruits_ripe"] for v in firsts), "fruits_ripe_reachable": reachable,
+        "fruits_harvested": sum(v["fruits_harvested"] for v in firsts),
+        "harvest_rate": harvested_reachable / reachable if reachable else None,
+        "unripe_attempts": sum(v["unripe_attempts"] for t in trials for v in t.get("visits", [])),
+        "stem_contacts": sum(v["stem_contacts"] for t in trials for v in t.get("visits", [])),
+        "map_error_mm_median": statistics.median(errors) if errors else None,
+        "map_error_mm_p90": _percentile(errors, 0.9),
+        "time_per_fruit_s_median": statistics.median(times) if times else None,
+        "session_time_s": statistics.median(sessions) if sessions else None,
+        "revisit_time_ratio": statistics.median(ratios) if ratios else None,
+        "revisit_harvested_again": again,
+    }
+
+
+def plant(opts: Options) -> SectionResult:
+    """Whole-plant sessions on the test seeds of the plant scene (train reported apart), visits 1..N each."""
+    cfg = opts.settings["plant"]
+    from eyeinhand.sim.scene import Scene
+
+    scene = PACKAGE_ROOT / cfg["scene"]
+    seeds = Scene.load(scene).seeds
+    if not seeds.get("test") or not seeds.get("train"):
+        raise EyeInHandError(f"{cfg['scene']}: needs seeds.train and seeds.test")
+    groups = {"test": opts.seeds or seeds["test"], "train": seeds["train"]}
+    if opts.quick:
+        groups = {"test": groups["test"][:cfg["quick_test_seeds"]], "train": groups["train"][:cfg["quick_train_seeds"]]}
+    trials = [{"id": f"plant-{group}-s{seed}", "group": group, "scene": cfg["scene"], "seed": seed,
+               "visits": cfg["visits"]} for group, values in groups.items() for seed in values]
+    progress = Progress("plant", len(trials))
+    return plant_result(parallel_map(lambda t: run_plant_trial(t, cfg["session_timeout_s"]), trials, cfg["workers"],
+                                     progress))
+
+
+def plant_result(trials: list[dict]) -> SectionResult:
+    """The plant section's numbers from its trials (also when re-rendering a stored run)."""
+    per = {group: plant_summary([t for t in trials if t["group"] == group]) for group in ("test", "train")}
+    values = {f"plant.{k}": per["test"][k] for k in PLANT_KEYS}
+    values.update({f"plant.train.{k}": per["train"][k] for k in PLANT_KEYS})
+    return SectionResult("plant", values=values, details={"by_group": per, "trials": trials})
+
+
 # sections whose result is computed from stored trials by ``eyeinhand bench --rewrite``
-FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result}
+FROM_TRIALS = {"harvest": harvest_result, "displacement": displacement_result, "speed": speed_result,
+               "plant": plant_result}
 
 SECTIONS = {
     "detection": detection,
@@ -313,4 +397,5 @@ SECTIONS = {
     "speed": speed,
     "slam": slam,
     "perception": perception,
+    "plant": plant,
 }

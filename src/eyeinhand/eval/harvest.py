@@ -136,12 +136,16 @@ def summary_lines(result: dict) -> list[str]:
     return lines
 
 
+def check_approach_speed(speed: float | None) -> None:
+    """InputError unless --approach-max-speed (None = not given) is in [0, MAX_APPROACH_SPEED_MPS] m/s."""
+    if speed is not None and not 0.0 <= speed <= MAX_APPROACH_SPEED_MPS:
+        raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
+
+
 def run(args: argparse.Namespace) -> int:
     from eyeinhand.ros.harvest_runner import run_cycle  # the ROS layer, only when a cycle is run
 
-    speed = args.approach_max_speed
-    if speed is not None and not 0.0 <= speed <= MAX_APPROACH_SPEED_MPS:
-        raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
+    check_approach_speed(args.approach_max_speed)
 
     result = run_cycle(args.scene, args.seed, args.record, args.timeout, args.rviz, args.keep_logs, args.strategy,
                        args.push_cm, args.approach_max_speed)

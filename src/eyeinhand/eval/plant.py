@@ -13,8 +13,7 @@ import argparse
 import json
 
 from eyeinhand import config
-from eyeinhand.errors import InputError
-from eyeinhand.eval.harvest import MAX_APPROACH_SPEED_MPS, add_timeout_argument
+from eyeinhand.eval.harvest import add_timeout_argument, check_approach_speed
 
 PLANT_SCENE = config.CONFIG_DIR / "scenes" / "plant" / "plant.yaml"
 
@@ -54,9 +53,7 @@ def summary_lines(result: dict) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from eyeinhand.ros.plant_runner import run_plant  # the ROS layer, only when a session is run
 
-    speed = args.approach_max_speed
-    if speed is not None and not 0.0 <= speed <= MAX_APPROACH_SPEED_MPS:
-        raise InputError(f"--approach-max-speed must be in [0, {MAX_APPROACH_SPEED_MPS:g}] m/s, got {speed}")
-    result = run_plant(args.scene, args.seed, args.visit, args.timeout, speed, args.keep_logs)
+    check_approach_speed(args.approach_max_speed)
+    result = run_plant(args.scene, args.seed, args.visit, args.timeout, args.approach_max_speed, args.keep_logs)
     print(json.dumps(result) if args.json else "\n".join(summary_lines(result)))
     return 0 if result.get("complete") else 1

@@ -20,6 +20,9 @@ ground truth samples (stem contact) and the world model's map at the end. Defini
   pole or a peduncle), i.e. contact episodes;
 * ``map_error_mm_*``: for every fruit on the plant, the distance to the nearest map fruit within
   ``MAP_MATCH_M`` (unmatched fruits are counted in ``fruits_unmapped``); median and p90;
+* ``harvested_again``: fruits picked on an earlier visit whose map record (the nearest map fruit within
+  ``MAP_MATCH_M`` of where it hung) is not ``harvested`` any more at the end (a session that selects a
+  fruit marks it ``attempted``);
 * ``time_per_fruit_s_*``: sim time from the session's start (its scan included) to the first harvest,
   and from each harvest to the next; ``session_time_s``: the session's start to its Ready.
 """
@@ -115,6 +118,13 @@ def reachable_fruits(scene, home_camera_position, kinematics) -> list[bool]:
     return out
 
 
+def _nearest(mapped: Sequence[MappedFruit], position) -> tuple[MappedFruit | None, float]:
+    """The map fruit nearest ``position`` and its distance, m (None, inf for an empty map)."""
+    centre = np.asarray(position, float)
+    nearest = min(mapped, key=lambda m: float(np.linalg.norm(m.position - centre)), default=None)
+    return nearest, float(np.linalg.norm(nearest.position - centre)) if nearest is not None else math.inf
+
+
 def _percentile(values: Sequence[float], q: float) -> float | None:
     return round(float(np.percentile(values, q)), 2) if len(values) else None
 
@@ -144,8 +154,7 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
     fruits, errors = [], []
     for i in on_plant:
         centre = np.asarray(scene.fruits[i].position, float)
-        nearest = min(mapped, key=lambda m: float(np.linalg.norm(m.position - centre)), default=None)
-        error = float(np.linalg.norm(nearest.position - centre)) if nearest is not None else math.inf
+        nearest, error = _nearest(mapped, centre)
         matched = error <= MAP_MATCH_M
         if matched:
             errors.append(error * 1000.0)
@@ -155,6 +164,10 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
                        "map_id": nearest.id if matched else None, "map_status": nearest.status if matched else None,
                        "map_ripeness": nearest.ripeness if matched else None,
                        "map_error_mm": round(error * 1000.0, 1) if matched else None})
+    again = 0
+    for i in scene.harvested:
+        record, distance = _nearest(mapped, scene.fruits[i].position)
+        again += distance <= MAP_MATCH_M and record.status != "harvested"
     times, last = [], t0
     for t in sorted(harvested.values()):
         times.append(t - last)
@@ -175,6 +188,8 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
         "map_error_mm_p90": _percentile(errors, 90),
         "fruits_unmapped": len(on_plant) - len(errors),
         "map_fruits": len(mapped),
+        "harvested_again": again,
+        "time_per_fruit_s": [round(t, 2) for t in times],
         "time_per_fruit_s_median": _percentile(times, 50),
         "session_time_s": round(t1 - t0, 2) if end is not None else None,
         "complete": complete,

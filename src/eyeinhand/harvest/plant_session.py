@@ -3,8 +3,9 @@
 States (config/transitions_plant.yaml wires them):
 
 * :class:`MapPlant` moves along the scan waypoints while the world model node fuses every fruit
-  region of every frame into its map (a visit that starts from a stored map scans only
-  ``revisit_scan_angles_deg``: the harvested points need no sensing), then reads the map;
+  region of every frame into its map (a visit that starts from a map an earlier session worked on,
+  some fruit not just ``seen``, scans only ``revisit_scan_angles_deg``: the harvested points need no
+  sensing), then reads the map;
 * :class:`SelectFruit` picks the next fruit: ripe (``ripe_classes``), not harvested, attempted fewer
   than ``max_attempts`` times in this session, with an approach that the robot's IK reaches (start
   and stand-off) whose camera path keeps ``stem_clearance_m`` from every stem of the map (and the
@@ -67,6 +68,7 @@ SPEC = (
 )
 
 UNAVAILABLE = ("harvested",)  # statuses never selected again
+OVERLAP = 0.8  # two map fruits whose centres are nearer than this x the sum of their radii overlap: one fruit
 
 
 @functools.lru_cache(maxsize=1)
@@ -249,10 +251,13 @@ class MapPlant(HarvestState):
         ud.session_start_s = self.ports.now()
         ud.attempts, ud.tried = {}, set()
         stored = self.ports.map_fruits()
-        angles = self.plant["revisit_scan_angles_deg"] if stored else None
+        # a map that an earlier session worked on (some status beyond seen): a revisit. The map of a first
+        # visit holds only what the detections of the moves so far added, all seen.
+        revisit = any(f.status != "seen" for f in stored)
+        angles = self.plant["revisit_scan_angles_deg"] if revisit else None
         on_plant = sum(f.status not in UNAVAILABLE for f in stored)
         self.ports.log("info", f"MapPlant: revisit, the map knows {on_plant} fruits on the plant; short scan"
-                       if stored else "MapPlant: first visit; full scan")
+                       if revisit else "MapPlant: first visit; full scan")
         reached = False
         tip_T_cam = self.ports.hand_eye()
         for index, camera in enumerate(self.scan_cameras(angles)):
@@ -342,7 +347,9 @@ class SelectFruit(HarvestState):
         straight /= max(np.linalg.norm(straight), 1e-9)
         standoff = cfg["nominal_fruit_radius_m"] + cfg["standoff_m"]
         stems = self.obstacles()
-        others = [f for f in fruits if f.id != fruit.id and f.status not in UNAVAILABLE]
+        # other fruits on the plant; one overlapping this one is a second hypothesis of it, not an obstacle
+        others = [f for f in fruits if f.id != fruit.id and f.status not in UNAVAILABLE
+                  and np.linalg.norm(f.position - fruit.position) > OVERLAP * (f.radius_m + fruit.radius_m)]
         out = []
         for azimuth in plant["approach_azimuths_deg"]:
             a = math.radians(float(azimuth))

@@ -74,6 +74,18 @@ def wait_master(run: Run, proc, timeout_s: float) -> None:
     raise EyeInHandError(f"no ROS master with /use_sim_time on port {run.port} after {timeout_s:.0f} s")
 
 
+def start_graph(run: Run, cmd: list[str], master_timeout_s: float, node_name: str):
+    """Start roslaunch ``cmd`` in ``run``, wait for its master, and make this process node ``node_name`` of it;
+    returns the roslaunch process."""
+    launch = run.start("roslaunch", cmd)
+    wait_master(run, launch, master_timeout_s)
+    os.environ.update({k: run.env[k] for k in ROS_ENV})
+    import rospy
+
+    rospy.init_node(node_name, anonymous=True, disable_signals=True)
+    return launch
+
+
 def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout_s: float) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -127,15 +139,12 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
                *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}"]
         if approach_max_speed_mps is not None:
             cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
-        launch = run.start("roslaunch", cmd)
-        wait_master(run, launch, cfg["master_timeout_s"])
-        os.environ.update({k: run.env[k] for k in ROS_ENV})
+        launch = start_graph(run, cmd, cfg["master_timeout_s"], "eyeinhand_harvest")
+        node = True
         import rospy
 
         from eyeinhand.ros.harvest_monitor import CycleMonitor
 
-        rospy.init_node("eyeinhand_harvest", anonymous=True, disable_signals=True)
-        node = True
         monitor = CycleMonitor()
         if record:
             start_recording(run, record, {**summary, "strategy": strategy, "push_cm": push_cm},

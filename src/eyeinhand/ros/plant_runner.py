@@ -9,7 +9,6 @@ scores them.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
 import time
@@ -21,9 +20,9 @@ import yaml
 from eyeinhand import config
 from eyeinhand.errors import EyeInHandError
 from eyeinhand.eval import plant_score
-from eyeinhand.eval.harvest import settings
+from eyeinhand.eval.harvest import scene_launch_args, settings
 from eyeinhand.processes import shielded
-from eyeinhand.ros.harvest_runner import ROS_ENV, Run, free_port, wait_master
+from eyeinhand.ros.harvest_runner import Run, free_port, start_graph
 
 HARVEST_EVENTS_TOPIC = "/sim/harvest_events"
 MAP_QUERY_SERVICE = "/world_model/query"
@@ -52,25 +51,19 @@ def run_visit(scene_path: Path, workdir: Path, db_path: Path, timeout_s: float, 
     run, node = None, False
     try:
         run = Run(free_port(), logs)
-        cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_plant_sim.launch",
-               f"scene:={scene_path.resolve()}",
-               f"plant_position:=[{scene.plant.position[0]:.6f}, {scene.plant.position[1]:.6f}]",
-               f"db_path:={db_path}", f"plant_id:={scene.name}"]
-        if scene.robot_home is not None:
-            cmd.append("home_pose:=[" + ", ".join(f"{v:.7f}" for v in scene.robot_home) + "]")
+        launch_args, _ = scene_launch_args(scene_path, None, workdir)
+        cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_plant_sim.launch", *launch_args,
+               f"map_file:={db_path}", f"plant_id:={scene.name}"]
         if approach_max_speed_mps is not None:
             cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
-        launch = run.start("roslaunch", cmd)
-        wait_master(run, launch, cfg["master_timeout_s"])
-        os.environ.update({k: run.env[k] for k in ROS_ENV})
+        launch = start_graph(run, cmd, cfg["master_timeout_s"], "eyeinhand_harvest_plant")
+        node = True
         import rospy
         from std_msgs.msg import String
 
         from eyeinhand.ros.harvest_monitor import CycleMonitor
         from eyeinhand.srv import QueryWorldMap
 
-        rospy.init_node("eyeinhand_harvest_plant", anonymous=True, disable_signals=True)
-        node = True
         monitor = CycleMonitor()
         events: list = []
         rospy.Subscriber(HARVEST_EVENTS_TOPIC, String,
@@ -101,7 +94,7 @@ def run_visit(scene_path: Path, workdir: Path, db_path: Path, timeout_s: float, 
 
 def run_plant(scene: str, seed: int | None, visits: int, timeout_s: float, approach_max_speed_mps=None,
               keep_logs: bool = False) -> dict:
-    """Visits 1..``visits`` of one plant, each scored; the last visit's score with every visit's under ``visits``."""
+    """Visits 1..``visits`` of one plant, each scored: the last visit's score, every visit's under ``visits``."""
     from eyeinhand.sim.kinematics import Kinematics
     from eyeinhand.sim.scene import Scene
 
@@ -140,9 +133,7 @@ def run_plant(scene: str, seed: int | None, visits: int, timeout_s: float, appro
         if not keep_logs:
             shutil.rmtree(workdir, ignore_errors=True)
     out = dict(results[-1])
-    out["visits"] = [{k: r[k] for k in ("visit", "fruits_ripe", "fruits_ripe_reachable", "fruits_harvested",
-                                        "harvest_rate", "unripe_attempts", "stem_contacts", "session_time_s",
-                                        "complete")} for r in results]
+    out["visits"] = results
     if visits > 1 and results[0]["session_time_s"]:
         last = results[-1]["session_time_s"]
         out["revisit_time_ratio"] = round(last / results[0]["session_time_s"], 3) if last is not None else None
