@@ -11,12 +11,16 @@ stem_clearance_m: 0.02               # the camera's path from the start to the s
 pole_radius_m: 0.008                 # the pole at plant_position_m is a vertical stem this thick; 0 = not known, m
 map_settle_s: 0.5                    # after the scan the world model gets this long to fuse the last frames, s
 revisit_scan_angles_deg: [0.0]       # scan waypoints of a visit that starts from a stored map (deg, as scan_angles_deg)
-target_gate_px: 60.0                 # the target's region: its centre within this of the predicted or tracked one, px
+acquire_gate_px: 120.0               # the target's first region: its centre within this of the map position's
+                                     # projection (the map's error seen from the approach's start), px
+target_gate_px: 60.0                 # then: its centre within this of the region tracked in the last frame, px
 harvest_action: sim                  # sim: call harvest_service (the simulator detaches the fruit the camera is
                                      # centred on); gripper: send gripper_command (a real robot)
 harvest_service: /sim/harvest        # sim: std_srvs/Trigger
 gripper_command: grip                # gripper: baxter_core_msgs/EndEffectorCommand command
 gripper_args: ""                     # gripper: its args (JSON)
 gripper_time_s: 1.0                  # gripper: the harvest action takes this long, s
+min_times_seen: 10                   # a fruit new in the map since the scan (it came into view after a harvest)
+                                     # is a candidate once seen in this many frames
 world_model_node: /world_model       # the world model node: its ~query, ~set_status services and ~map topic
 service_timeout_s: 2.0               # wait for a world-model or harvest service at most this long, s

@@ -17,7 +17,7 @@ from eyeinhand.geometry import invert
 from eyeinhand.harvest import plant_session
 from eyeinhand.harvest.machine import build_machine
 from eyeinhand.harvest.plant_session import MapFruit, PlantPorts, Region, Regions, pick_region, segment_distance
-from eyeinhand.harvest.ports import Features
+from eyeinhand.harvest.ports import Features, HarvestFault
 
 RIPE, UNRIPE = "ripe", "unripe"
 
@@ -35,6 +35,8 @@ class FakePlant(FakeWorld, PlantPorts):
         self.harvest_calls = []  # (fruit index nearest the axis, detached)
         self.status_log = []
         self.on_state = None  # called with (label, userdata) as each state starts
+        self.renamed = {}  # map id -> the id the map gives that fruit now (a merge renumbered it)
+        self.ghosts = []  # map hypotheses that are no fruit
 
     # --- the camera: every fruit on the plant is a region ---------------------------------------------
     def _step(self, dt):
@@ -67,13 +69,19 @@ class FakePlant(FakeWorld, PlantPorts):
 
     # --- PlantPorts --------------------------------------------------------------------------------------
     def map_fruits(self):
-        return [MapFruit(i + 1, self.fruits[i] + self.map_offset, self.radius, self.kinds[i], self.status[i + 1])
-                for i in range(len(self.fruits))]
+        fruits = [MapFruit(self.renamed.get(i + 1, i + 1), self.fruits[i] + self.map_offset, self.radius,
+                           self.kinds[i], self.status[i + 1], 50) for i in range(len(self.fruits))]
+        return fruits + list(self.ghosts)
 
     def map_stems(self):
         return list(self.stems)
 
     def set_fruit_status(self, fruit_id, status, reason=""):
+        if fruit_id in self.renamed:  # the old id is gone from the map
+            raise HarvestFault(f"no fruit {fruit_id} in the map")
+        fruit_id = {new: old for old, new in self.renamed.items()}.get(fruit_id, fruit_id)
+        if fruit_id not in self.status:
+            raise HarvestFault(f"no fruit {fruit_id} in the map")
         self.status[fruit_id] = status
         self.status_log.append((fruit_id, status, reason))
 
@@ -179,6 +187,22 @@ def test_a_fruit_that_vanishes_mid_approach_is_marked_failed_and_the_session_goe
     assert world.detached == {0, 1} and "MarkFailed" in trace and "Error" not in trace
     assert (gone[0] + 1, "failed") in [(i, status) for i, status, _ in world.status_log]
     assert len([ok for _, ok in world.harvest_calls if ok]) == 1
+
+
+def test_the_plan_survives_a_map_that_renumbers_and_gains_ghosts_during_the_approaches():
+    world = FakePlant(FRUITS[:4])
+
+    def disturb(label, ud):  # the close views of the first approach merge fruit 2 into a new id, add ghosts
+        if label == "ApproachFruit" and not world.renamed:
+            world.renamed = {2: 17}
+            world.ghosts = [MapFruit(30, world.fruits[3] + [0.0, 0.0, 0.045], 0.045, RIPE, "seen", 3),
+                            MapFruit(31, np.array([1.5, -0.5, 0.25]), 0.045, RIPE, "seen", 2)]
+
+    world.on_state = disturb
+    trace = run_session(world)
+    assert world.detached == {0, 1, 3} and "Error" not in trace
+    assert world.status[2] == "harvested"  # recorded on the fruit's new id
+    assert len(world.harvest_calls) == 3   # the ghosts, seen only a few times, were never approached
 
 
 def test_budget_ends_the_session():

@@ -31,5 +31,5 @@ def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "recovery_attempts": 0,
                              "error_cause": "", "servo_result": None, "resume_from_current": False,
                              "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
-                             "tried": set(), "approach_line": None})
+                             "tried": set(), "approach_line": None, "plan": {}})
     return machine

@@ -6,12 +6,13 @@ States (config/transitions_plant.yaml wires them):
   region of every frame into its map (a visit that starts from a map an earlier session worked on,
   some fruit not just ``seen``, scans only ``revisit_scan_angles_deg``: the harvested points need no
   sensing), then reads the map;
-* :class:`SelectFruit` picks the next fruit: ripe (``ripe_classes``), not harvested, attempted fewer
-  than ``max_attempts`` times in this session, with an approach that the robot's IK reaches (start
-  and stand-off) whose camera path keeps ``stem_clearance_m`` from every stem of the map (and the
-  pole) and from every other fruit; the cheapest approach (camera travel to its start plus the
-  approach itself) first. Fruits with no such approach are marked unreachable. It ends the session
-  when none is left or the ``time_budget_s`` is spent;
+* :class:`SelectFruit` picks the next fruit of the plan (the scan's map, :func:`planned_fruits`): ripe
+  (``ripe_classes``), not harvested, attempted fewer than ``max_attempts`` times in this session, with
+  an approach that the robot's IK reaches (start and stand-off) whose camera path keeps
+  ``stem_clearance_m`` from every stem of the map (and the pole) and from every other fruit; the
+  cheapest approach (camera travel to its start plus the approach itself) first. Fruits with no such
+  approach are marked unreachable. It ends the session when none is left or the ``time_budget_s`` is
+  spent;
 * :class:`ApproachFruit` is :class:`~eyeinhand.harvest.states.VisualServo` on the features of the
   target alone (:class:`TargetFeatures`: of every region of a frame, the one at the target's
   projection, then the one tracked from frame to frame), so a neighbour does not capture the servo;
@@ -20,16 +21,17 @@ States (config/transitions_plant.yaml wires them):
 * :class:`MarkFailed` writes why an approach failed; :class:`Retreat` backs the camera out along
   the approach line, so the next move does not sweep through the plant.
 
-Userdata added to the one-fruit cycle's: ``target_id``, ``target_position`` (base, m),
-``session_start_s``, ``attempts`` ({fruit id: count}), ``tried`` (set of (fruit id, approach azimuth)),
-``approach_line`` ((start camera, stand-off camera) 4x4 poses).
+Userdata added to the one-fruit cycle's: ``plan`` ({fruit id: MapFruit}: the map as the scan left it,
+with the statuses this session wrote, :func:`planned_fruits`), ``target_id``, ``target_position``
+(base, m), ``session_start_s``, ``attempts`` ({fruit id: count}), ``tried`` (set of (fruit id, approach
+azimuth)), ``approach_line`` ((start camera, stand-off camera) 4x4 poses).
 """
 from __future__ import annotations
 
 import functools
 import math
 from abc import abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,7 +57,9 @@ SPEC = (
     Param("map_settle_s", float, "after the scan the world model gets this long to fuse the last frames, s",
           0.0, 10.0),
     Param("revisit_scan_angles_deg", list, "scan waypoints of a visit that starts from a stored map"),
-    Param("target_gate_px", float, "the target's region: its centre within this of the predicted or tracked one, px",
+    Param("acquire_gate_px", float, "the target's first region: its centre within this of the map's projection, px",
+          1.0, 1000.0),
+    Param("target_gate_px", float, "the target's region then: its centre within this of the tracked one, px",
           1.0, 1000.0),
     Param("harvest_action", str, "sim: call harvest_service; gripper: send gripper_command",
           choices=("sim", "gripper")),
@@ -63,6 +67,7 @@ SPEC = (
     Param("gripper_command", str, "gripper: the EndEffectorCommand command of the harvest action"),
     Param("gripper_args", str, "gripper: its JSON args"),
     Param("gripper_time_s", float, "gripper: the harvest action takes this long, s", 0.0, 30.0),
+    Param("min_times_seen", int, "a fruit new in the map since the scan counts once seen this often", 1, 10000),
     Param("world_model_node", str, "the world model node (its ~query, ~set_status, ~map)"),
     Param("service_timeout_s", float, "wait for a world-model or harvest service at most this long, s", 0.1, 60.0),
 )
@@ -174,8 +179,9 @@ class TargetFeatures:
     """The harvest ports with ``latest_features`` narrowed to the target fruit (everything else passes through).
 
     Of the regions of each new frame (ripe classes only), the one whose box holds, or whose centre lies
-    nearest (within ``target_gate_px``) to, the reference point: the target's tracked centre of the last
-    frame, else its map position projected with the camera pose at the frame's stamp.
+    nearest to, the reference point: the target's tracked centre of the last frame (within
+    ``target_gate_px``), else its map position projected with the camera pose at the frame's stamp
+    (within ``acquire_gate_px``: the map's error seen from the approach's start).
     """
 
     def __init__(self, ports: PlantPorts, cfg: dict):
@@ -209,11 +215,13 @@ class TargetFeatures:
             return None
         if self._cache is not None and self._cache[0] == frame.stamp_s:
             return self._cache[1]
-        reference = self._tracked or self._predicted(frame.stamp_s)
+        reference, gate = self._tracked, self._plant["target_gate_px"]
+        if reference is None:
+            reference, gate = self._predicted(frame.stamp_s), self._plant["acquire_gate_px"]
         chosen = None
         if reference is not None:
             ripe = [r for r in frame.regions if r.ripeness in self._plant["ripe_classes"]]
-            chosen = pick_region(ripe, reference, self._plant["target_gate_px"])
+            chosen = pick_region(ripe, reference, gate)
         if chosen is None:
             features = Features(frame.stamp_s, False, image_width=frame.image_width, image_height=frame.image_height)
         else:
@@ -239,17 +247,49 @@ def pick_region(regions, reference, gate_px: float) -> Region | None:
     return min(near, key=distance) if near else None
 
 
+def planned_fruits(plan: dict, live: list[MapFruit], min_times_seen: int) -> list[MapFruit]:
+    """The fruits to choose from: the scan's map (``plan``: position and ripeness as mapped from the scan
+    views; status as this session wrote it), and the live map's fruits that are new since, seen at least
+    ``min_times_seen`` times and not overlapping a planned one (a fruit that came into view after a harvest).
+
+    The approach's close views add hypotheses and move, merge or drop the planned ones (a fruit filling the
+    image, cut by its border); the plan keeps what the scan saw."""
+    planned = list(plan.values())
+    new = [f for f in live if f.id not in plan and f.times_seen >= min_times_seen
+           and all(np.linalg.norm(f.position - p.position) > OVERLAP * (f.radius_m + p.radius_m) for p in planned)]
+    return sorted(planned + new, key=lambda f: f.id)
+
+
+def record_status(ports: PlantPorts, ud, fruit: MapFruit, status: str, reason: str = "") -> None:
+    """Write ``status`` to the plan and to the map: to ``fruit``'s record, or, when the map merged or dropped
+    it meanwhile, to the live fruit nearest its planned position within its diameter; a map that has
+    neither only gets a warning (the session goes on)."""
+    ud.plan = {**ud.plan, fruit.id: replace(fruit, status=status)}
+    live = {f.id: f for f in ports.map_fruits()}
+    target = fruit.id if fruit.id in live else None
+    if target is None:
+        near = [f for f in live.values() if f.status not in UNAVAILABLE
+                and np.linalg.norm(f.position - fruit.position) <= 2.0 * fruit.radius_m]
+        if near:
+            target = min(near, key=lambda f: float(np.linalg.norm(f.position - fruit.position))).id
+            ports.log("info", f"the map holds fruit {fruit.id} as fruit {target} now")
+    if target is None:
+        ports.log("warn", f"fruit {fruit.id} is not in the map any more: its status {status} is not recorded there")
+        return
+    ports.set_fruit_status(target, status, reason)
+
+
 class MapPlant(HarvestState):
     """Scans the plant (fewer waypoints when the map already knows it) and reads the world model's map."""
 
     def __init__(self, ports: PlantPorts, cfg):
         super().__init__(ports, cfg, ["mapped", "no ripe fruit", "goal not reached", PREEMPTED],
-                         output_keys=["session_start_s", "attempts", "tried", "error_cause"])
+                         output_keys=["session_start_s", "attempts", "tried", "plan", "error_cause"])
         self.plant = plant_settings(cfg)
 
     def execute(self, ud) -> str:
         ud.session_start_s = self.ports.now()
-        ud.attempts, ud.tried = {}, set()
+        ud.attempts, ud.tried, ud.plan = {}, set(), {}
         stored = self.ports.map_fruits()
         # a map that an earlier session worked on (some status beyond seen): a revisit. The map of a first
         # visit holds only what the detections of the moves so far added, all seen.
@@ -272,6 +312,7 @@ class MapPlant(HarvestState):
             return "goal not reached"
         self.ports.sleep(self.plant["map_settle_s"])
         fruits = self.ports.map_fruits()
+        ud.plan = {f.id: f for f in fruits}
         ripe = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE]
         self.ports.log("info", f"MapPlant: the map holds {len(fruits)} fruits, {len(ripe)} ripe to harvest")
         return "mapped" if ripe else "no ripe fruit"
@@ -282,9 +323,9 @@ class SelectFruit(HarvestState):
 
     def __init__(self, ports: PlantPorts, cfg):
         super().__init__(ports, cfg, ["fruit chosen", "none left", "budget spent", PREEMPTED],
-                         input_keys=["session_start_s", "attempts", "tried"],
+                         input_keys=["session_start_s", "attempts", "tried", "plan"],
                          output_keys=["target_id", "target_position", "best_pose", "approach_line", "attempts",
-                                      "tried", "resume_from_current", "recovery_attempts"])
+                                      "tried", "plan", "resume_from_current", "recovery_attempts"])
         self.plant = plant_settings(cfg)
 
     def execute(self, ud) -> str:
@@ -294,7 +335,8 @@ class SelectFruit(HarvestState):
         if elapsed > self.plant["time_budget_s"]:
             self.ports.log("info", f"SelectFruit: time budget of {self.plant['time_budget_s']:.0f} s spent")
             return "budget spent"
-        fruits = self.ports.map_fruits()
+        fruits = planned_fruits(ud.plan, self.ports.map_fruits(), self.plant["min_times_seen"])
+        ud.plan = {f.id: f for f in fruits}
         attempts, tried = dict(ud.attempts), set(ud.tried)
         candidates = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE
                       and attempts.get(f.id, 0) < self.plant["max_attempts"]]
@@ -309,7 +351,7 @@ class SelectFruit(HarvestState):
                 best = cheapest
         for fruit in blocked:
             if fruit.status != "unreachable" and attempts.get(fruit.id, 0) == 0:
-                self.ports.set_fruit_status(fruit.id, "unreachable")
+                record_status(self.ports, ud, fruit, "unreachable")
                 self.ports.log("info", f"SelectFruit: fruit {fruit.id} has no clear approach the arm reaches")
         if best is None:
             self.ports.log("info", f"SelectFruit: no ripe reachable fruit left after {elapsed:.1f} s")
@@ -322,7 +364,7 @@ class SelectFruit(HarvestState):
         ud.best_pose = geometry.tip_for_camera(best.start, self.ports.hand_eye())
         ud.approach_line = (best.start, best.end)
         ud.resume_from_current, ud.recovery_attempts = False, 0
-        self.ports.set_fruit_status(fruit.id, "attempted")
+        record_status(self.ports, ud, fruit, "attempted")
         self.ports.log("info", f"SelectFruit: fruit {fruit.id} at {np.round(fruit.position, 3).tolist()} m, approach "
                                f"{best.azimuth_deg:+.0f} deg, {best.cost_m:.2f} m of camera travel "
                                f"(attempt {attempts[fruit.id]})")
@@ -391,15 +433,17 @@ class HarvestFruit(HarvestState):
     """The harvest action at the stand-off; the map records harvested, or failed with what happened."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id"])
+        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id", "plan"],
+                         output_keys=["plan"])
 
     def execute(self, ud) -> str:
         detached, message = self.ports.harvest()
+        fruit = ud.plan[ud.target_id]
         if detached:
-            self.ports.set_fruit_status(ud.target_id, "harvested")
+            record_status(self.ports, ud, fruit, "harvested")
             self.ports.log("info", f"HarvestFruit: fruit {ud.target_id}: {message}")
             return "harvested"
-        self.ports.set_fruit_status(ud.target_id, "failed", f"harvest action: {message}")
+        record_status(self.ports, ud, fruit, "failed", f"harvest action: {message}")
         self.ports.log("warn", f"HarvestFruit: fruit {ud.target_id}: {message}")
         return "missed"
 
@@ -408,12 +452,12 @@ class MarkFailed(HarvestState):
     """An approach that ended without reaching the fruit: the map records why."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["marked", PREEMPTED], input_keys=["target_id", "error_cause"],
-                         output_keys=["error_cause"])
+        super().__init__(ports, cfg, ["marked", PREEMPTED], input_keys=["target_id", "plan", "error_cause"],
+                         output_keys=["plan", "error_cause"])
 
     def execute(self, ud) -> str:
         reason = ud.get("error_cause") or "the fruit was lost during the approach"
-        self.ports.set_fruit_status(ud.target_id, "failed", reason)
+        record_status(self.ports, ud, ud.plan[ud.target_id], "failed", reason)
         self.ports.log("warn", f"MarkFailed: fruit {ud.target_id}: {reason}")
         ud.error_cause = ""
         return "marked"

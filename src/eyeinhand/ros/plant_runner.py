@@ -124,9 +124,9 @@ def run_plant(scene: str, seed: int | None, visits: int, timeout_s: float, appro
                 path, workdir, workdir / "world_map.sqlite", timeout_s, approach_max_speed_mps, keep_logs)
             result = plant_score.score_session(plant, reachable, states, events, truth, mapped, requested)
             result.update(scene=plant.name, seed=plant.seed, visit=visit, wall_time_s=round(time.monotonic() - t0, 1))
-            if problem:
+            if problem and problem.removeprefix("Error: ") != result.get("failure"):
                 result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
-                result["complete"] = False
+            result["complete"] = result["complete"] and not problem
             harvested |= {f["index"] for f in result["fruits"] if f["harvested"]}
             results.append(result)
     finally:
