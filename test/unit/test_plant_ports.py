@@ -1,6 +1,8 @@
 """The plant session's ROS ports: FruitDetections -> regions, bad entries left out."""
 import math
 
+import pytest
+
 from eyeinhand.msg import FruitDetections
 from eyeinhand.ros.plant_ports import regions_from_msg
 
@@ -21,3 +23,10 @@ def test_mismatched_arrays_give_only_the_complete_entries():
     msg = FruitDetections(centre_x=[10.0, 20.0], centre_y=[10.0], area_px=[50.0, 50.0], bbox_x=[5.0, 15.0],
                           bbox_y=[5.0, 5.0], bbox_width=[10.0, 10.0], bbox_height=[10.0, 10.0], ripeness=["ripe"] * 2)
     assert len(regions_from_msg(msg).regions) == 1
+
+
+def test_sigma_of_a_covariance():
+    from eyeinhand.ros.plant_ports import sigma_of
+
+    assert sigma_of([4e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-6]) == pytest.approx(0.02)
+    assert sigma_of([math.nan] * 9) == math.inf and sigma_of([1.0]) == math.inf

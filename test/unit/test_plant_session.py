@@ -228,3 +228,12 @@ def test_pick_region_prefers_the_box_holding_the_point_then_the_nearest_in_the_g
 ])
 def test_segment_distance(p0, p1, q0, q1, expected):
     assert segment_distance(p0, p1, q0, q1) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("change,ok", [({}, True), ({"times_seen": 3}, False), ({"radius_m": 0.004}, False),
+                                       ({"position": np.array([0.80, -0.50, 0.25])}, False),
+                                       ({"sigma_m": 0.2}, False)])
+def test_only_plausible_map_fruits_are_planned(change, ok):
+    fruit = MapFruit(1, np.array([1.08, -0.50, 0.25]), 0.045, RIPE, "seen", 40, 0.004)
+    fields = {**fruit.__dict__, **change}
+    assert plant_session.plausible(MapFruit(**fields), plant_session._defaults(), (1.17, -0.50)) is ok

@@ -67,7 +67,10 @@ SPEC = (
     Param("gripper_command", str, "gripper: the EndEffectorCommand command of the harvest action"),
     Param("gripper_args", str, "gripper: its JSON args"),
     Param("gripper_time_s", float, "gripper: the harvest action takes this long, s", 0.0, 30.0),
-    Param("min_times_seen", int, "a fruit new in the map since the scan counts once seen this often", 1, 10000),
+    Param("min_times_seen", int, "a map fruit is planned once seen in this many frames", 1, 10000),
+    Param("fruit_radius_range_m", list, "a map fruit is planned with a radius in [min, max], m"),
+    Param("plant_radius_m", float, "a map fruit is planned within this horizontal distance of the stem, m", 0.01, 2.0),
+    Param("max_sigma_m", float, "a map fruit is planned with a position std up to this, m", 1e-4, 1.0),
     Param("world_model_node", str, "the world model node (its ~query, ~set_status, ~map)"),
     Param("service_timeout_s", float, "wait for a world-model or harvest service at most this long, s", 0.1, 60.0),
 )
@@ -96,6 +99,7 @@ class MapFruit:
     ripeness: str
     status: str
     times_seen: int = 0
+    sigma_m: float = 0.0  # position standard deviation along the covariance's largest axis, m
 
 
 @dataclass(frozen=True)
@@ -247,15 +251,25 @@ def pick_region(regions, reference, gate_px: float) -> Region | None:
     return min(near, key=distance) if near else None
 
 
-def planned_fruits(plan: dict, live: list[MapFruit], min_times_seen: int) -> list[MapFruit]:
+def plausible(fruit: MapFruit, plant: dict, stem_xy) -> bool:
+    """A map fruit worth planning: seen ``min_times_seen`` times, of a fruit's radius
+    (``fruit_radius_range_m``), on this plant (within ``plant_radius_m`` of the stem) and located to
+    ``max_sigma_m``. The rest are hypotheses of specks, of far-away red or of a single view."""
+    low, high = plant["fruit_radius_range_m"]
+    return (fruit.times_seen >= plant["min_times_seen"] and low <= fruit.radius_m <= high
+            and float(np.linalg.norm(fruit.position[:2] - np.asarray(stem_xy, float)[:2])) <= plant["plant_radius_m"]
+            and fruit.sigma_m <= plant["max_sigma_m"])
+
+
+def planned_fruits(plan: dict, live: list[MapFruit], plant: dict, stem_xy) -> list[MapFruit]:
     """The fruits to choose from: the scan's map (``plan``: position and ripeness as mapped from the scan
-    views; status as this session wrote it), and the live map's fruits that are new since, seen at least
-    ``min_times_seen`` times and not overlapping a planned one (a fruit that came into view after a harvest).
+    views; status as this session wrote it), and the live map's fruits that are new since, :func:`plausible`
+    and not overlapping a planned one (a fruit that came into view after a harvest).
 
     The approach's close views add hypotheses and move, merge or drop the planned ones (a fruit filling the
     image, cut by its border); the plan keeps what the scan saw."""
     planned = list(plan.values())
-    new = [f for f in live if f.id not in plan and f.times_seen >= min_times_seen
+    new = [f for f in live if f.id not in plan and plausible(f, plant, stem_xy)
            and all(np.linalg.norm(f.position - p.position) > OVERLAP * (f.radius_m + p.radius_m) for p in planned)]
     return sorted(planned + new, key=lambda f: f.id)
 
@@ -311,10 +325,10 @@ class MapPlant(HarvestState):
             ud.error_cause = "MapPlant: no scan waypoint reached"
             return "goal not reached"
         self.ports.sleep(self.plant["map_settle_s"])
-        fruits = self.ports.map_fruits()
+        fruits = [f for f in self.ports.map_fruits() if plausible(f, self.plant, self.cfg["plant_position_m"])]
         ud.plan = {f.id: f for f in fruits}
         ripe = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE]
-        self.ports.log("info", f"MapPlant: the map holds {len(fruits)} fruits, {len(ripe)} ripe to harvest")
+        self.ports.log("info", f"MapPlant: the map holds {len(fruits)} plausible fruits, {len(ripe)} ripe to harvest")
         return "mapped" if ripe else "no ripe fruit"
 
 
@@ -335,7 +349,7 @@ class SelectFruit(HarvestState):
         if elapsed > self.plant["time_budget_s"]:
             self.ports.log("info", f"SelectFruit: time budget of {self.plant['time_budget_s']:.0f} s spent")
             return "budget spent"
-        fruits = planned_fruits(ud.plan, self.ports.map_fruits(), self.plant["min_times_seen"])
+        fruits = planned_fruits(ud.plan, self.ports.map_fruits(), self.plant, self.cfg["plant_position_m"])
         ud.plan = {f.id: f for f in fruits}
         attempts, tried = dict(ud.attempts), set(ud.tried)
         candidates = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE
