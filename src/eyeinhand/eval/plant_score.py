@@ -18,11 +18,12 @@ ground truth samples (stem contact) and the world model's map at the end. Defini
   optical axis (an approach that ended at an unripe fruit), detached or not;
 * ``stem_contacts``: ground-truth samples of the session that start a contact with a hard obstacle (the
   pole or a peduncle), i.e. contact episodes;
-* ``map_error_mm_*``: for every fruit on the plant, the distance to the nearest map fruit within
-  ``MAP_MATCH_M`` (unmatched fruits are counted in ``fruits_unmapped``); median and p90;
-* ``harvested_again``: fruits picked on an earlier visit whose map record (the nearest map fruit within
-  ``MAP_MATCH_M`` of where it hung) is not ``harvested`` any more at the end (a session that selects a
-  fruit marks it ``attempted``);
+* ``map_error_mm_*``: the fruits on the plant paired one to one with the map's fruits
+  (:func:`eyeinhand.world.score.score_map`, within config/world_model.yaml's ``score_gate_m``); median
+  and p90 of the paired distances; ``fruits_unmapped`` the fruits without a pair, ``false_fruits`` the
+  map fruits without one;
+* ``harvested_again``: fruits picked on an earlier visit whose map record (paired alike with where it
+  hung) is not ``harvested`` any more at the end (a session that selects a fruit marks it ``attempted``);
 * ``time_per_fruit_s_*``: sim time from the session's start (its scan included) to the first harvest,
   and from each harvest to the next; ``session_time_s``: the session's start to its Ready.
 """
@@ -35,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eyeinhand.eval.cycle_score import StateEvent, TruthSample, cycle_end, cycle_start
+from eyeinhand.world.score import scene_truth, score_map
 
 REACH_AZIMUTH_DEG = 45.0
 REACH_STEP_DEG = 5.0
@@ -42,7 +44,6 @@ REACH_STANDOFF_M = 0.04
 REACH_START_M = 0.20
 REACH_CLEARANCE_M = 0.01
 ATTEMPT_LATERAL_M = 0.03
-MAP_MATCH_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -118,13 +119,6 @@ def reachable_fruits(scene, home_camera_position, kinematics) -> list[bool]:
     return out
 
 
-def _nearest(mapped: Sequence[MappedFruit], position) -> tuple[MappedFruit | None, float]:
-    """The map fruit nearest ``position`` and its distance, m (None, inf for an empty map)."""
-    centre = np.asarray(position, float)
-    nearest = min(mapped, key=lambda m: float(np.linalg.norm(m.position - centre)), default=None)
-    return nearest, float(np.linalg.norm(nearest.position - centre)) if nearest is not None else math.inf
-
-
 def _percentile(values: Sequence[float], q: float) -> float | None:
     return round(float(np.percentile(values, q)), 2) if len(values) else None
 
@@ -151,23 +145,19 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
         if t0 <= sample.time_s <= t1:
             contacts += sample.stem_contact and not before
             before = sample.stem_contact
-    fruits, errors = [], []
-    for i in on_plant:
-        centre = np.asarray(scene.fruits[i].position, float)
-        nearest, error = _nearest(mapped, centre)
-        matched = error <= MAP_MATCH_M
-        if matched:
-            errors.append(error * 1000.0)
-        fruits.append({"index": i, "kind": scene.fruits[i].kind, "position": [round(float(v), 4) for v in centre],
+    status = {m.id: m.status for m in mapped}
+    paired = score_map(mapped, scene_truth(scene, on_plant))
+    fruits = []
+    for pair in paired.fruits:
+        i = pair.index
+        fruits.append({"index": i, "kind": scene.fruits[i].kind, "position": [round(v, 4) for v in pair.truth_m],
                        "reachable": bool(reachable[i]), "harvested": i in harvested,
                        "harvest_time_s": round(harvested[i] - t0, 2) if i in harvested else None,
-                       "map_id": nearest.id if matched else None, "map_status": nearest.status if matched else None,
-                       "map_ripeness": nearest.ripeness if matched else None,
-                       "map_error_mm": round(error * 1000.0, 1) if matched else None})
-    again = 0
-    for i in scene.harvested:
-        record, distance = _nearest(mapped, scene.fruits[i].position)
-        again += distance <= MAP_MATCH_M and record.status != "harvested"
+                       "map_id": pair.fruit_id, "map_status": status.get(pair.fruit_id),
+                       "map_ripeness": pair.ripeness,
+                       "map_error_mm": None if pair.error_mm is None else round(pair.error_mm, 1)})
+    picked = score_map(mapped, scene_truth(scene, scene.harvested)).fruits if scene.harvested else ()
+    again = sum(p.fruit_id is not None and status[p.fruit_id] != "harvested" for p in picked)
     times, last = [], t0
     for t in sorted(harvested.values()):
         times.append(t - last)
@@ -184,9 +174,10 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
         "unripe_attempts": len(unripe),
         "harvest_actions": len(events),
         "stem_contacts": int(contacts),
-        "map_error_mm_median": _percentile(errors, 50),
-        "map_error_mm_p90": _percentile(errors, 90),
-        "fruits_unmapped": len(on_plant) - len(errors),
+        "map_error_mm_median": _percentile(paired.errors_mm, 50),
+        "map_error_mm_p90": _percentile(paired.errors_mm, 90),
+        "fruits_unmapped": len(paired.missed),
+        "false_fruits": len(paired.false_ids),
         "map_fruits": len(mapped),
         "harvested_again": again,
         "time_per_fruit_s": [round(t, 2) for t in times],
