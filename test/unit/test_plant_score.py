@@ -90,3 +90,24 @@ def test_plant_summary_pools_the_first_visits_and_counts_every_visit():
     assert out["unripe_attempts"] == 1 and out["stem_contacts"] == 1 and out["revisit_harvested_again"] == 1
     assert out["revisit_time_ratio"] == 0.5 and out["time_per_fruit_s_median"] == 10.0
     assert out["sessions"] == 2 and out["complete_sessions"] == 2
+
+
+def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monkeypatch, tmp_path):
+    from eyeinhand.bench import report, sections
+
+    visit = {"visit": 1, "fruits_ripe": 2, "fruits_ripe_reachable": 2, "fruits_harvested": 2, "unripe_attempts": 0,
+             "stem_contacts": 0, "session_time_s": 30.0, "time_per_fruit_s": [12.0, 9.0], "complete": True,
+             "fruits": [{"kind": "red", "reachable": True, "harvested": True, "map_error_mm": 6.0}] * 2}
+    printed = {"visits": [visit, {**visit, "visit": 2, "fruits_harvested": 0, "session_time_s": 9.0}],
+               "revisit_time_ratio": 0.3}
+    monkeypatch.setattr(sections, "run_json", lambda args, timeout_s, result: {**result, **printed})
+    trials = [sections.run_plant_trial({"id": f"plant-{g}-s1", "group": g, "scene": "s.yaml", "seed": 1,
+                                        "visit_count": 2}, 60.0) for g in ("test", "train")]
+    result = sections.plant_result(trials)
+    values = result.values
+    report.write([result], tmp_path, "quick")
+    text = (tmp_path / "report.md").read_text()
+    assert "Whole-plant sessions" in text and "plant-train-s1" in text
+    assert values["plant.harvest_rate"] == 1.0 and values["plant.train.fruits_harvested"] == 2
+    assert values["plant.time_per_fruit_s_median"] == 10.5 and values["plant.revisit_time_ratio"] == 0.3
+    assert set(sections.PLANT_KEYS) <= {k.removeprefix("plant.") for k in values}

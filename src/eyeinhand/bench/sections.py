@@ -316,9 +316,9 @@ PLANT_KEYS = ("fruits_ripe", "fruits_ripe_reachable", "fruits_harvested", "harve
 def run_plant_trial(trial: dict, timeout_s: float) -> dict:
     """One ``eyeinhand harvest-plant`` run (visits 1..N); a crash or timeout is a failed trial with its cause."""
     args = [EIH, "harvest-plant", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--visit",
-            str(trial["visits"]), "--json", "--timeout", str(timeout_s)]
+            str(trial["visit_count"]), "--json", "--timeout", str(timeout_s)]
     # each visit has its own limit (harvest-plant --timeout); this one only catches a hung run
-    result = run_json(args, timeout_s * trial["visits"] + PLANT_GRACE_S, {"complete": False, "failure": None,
+    result = run_json(args, timeout_s * trial["visit_count"] + PLANT_GRACE_S, {"complete": False, "failure": None,
                                                                           "visits": []})
     return {**result, **trial}
 
@@ -369,7 +369,7 @@ def plant(opts: Options) -> SectionResult:
     if opts.quick:
         groups = {"test": groups["test"][:cfg["quick_test_seeds"]], "train": groups["train"][:cfg["quick_train_seeds"]]}
     trials = [{"id": f"plant-{group}-s{seed}", "group": group, "scene": cfg["scene"], "seed": seed,
-               "visits": cfg["visits"]} for group, values in groups.items() for seed in values]
+               "visit_count": cfg["visits"]} for group, values in groups.items() for seed in values]
     progress = Progress("plant", len(trials))
     return plant_result(parallel_map(lambda t: run_plant_trial(t, cfg["session_timeout_s"]), trials, cfg["workers"],
                                      progress))
