@@ -1,10 +1,10 @@
-"""The run of ``eyeinhand harvest-plant``: one whole-plant session per visit, each on its own ROS graph.
+"""One visit of ``eyeinhand harvest-plant``: one whole-plant session on its own ROS graph, scored.
 
 Like :mod:`eyeinhand.ros.harvest_runner` (its Run, master and cleanup), with ``harvest_plant_sim.launch``:
-the world model keeps the plant's map in an SQLite file of the run's folder, so visit 2 starts from
-visit 1's map. Besides the states and the ground truth it collects the simulator's harvest events and,
-at the end of the session, the map (the world model's ~query); :func:`eyeinhand.eval.plant_score.score_session`
-scores them.
+the world model keeps the plant's map in the given SQLite file, so the next visit (another process,
+:func:`eyeinhand.eval.plant.run_visits`) starts from this one's map. Besides the states and the ground
+truth it collects the simulator's harvest events and, at the end of the session, the map (the world
+model's ~query); :func:`eyeinhand.eval.plant_score.score_session` scores them.
 """
 from __future__ import annotations
 
@@ -15,9 +15,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from eyeinhand import config
 from eyeinhand.errors import EyeInHandError
 from eyeinhand.eval import plant_score
 from eyeinhand.eval.harvest import scene_launch_args, settings
@@ -92,52 +90,32 @@ def run_visit(scene_path: Path, workdir: Path, db_path: Path, timeout_s: float, 
                 shutil.rmtree(logs / "log", ignore_errors=True)
 
 
-def run_plant(scene: str, seed: int | None, visits: int, timeout_s: float, approach_max_speed_mps=None,
-              keep_logs: bool = False) -> dict:
-    """Visits 1..``visits`` of one plant, each scored: the last visit's score, every visit's under ``visits``."""
+def run_one_visit(scene_path: Path, db_path: Path, timeout_s: float, approach_max_speed_mps=None,
+                  keep_logs: bool = False) -> dict:
+    """One session on the scene as it is (its visit and harvested fruits set), on ``db_path``'s map; its score.
+
+    rospy joins one master per process: every visit runs in a process of its own
+    (:func:`eyeinhand.eval.plant.run_visits` starts them)."""
     from eyeinhand.sim.kinematics import Kinematics
     from eyeinhand.sim.scene import Scene
 
-    source = Path(scene)
-    if not source.is_file():
-        raise EyeInHandError(f"no scene file {source}")
-    base = config.load_yaml(source)
-    if seed is not None:
-        if seed < 0:
-            raise EyeInHandError(f"--seed must be >= 0, got {seed}")
-        base["seed"] = seed
-    if not 1 <= visits <= 10:
-        raise EyeInHandError(f"--visit must be in [1, 10], got {visits}")
-    t_wall = time.monotonic()
+    if not scene_path.is_file():
+        raise EyeInHandError(f"no scene file {scene_path}")
+    t0 = time.monotonic()
+    plant = Scene.load(scene_path)
+    reachable = plant_score.reachable_fruits(plant, plant_score.reference_point(plant), Kinematics.from_urdf())
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-plant-"))
-    kinematics = Kinematics.from_urdf()
-    results, harvested = [], set()
     try:
-        for visit in range(1, visits + 1):
-            data = {**base, "visit": visit, "harvested": sorted(harvested)}
-            path = workdir / f"{source.stem}_seed{data.get('seed', 0)}_visit{visit}.yaml"
-            path.write_text(yaml.safe_dump(data))
-            plant = Scene.load(path)
-            reachable = plant_score.reachable_fruits(plant, plant_score.reference_point(plant), kinematics)
-            t0 = time.monotonic()
-            states, events, truth, mapped, requested, problem = run_visit(
-                path, workdir, workdir / "world_map.sqlite", timeout_s, approach_max_speed_mps, keep_logs)
-            result = plant_score.score_session(plant, reachable, states, events, truth, mapped, requested)
-            result.update(scene=plant.name, seed=plant.seed, visit=visit, wall_time_s=round(time.monotonic() - t0, 1))
-            if problem and problem.removeprefix("Error: ") != result.get("failure"):
-                result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
-            result["complete"] = result["complete"] and not problem
-            harvested |= {f["index"] for f in result["fruits"] if f["harvested"]}
-            results.append(result)
+        states, events, truth, mapped, requested, problem = run_visit(
+            scene_path, workdir, db_path, timeout_s, approach_max_speed_mps, keep_logs)
     finally:
         if not keep_logs:
             shutil.rmtree(workdir, ignore_errors=True)
-    out = dict(results[-1])
-    out["visits"] = results
-    if visits > 1 and results[0]["session_time_s"]:
-        last = results[-1]["session_time_s"]
-        out["revisit_time_ratio"] = round(last / results[0]["session_time_s"], 3) if last is not None else None
-    out["total_wall_time_s"] = round(time.monotonic() - t_wall, 1)
+    result = plant_score.score_session(plant, reachable, states, events, truth, mapped, requested)
+    result.update(scene=plant.name, seed=plant.seed, visit=plant.visit, wall_time_s=round(time.monotonic() - t0, 1))
+    if problem and problem.removeprefix("Error: ") != result.get("failure"):
+        result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
+    result["complete"] = result["complete"] and not problem
     if keep_logs:
-        out["logs"] = str(workdir)
-    return out
+        result["logs"] = str(workdir)
+    return result
