@@ -111,3 +111,10 @@ def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monk
     assert values["plant.harvest_rate"] == 1.0 and values["plant.train.fruits_harvested"] == 2
     assert values["plant.time_per_fruit_s_median"] == 10.5 and values["plant.revisit_time_ratio"] == 0.3
     assert set(sections.PLANT_KEYS) <= {k.removeprefix("plant.") for k in values}
+
+
+def test_a_session_that_never_returned_to_ready_is_incomplete():
+    scene = Scene.from_dict(SCENE)
+    trace = [StateEvent(0.5, "Ready"), StateEvent(1.0, "MoveToHome"), StateEvent(3.0, "MapPlant")]
+    out = score_session(scene, [True] * 4, trace, [], [], [], requested_s=0.7)
+    assert not out["complete"] and out["session_time_s"] is None and out["states"][-1][0] == "MapPlant"

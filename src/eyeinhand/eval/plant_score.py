@@ -131,7 +131,7 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
     end = cycle_end(states, first) if first is not None else None
     t0 = states[first].time_s if first is not None else math.nan
     t1 = states[end].time_s if end is not None else math.inf
-    session = states[first:end + 1] if first is not None else []
+    session = [] if first is None else states[first:] if end is None else states[first:end + 1]
     events = [e for e in events if t0 <= e.time_s <= t1]
     on_plant = [i for i in range(len(scene.fruits)) if i not in scene.harvested]
     ripe = [i for i in on_plant if scene.fruits[i].kind == "red"]
