@@ -66,3 +66,10 @@ views:                      # active perception (issue 15): the severe-occlusion
   trial_timeout_s: 900      # wall clock per trial, s (the planner's cycle runs lsd_slam too)
   cycle_timeout_s: 840      # eyeinhand harvest --timeout of each trial: the cycle's wall-clock limit, s
 
+plant:                      # whole-plant sessions (issue 14): eyeinhand harvest-plant --seed N --visit 3
+  scene: config/scenes/plant/plant.yaml   # its seeds.test are plant.*, its seeds.train plant.train.*
+  visits: 3                 # visits per plant: 1 maps and harvests, 2 finds what ripened, 3 finds nothing new
+  quick_test_seeds: 2       # --quick: the first 2 test seeds
+  quick_train_seeds: 1      # --quick: and the first training seed
+  workers: 2
+  session_timeout_s: 600    # wall clock per session (each visit), s; a timeout counts as an incomplete session

@@ -28,6 +28,8 @@ SPEC = [
     config.Param("harvest_light", dict, "light-variant trials: set, split, variants and the harvest keys but scenes"),
     config.Param("views", dict, "active perception trials: strategies, quick_scenes per split and kind, workers, "
                  "trial_timeout_s, cycle_timeout_s"),
+    config.Param("plant", dict, "whole-plant sessions: scene, visits, quick_test_seeds, quick_train_seeds, workers, "
+                 "session_timeout_s"),
 ]
 
 

@@ -17,7 +17,8 @@ Subscribed
     ``robot_control_right_arm/servo_status`` (std_msgs/String), ``robot_control_right_arm/status``
     (actionlib_msgs/GoalStatusArray: the MoveArm server's 5 Hz status, the controller's heartbeat),
     ``lsd_slam/keyframes`` (eyeinhand/Keyframe, optional: kinematic SLAM's metric depth, the view planner's
-    map; with the detector's fruit box of the nearest features, config/views.yaml).
+    map; with the detector's fruit box of the nearest features, config/views.yaml);
+    the plant session's (``detections``, the world map): :mod:`eyeinhand.ros.plant_ports`.
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
     paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
@@ -27,7 +28,7 @@ Actions used
     ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped).
 Parameters
     config/application_control.yaml (documented there); ``~camera_frame``, ``~tip_frame`` name the
-    frames of the hand-eye transform.
+    frames of the hand-eye transform; the plant session's: config/plant_session.yaml.
 """
 from __future__ import annotations
 
@@ -52,14 +53,15 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
-from eyeinhand.harvest import settings, views
+from eyeinhand.harvest import plant_session, settings, views
 from eyeinhand.harvest.machine import build_machine
-from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts, MoveHandle, MoveOutcome
+from eyeinhand.harvest.ports import Features, HarvestFault, MoveHandle, MoveOutcome
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
 from eyeinhand.msg import Keyframe as KeyframeMsg
 from eyeinhand.ros import conversions
 from eyeinhand.ros.lsd_slam import msg_to_keyframe
 from eyeinhand.ros.params import read_private
+from eyeinhand.ros.plant_ports import RosPlantPorts
 from eyeinhand.ros.services import PersistentService
 from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
 from eyeinhand.viewplan.frames import keyframe_depth_frame
@@ -126,8 +128,8 @@ class RosMove(MoveHandle):
             self.client.cancel_goal()
 
 
-class RosPorts(HarvestPorts):
-    """The harvest states' ports implemented with ROS topics, services, actions and tf."""
+class RosPorts(RosPlantPorts):
+    """The harvest states' ports implemented with ROS topics, services, actions and tf (with the plant session's)."""
 
     def __init__(self, cfg: dict, camera_frame: str, tip_frame: str, base_frame: str):
         self.cfg = cfg
@@ -165,6 +167,7 @@ class RosPorts(HarvestPorts):
         # the MoveArm server's status (5 Hz while the node runs): robot_control_right_arm's heartbeat
         rospy.Subscriber("robot_control_right_arm/status", GoalStatusArray, self._on_controller_status, queue_size=1)
         rospy.Subscriber("lsd_slam/keyframes", KeyframeMsg, self._on_keyframe, queue_size=20)
+        self.init_plant(cfg["plant"])
 
     # --- inputs -----------------------------------------------------------------------------------
     def _on_features(self, msg: FruitFeatures) -> None:
@@ -408,6 +411,7 @@ class ApplicationControlNode:
 
     def __init__(self):
         cfg = settings.placed(read_private("application_control", settings.SPEC))
+        cfg["plant"] = read_private("plant_session", plant_session.SPEC)  # the plant session's (its own file)
         self.cfg = cfg
         camera_frame = rospy.get_param("~camera_frame", "eih_camera_optical")
         tip_frame = rospy.get_param("~tip_frame", "right_gripper")
