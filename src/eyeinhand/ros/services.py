@@ -23,13 +23,22 @@ class PersistentService:
 
     def __call__(self, *args, **kwargs):
         with self._lock:
-            if self._proxy is None:
-                self._proxy = rospy.ServiceProxy(self.name, self._service_class, persistent=True)
+            reused = self._proxy is not None
             try:
-                return self._proxy(*args, **kwargs)
-            except Exception:
-                self._drop()
-                raise
+                return self._call(*args, **kwargs)
+            except (rospy.ServiceException, rospy.exceptions.TransportException) as err:
+                if not (reused and _is_transport_error(err)):
+                    raise
+            return self._call(*args, **kwargs)
+
+    def _call(self, *args, **kwargs):
+        if self._proxy is None:
+            self._proxy = rospy.ServiceProxy(self.name, self._service_class, persistent=True)
+        try:
+            return self._proxy(*args, **kwargs)
+        except Exception:
+            self._drop()
+            raise
 
     def _drop(self) -> None:
         proxy, self._proxy = self._proxy, None
@@ -39,3 +48,9 @@ class PersistentService:
     def close(self) -> None:
         with self._lock:
             self._drop()
+
+
+def _is_transport_error(err: Exception) -> bool:
+    """A broken connection (rospy raises it as a TransportException, or as a ServiceException that says so),
+    not an error the server's handler answered with."""
+    return isinstance(err, rospy.exceptions.TransportException) or str(err).startswith("transport error")
