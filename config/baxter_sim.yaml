@@ -32,7 +32,7 @@ initial_right_positions: [0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.5]   # rad, Bax
 left_positions: [-0.08, -1.0, -1.19, 1.94, 0.67, 1.03, -0.5]          # rad, the left arm stays untucked
 ik_position_tolerance_m: 0.001  # a valid IK solution is at most this far from the requested position
 ik_orientation_tolerance_rad: 0.005
-ik_fallback_seeds: 12           # extra deterministic seeds tried in SEED_AUTO after the user/current seeds
+ik_fallback_seeds: 20           # extra deterministic seeds tried in SEED_AUTO after the user/current seeds
 ik_budget_s: 0.2                # IK service: CPU time per pose, s; a pose not solved by then is RESULT_INVALID
                                 # (poses outside the arm's reach are rejected at once, without solving)
 ik_max_poses: 50                # IK service: poses solved per request, the later ones are answered RESULT_INVALID

@@ -66,6 +66,14 @@ class _Chain:
     tail: np.ndarray
 
 
+# A seed is given up as stuck (at a joint limit, or creeping along the edge of the workspace) from iteration
+# STUCK_AFTER on, when its error is not STUCK_GAIN (a fraction) below the best of its last STUCK_WINDOW
+# iterations. A converging seed gains far more than that (damped least squares near a solution roughly halves
+# the error every few iterations); seeds that oscillate or creep kept an unreachable pose busy for all the
+# iterations.
+STUCK_AFTER, STUCK_WINDOW, STUCK_GAIN = 20, 10, 0.02
+
+
 @dataclass
 class IKResult:
     """Outcome of one IK request. ``q`` is None unless ``valid``."""
@@ -279,7 +287,7 @@ class Kinematics:
                 tail_r.T @ (wrist_in_last - tail_t))
 
     def ik(self, position, quaternion, user_seed=None, current=None, seed_mode: int = 0,
-           link: str = "right_gripper", fallback_count: int = 12, budget_s: float | None = None) -> IKResult:
+           link: str = "right_gripper", fallback_count: int = 20, budget_s: float | None = None) -> IKResult:
         """Solve for ``link`` at (``position``, ``quaternion`` xyzw) in ``base``.
 
         Seeds follow Baxter's IK service: the user seed (if given and the mode allows), then the
@@ -349,9 +357,9 @@ class Kinematics:
                 finished[:] = True
             else:
                 history[it, idx] = step
-                if it >= 30:  # stuck (a joint limit or the edge of the workspace): give up on this seed
-                    before = history[it - 10, idx]
-                    finished |= (before - step < 1e-5 * np.maximum(before, 1e-9)) & (step > 1e-4)
+                if it >= STUCK_AFTER:  # stuck (a joint limit or the edge of the workspace): give up on this seed
+                    best = history[it - STUCK_WINDOW:it, idx].min(axis=0)
+                    finished |= (step > (1.0 - STUCK_GAIN) * best) & (step > 1e-4)
             if finished.any():
                 done = idx[finished]
                 q[done], pos_err[done], rot_err[done] = qa[finished], p_norm[finished], r_norm[finished]
