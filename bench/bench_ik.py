@@ -93,7 +93,7 @@ def unreachable_poses(kin: Kinematics, rng, far: int, inside: int) -> list:
         q /= np.linalg.norm(q)
         if kin.outside_reach(p, quat_to_matrix(q)) is not None:
             poses.append((p, q))
-    inside_poses = [((0.1 + 0.02 * k, -0.3, 0.25), FORWARD) for k in range(5)]
+    inside_poses = [((0.12 + 0.02 * k, -0.3, 0.25), FORWARD) for k in range(5)]  # (0.10, -0.3, 0.25) is reachable
     return poses + [inside_poses[k % len(inside_poses)] for k in range(inside)]
 
 

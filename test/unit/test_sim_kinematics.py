@@ -211,3 +211,20 @@ def test_left_ik_mirrors_the_right(kin, left):
     np.testing.assert_allclose(right, (0.657, -0.853, 0.039), atol=1e-3)
     far = left.ik((1.6, 0.5, 0.2), (0.0, 0.7071068, 0.0, 0.7071068), current=np.zeros(7), link="left_gripper")
     assert not far.valid and far.result_type == RESULT_INVALID
+
+
+def test_an_unreachable_pose_inside_the_reach_shell_gives_up_on_stuck_seeds(kin, monkeypatch):
+    """Poses the shell does not reject but no joint angles reach: every seed stops once its error stops
+    falling, long before the 150-iteration cap of each batch (the old rule ran 5 of 12 seeds to the cap)."""
+    calls = []
+    forward = kin._batch_forward
+    monkeypatch.setattr(kin, "_batch_forward", lambda qs, link: calls.append(len(qs)) or forward(qs, link))
+    untuck = np.array([0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.5])
+    for k in range(5):
+        calls.clear()
+        position = (0.12 + 0.02 * k, -0.3, 0.25)
+        assert kin.outside_reach(np.array(position), quat_to_matrix((0.0, 0.7071068, 0.0, 0.7071068)),
+                                 "right_gripper") is None
+        res = kin.ik(position, (0.0, 0.7071068, 0.0, 0.7071068), current=untuck)
+        assert not res.valid and "not reachable within joint limits" in res.reason
+        assert len(calls) < 120, f"{len(calls)} batch iterations for {position}"
