@@ -92,6 +92,17 @@ def test_the_cycle_is_the_one_started_not_the_first_in_the_trace():
     assert score["servo_result"] == SERVO_RESULT
 
 
+def test_a_start_stamped_before_the_request_is_found_by_arrival():
+    """On a loaded machine the state machine can stamp its reaction with an older /clock than the monitor's:
+    here the request goes out at 5.2 and MoveToHome is stamped 5.1."""
+    watch = machine(CYCLE + [truth(25.0, AT_FRUIT), SERVO_RESULT])
+    watch.clock = 5.2
+    score, problem = watch.run_cycle(1.0, 5.0)
+    assert problem is None, problem
+    assert watch.requests == 1 and watch.requested_s == 5.1
+    assert score["cycle_time_s"] == 19.9 and score["success"], score["failure"]
+
+
 def test_an_error_then_ready_is_a_failed_cycle_with_its_cause():
     cause = "MoveToHome: no fresh robot state (endpoint_state not received yet)"
     script = [ev("MoveToHome", 5.1), ev("Error", 5.2, cause), ev("Ready", 5.3), truth(5.3, AWAY)]

@@ -105,15 +105,28 @@ class CycleWatch:
         return self.wait_until(lambda: predicate(self.states), timeout_wall_s)
 
     def start_cycle(self, timeout_wall_s: float) -> StateEvent | None:
-        """Request a cycle (repeated each second) until its start event arrives; that event, or None."""
+        """Request a cycle (repeated each second) until its start event arrives; that event, or None.
+
+        The start event is the first state other than Ready to arrive after the first request, found by
+        arrival, not by stamp: each node stamps with the last /clock it has seen, so on a loaded machine the
+        state machine's stamp of its reaction can be older than this node's clock when it asked.
+        :attr:`requested_s` becomes the earlier of the two, so the stamp-based scorers find the same event.
+        """
         deadline = time.monotonic() + timeout_wall_s
-        self.requested_s = requested = self.now()
+        with self._lock:
+            requested, arrived = self.now(), len(self.states)
+
+        def started() -> int | None:
+            return next((i for i in range(arrived, len(self.states)) if self.states[i].name != "Ready"), None)
+
         while time.monotonic() < deadline and not self.closed:
             self.request_start()
-            if self.wait_until(lambda: cycle_start(self.states, requested) is not None,
-                               min(1.0, max(0.0, deadline - time.monotonic()))):
+            if self.wait_until(lambda: started() is not None, min(1.0, max(0.0, deadline - time.monotonic()))):
                 with self._lock:
-                    return self.states[cycle_start(self.states, requested)]
+                    event = self.states[started()]
+                    self.requested_s = min(requested, event.time_s)
+                    return event
+        self.requested_s = requested
         return None
 
     def run_cycle(self, ready_timeout_wall_s: float, cycle_timeout_wall_s: float, start_timeout_wall_s: float = 30.0,
