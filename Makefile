@@ -11,12 +11,13 @@ setup:
 demo: setup
 	$(EIH) demo
 
-# Lint, then ROS-free unit tests (plain pytest, no master), then rostest integration tests, then the
-# install space on its own (install-check).
+# Lint, then ROS-free unit tests (plain pytest, no master), then rostest integration tests, then several machines
+# over ssh (machines-ssh-check), then the install space on its own (install-check).
 test: setup
 	@$(MAKE) --no-print-directory lint
 	@$(MAKE) --no-print-directory unit
 	@$(MAKE) --no-print-directory integration
+	@$(MAKE) --no-print-directory machines-ssh-check
 	@$(MAKE) --no-print-directory install-check
 
 # The quantitative study: report.md, plots, bench.json, results.json and the trial bags in bench/out/;
@@ -57,8 +58,8 @@ rviz-snapshot: setup
 
 # launch/harvest_machines.launch with every machine reached over ssh (a private sshd on 127.0.0.1): every node
 # started in an ssh session with the env-loader's ROS_IP, and one harvest cycle succeeds (tools/machines_ssh_check.sh).
-# Needs an sshd binary: Debian's openssh-server (not in tools/apt-packages.txt: installing it also enables a system
-# ssh service), or SSHD=PATH to one.
+# Part of `make test`. The sshd is Debian's openssh-server, unpacked into build/sshd by tools/setup.sh (not installed:
+# that would also start a system ssh service), or SSHD=PATH.
 machines-ssh-check: setup
 	$(EIH) exec bash tools/machines_ssh_check.sh
 

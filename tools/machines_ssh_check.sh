@@ -1,5 +1,5 @@
 # `make machines-ssh-check`: launch/harvest_machines.launch with its machines reached over ssh, on this one
-# machine. A private sshd (Debian's openssh-server binary; SSHD=PATH for another) listens on 127.0.0.1 at a
+# machine. A private sshd (Debian's openssh-server binary, unpacked into build/sshd by tools/setup.sh; SSHD=PATH for another) listens on 127.0.0.1 at a
 # random port, in a mount namespace of its own (a tmpfs /run holding its privilege-separation directory,
 # a copy of /etc/passwd with its unprivileged user bound over /etc/passwd there), with a host key and an
 # authorized client key made here; nothing outside that namespace and a temporary folder changes.
@@ -13,8 +13,8 @@ set -u
 cd "$(dirname "$0")/.."
 source tools/process_group.sh
 timeout_s="${1:-420}"
-sshd="${SSHD:-/usr/sbin/sshd}"
-[ -x "$sshd" ] || { echo "machines-ssh-check: no sshd at $sshd (Debian package openssh-server, or SSHD=PATH)" >&2; exit 2; }
+sshd=$(realpath -m "${SSHD:-build/sshd/usr/sbin/sshd}")   # sshd re-executes itself: an absolute path
+[ -x "$sshd" ] || { echo "machines-ssh-check: no sshd at $sshd (make setup unpacks Debian's openssh-server there; or SSHD=PATH)" >&2; exit 2; }
 dir="$EYEINHAND_RUN"
 mkdir -p "$dir/home/.ssh" "$dir/ros"
 ssh-keygen -q -t ed25519 -N "" -f "$dir/host_key" && ssh-keygen -q -t ed25519 -N "" -f "$dir/home/.ssh/id_ed25519" || exit 2

@@ -3,6 +3,7 @@
 # touches no package registry. Usage: bash tools/setup.sh [TARGET...]: extra catkin_make targets,
 # e.g. `install` (tools/install_check.sh) for the install space build/install.
 #   1. Debian packages from tools/apt-packages.txt (apt-get update first, only when one is missing)
+#   1b. Debian's openssh-server unpacked into build/sshd/ for machines-ssh-check (only when missing)
 #   2. .venv from /usr/bin/python3 --system-site-packages, pip-installed from requirements.txt
 #      (only when requirements.txt changed since the last install)
 #   3. the catkin workspace build/ (eyeinhand + baxter_core_msgs), built with the venv's interpreter.
@@ -27,6 +28,20 @@ if ((${#missing[@]})); then
   say "installing ${#missing[@]} Debian package(s): ${missing[*]}"
   $sudo apt-get update -q
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+# --- 1b. sshd for machines-ssh-check ------------------------------------------------------------
+# Unpacked with dpkg -x, not installed: installing openssh-server would start a system ssh service on every
+# interface, while the check runs its own sshd on 127.0.0.1 only, for the length of the check.
+sshd_root=build/sshd
+if [[ ! -x $sshd_root/usr/sbin/sshd ]]; then
+  say "unpacking Debian's openssh-server into $sshd_root (for machines-ssh-check; not installed)"
+  tmp=$(mktemp -d)
+  fetch_sshd() { (cd "$tmp" && apt-get download -q -o APT::Sandbox::User="$(id -un)" openssh-server > /dev/null); }
+  fetch_sshd || { apt-get update -q && fetch_sshd; }
+  rm -rf "$sshd_root" && mkdir -p "$sshd_root"
+  dpkg -x "$tmp"/openssh-server_*.deb "$sshd_root"
+  rm -rf "$tmp"
 fi
 
 # --- 2. Python virtual environment ---------------------------------------------------------------

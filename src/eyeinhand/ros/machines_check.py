@@ -58,13 +58,14 @@ def main(argv: list[str]) -> int:
             print("machines-check: the master did not come up", file=sys.stderr)
             return 1
         time.sleep(0.5)
-    rospy.init_node("machines_check", anonymous=True, disable_signals=True)
     while not set(nodes) <= set(rosnode.get_node_names()):
         if time.monotonic() > end:
             missing = sorted(set(nodes) - set(rosnode.get_node_names()))
             print(f"machines-check: nodes never registered: {', '.join(missing)}", file=sys.stderr)
             return 1
         time.sleep(0.5)
+    # only now: roslaunch sets /use_sim_time before it starts the nodes, and rospy reads it once, here
+    rospy.init_node("machines_check", anonymous=True, disable_signals=True)
     report: dict = {"nodes": {}}
     wrong = []
     for node, machine in sorted(nodes.items()):
