@@ -17,6 +17,8 @@ tip_frame: right_gripper
 servo_rate_hz: 20.0           # IK solves per second for streamed servo goals, Hz
 servo_goal_timeout_s: 0.15    # no servo goal or camera twist this long (sim s), or its sender's connection closed: the arm stops, s
 servo_stop_s: 0.2             # a servo stop decelerates the command from the measured joints and velocities to rest over this long, s
+stop_damping_s: 1.0           # ... and for this long from its start moves the command against the links' ringing, s
+stop_damping_gain_s: 0.1      # ... by this much per rad/s of measured joint velocity above the planned deceleration, s
 max_linear_speed_mps: 0.08    # camera_twist saturation, m/s
 max_angular_speed_radps: 0.4  # camera_twist saturation, rad/s
 max_goal_lead_m: 0.03         # an integrated twist goal leads the measured gripper by at most this, m

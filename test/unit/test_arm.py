@@ -1,6 +1,8 @@
 """Motion maths of the robot control node: trajectories within limits, twist -> pose steps, step limits."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -111,3 +113,32 @@ def test_stopping_travel_decelerates_linearly_to_rest():
                                                                                                   period)) / h
     assert np.allclose(start_speed, speed, rtol=1e-3) and np.allclose(end_speed, 0.0, atol=1e-4)
     assert trajectory.stopping_travel(0.03, 0.1, 0.0) == 0.0
+
+
+def _stop_a_ringing_link(gain_s: float) -> np.ndarray:
+    """One series-elastic joint (the simulator's right-arm model) servoed at 25 mrad/s with a ripple at the link's
+    own frequency, then stopped with :func:`trajectory.damped_stop` commands at 50 Hz for 1 s; its link speeds."""
+    from eyeinhand.sim.joints import JointDynamics
+    k, d, dt = 150.0, 5.0, 0.02
+    omega = math.sqrt(k - (d / 2) ** 2)
+    joint = JointDynamics([0.0], [-3.0], [3.0], [1.5], position_gain=10.0, series_elastic=True, stiffness=[k],
+                          damping=[d])
+    for i in range(150):
+        joint.set_position_target([0.025 * dt * (i + 1) + 0.002 * math.sin(omega * i * dt)], 1.0)
+        joint.step(dt)
+    q0, dq0, speeds = joint.q.copy(), joint.q_dot.copy(), []
+    for i in range(100):
+        joint.set_position_target(trajectory.damped_stop(q0, dq0, i * dt, 0.2, joint.q_dot, gain_s), 1.0)
+        joint.step(dt)
+        speeds.append(abs(joint.q_dot[0]))
+    return np.array(speeds)
+
+
+def test_a_damped_stop_takes_the_ringing_out_of_a_series_elastic_link():
+    plain, damped = _stop_a_ringing_link(0.0), _stop_a_ringing_link(0.1)
+    after = int(0.5 / 0.02)
+    # 1 mm/s at the gripper is about 1.25 mrad/s on a shoulder joint 0.8 m away
+    assert plain[after:].max() > 3e-3          # the spring's own damping: still ringing at 0.5 s
+    assert damped[after:].max() < 0.6e-3       # damped: at rest within 0.5 s
+    assert np.allclose(trajectory.damped_stop([1.0], [0.5], 0.3, 0.2, [0.0], 0.0),
+                       [1.0] + trajectory.stopping_travel(np.array([0.5]), 0.3, 0.2))  # gain 0: the plain stop

@@ -93,3 +93,18 @@ def stopping_travel(speed, elapsed_s: float, period_s: float):
         return speed * 0.0
     s = min(max(elapsed_s, 0.0), period_s)
     return speed * (s - s * s / (2.0 * period_s))
+
+
+def damped_stop(q0, dq0, elapsed_s: float, period_s: float, measured_velocity, gain_s: float) -> np.ndarray:
+    """The joint position command ``elapsed_s`` into a stop from ``q0`` at ``dq0``: :func:`stopping_travel`'s
+    linear deceleration over ``period_s``, less ``gain_s`` times the measured link velocity's excess over the
+    planned one (rad/s x s = rad).
+
+    A series-elastic link that rings about its motor is damped by moving the motor against the ringing; a
+    plain position hold leaves only the spring's own damping (Baxter's: about 1 s to settle). ``gain_s`` 0
+    is the plain deceleration.
+    """
+    q0, dq0 = np.asarray(q0, float), np.asarray(dq0, float)
+    planned_velocity = dq0 * (max(0.0, 1.0 - elapsed_s / period_s) if period_s > 0.0 else 0.0)
+    excess = np.asarray(measured_velocity, float) - planned_velocity
+    return q0 + stopping_travel(dq0, elapsed_s, period_s) - gain_s * excess

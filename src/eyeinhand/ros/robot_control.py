@@ -71,6 +71,9 @@ SPEC = [
           "the arm stops, s", 0.05, 5.0),
     Param("servo_stop_s", float, "a servo stop decelerates the joint command from the measured joints and their "
           "velocity to rest, linearly over this long, s", 0.0, 2.0),
+    Param("stop_damping_s", float, "for this long from a stop's start the command also moves against the measured "
+          "joint velocity's excess over the planned deceleration (damps the links' ringing), s", 0.0, 5.0),
+    Param("stop_damping_gain_s", float, "joint command offset per rad/s of that excess, s", 0.0, 1.0),
     Param("max_linear_speed_mps", float, "saturation of camera twists, linear, m/s", 0.001, 1.0),
     Param("max_angular_speed_radps", float, "saturation of camera twists, angular, rad/s", 0.001, 3.0),
     Param("max_goal_lead_m", float, "an integrated twist goal leads the measured pose by at most this, m",
@@ -377,7 +380,8 @@ class RobotControlNode:
         (:meth:`_stopping_command`).
 
         Holding the last command instead lets the arm run on to the last goal (up to max_goal_lead_m ahead);
-        holding the measured joints stops the motors at once and the series-elastic links ring about them.
+        holding the measured joints stops the motors at once and the series-elastic links ring about them, which the
+        damping (stop_damping_s, stop_damping_gain_s) takes out.
         Called with ``self._lock`` held.
         """
         if self._joints is not None:
@@ -388,15 +392,21 @@ class RobotControlNode:
         self._twist_goal = None
 
     def _stopping_command(self, now: rospy.Time) -> np.ndarray:
-        """The joint command ``now`` of the stop under way (:func:`trajectory.stopping_travel` from q0 at dq0).
+        """The joint command ``now`` of the stop under way (:func:`trajectory.damped_stop` from q0 at dq0, against
+        the measured joint velocities).
 
-        Called with ``self._lock`` held; the stop ends (the command stays) after servo_stop_s.
+        Called with ``self._lock`` held; the stop ends (the command stays at rest) after servo_stop_s and
+        stop_damping_s.
         """
         start, q0, dq0 = self._stop
         elapsed = (now - start).to_sec()
-        if elapsed >= self.cfg["servo_stop_s"]:
+        period, damping = self.cfg["servo_stop_s"], self.cfg["stop_damping_s"]
+        velocity = self._joint_velocities if self._joint_velocities is not None else dq0 * 0.0
+        gain = self.cfg["stop_damping_gain_s"] if elapsed < damping else 0.0
+        if elapsed >= max(period, damping):
             self._stop = None
-        return q0 + trajectory.stopping_travel(dq0, elapsed, self.cfg["servo_stop_s"])
+            gain = 0.0
+        return trajectory.damped_stop(q0, dq0, elapsed, period, velocity, gain)
 
     def _set_status(self, text: str) -> None:
         if text != self._status:
