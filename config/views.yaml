@@ -20,7 +20,14 @@ unknown_decay_m: 0.15              # a ray through this much unknown space count
 motion_cost_per_m: 0.2             # score = expected gain (fraction of targets seen) - this x camera travel, 1/m
 min_gain: 0.05                     # planning stops when the best view's expected gain is below this
 max_views: 6                       # views the planner (or MoveToSee) may visit per cycle
-max_time_s: 15.0                   # PlanView / MoveToSee give up after this much time, s
+max_time_s: 15.0                   # time limit of PlanView / MoveToSee (sim clock), s: a move still under way at
+                                   # it is stopped, a look cut short, and PlanView starts no view whose estimated
+                                   # time does not fit in what is left
+# PlanView's estimate of a view's time: move_s_per_m x camera travel + move_s_per_rad x camera turn +
+# view_overhead_s (the MoveArm settling, looking look_s and the map update).
+move_s_per_m: 9.0                  # s/m
+move_s_per_rad: 3.7                # s/rad
+view_overhead_s: 4.5               # s
 stem_clearance_m: 0.05             # candidate cameras and their approach lines keep this from the stem axis
                                    # (plus stem_radius_m), m
 stem_radius_m: 0.008               # m

@@ -120,6 +120,20 @@ def test_no_reachable_view_ends_with_the_reason_within_20_s():
     assert any(m.startswith("PlanView: fruit not found") for _, m in world.logs)
 
 
+def test_the_search_stops_at_its_time_limit_even_during_a_move(monkeypatch):
+    original = views.settings
+    limit = 1.2   # shorter than the fake world's first move and look (2.8 s), longer than the estimates (0 s)
+    monkeypatch.setattr(views, "settings", lambda: {**original(), "max_time_s": limit, "view_overhead_s": 0.0,
+                                                    "move_s_per_m": 0.0, "move_s_per_rad": 0.0})
+    world = LeafWorld()
+    machine, trace, _ = run_cycle(world, views_config())
+    assert trace[trace.index("PlanView") + 1] == "Error"
+    assert any("stopped at the time limit" in m for _, m in world.logs)
+    assert any("time limit of" in m and m.startswith("PlanView: fruit not found") for _, m in world.logs)
+    search = machine.userdata.get("view_search")
+    assert limit <= search["time_s"] <= limit + 0.2   # the move was stopped at the limit, not run to its end
+
+
 def test_a_fruit_that_moves_between_views_is_servoed_from_the_newest_view(monkeypatch):
     original = views.settings
     monkeypatch.setattr(views, "settings", lambda: {**original(), "good_area_px": 10_000_000})  # keep planning

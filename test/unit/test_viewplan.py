@@ -177,6 +177,21 @@ def test_planner_says_why_it_stops():
     assert "no candidate" in boxed.next_view(None)[1]
 
 
+def test_planner_starts_no_view_that_would_overrun_the_time_left():
+    grid = home_grid()
+    planner = ViewPlanner(grid, FRUIT_C, STRAIGHT_ON, reach_all)
+    planner.set_fruit(FRUIT_C, FRUIT_R)
+    here = camera_at(0, 0, 0.4)
+    unlimited, _ = planner.next_view(here)
+    cost = planner.view_time_s(unlimited, here)
+    s = planner.settings
+    assert cost > s.view_overhead_s and planner.view_time_s(unlimited, unlimited.camera) == s.view_overhead_s
+    limited, _ = planner.next_view(here, cost - 0.01)   # the best view no longer fits: a nearer one, or none
+    assert limited is None or planner.view_time_s(limited, here) <= cost - 0.01
+    view, why = planner.next_view(here, s.view_overhead_s - 0.01)
+    assert view is None and "fits in the" in why and "time budget" in why
+
+
 def test_visited_views_are_observed_and_not_proposed_again():
     grid = home_grid()
     planner = ViewPlanner(grid, FRUIT_C, STRAIGHT_ON, reach_all)

@@ -55,8 +55,9 @@ class HarvestState(State):
             self.ports.sleep(self.cfg["poll_period_s"])
         return True
 
-    def move(self, target: np.ndarray, what: str, on_tick=None) -> MoveOutcome:
-        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt or a fault cancels it."""
+    def move(self, target: np.ndarray, what: str, on_tick=None, until_s: float | None = None) -> MoveOutcome:
+        """Move the end effector to ``target``; pause cancels and resumes the goal; preempt or a fault cancels it;
+        so does the clock passing ``until_s`` (robot clock, s; None = no limit): not reached."""
         period = 1.0 / self.cfg["feature_rate_hz"]
         handle = self.ports.move_to(target)
         deadline = self.ports.now() + self.cfg["move_timeout_s"]
@@ -80,6 +81,9 @@ class HarvestState(State):
                     if on_tick is not None:
                         on_tick()
                     return result
+                if until_s is not None and self.ports.now() >= until_s:
+                    handle.cancel()
+                    return MoveOutcome(False, f"{what}: stopped at the time limit")
                 if self.ports.now() > deadline:
                     raise HarvestFault(f"{what}: MoveArm gave no result within {self.cfg['move_timeout_s']:.0f} s "
                                        "(is robot_control_right_arm alive?)")

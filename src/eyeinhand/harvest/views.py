@@ -31,7 +31,7 @@ from eyeinhand.harvest.ports import Features
 from eyeinhand.viewplan.frames import fruit_depth_m
 from eyeinhand.viewplan.grid import OccupancyGrid
 from eyeinhand.viewplan.planner import MoveToSee as GradientAscent
-from eyeinhand.viewplan.planner import PlanSettings, ViewPlanner, view_direction
+from eyeinhand.viewplan.planner import ViewPlanner, plan_settings, search_region, stem_segments, view_direction
 
 SPEC = [
     Param("roi_front_m", float, "the region of interest's centre lies this far in front of the stem, m", -0.5, 0.5),
@@ -47,7 +47,10 @@ SPEC = [
     Param("motion_cost_per_m", float, "score penalty per metre of camera travel, 1/m", 0.0, 100.0),
     Param("min_gain", float, "planning stops below this expected gain", 0.0, 1.0),
     Param("max_views", int, "views per cycle", 1, 100),
-    Param("max_time_s", float, "the view search gives up after this, s", 1.0, 600.0),
+    Param("max_time_s", float, "the view search's time limit (moves, settling, looking), s", 1.0, 600.0),
+    Param("move_s_per_m", float, "planner's move time estimate per metre of camera travel, s/m", 0.0, 1000.0),
+    Param("move_s_per_rad", float, "planner's move time estimate per radian of camera turn, s/rad", 0.0, 1000.0),
+    Param("view_overhead_s", float, "planner's estimate of settling, looking and mapping at a view, s", 0.0, 600.0),
     Param("stem_clearance_m", float, "cameras and approach lines keep this from the stem surface, m", 0.0, 1.0),
     Param("stem_radius_m", float, "stem radius, m", 0.0, 0.2),
     Param("revisit_spacing_m", float, "candidates this near a visited camera are skipped, m", 0.0, 1.0),
@@ -90,33 +93,25 @@ class ViewSearch(HarvestState):
 
     def region(self) -> tuple[np.ndarray, np.ndarray]:
         """(ROI centre, straight-on unit vector from it towards the home camera), base."""
-        home = self.home_camera()
-        stem = np.array([*np.asarray(self.cfg["plant_position_m"][:2], float), home[2, 3]])
-        towards = home[:3, 3] - stem
-        towards[2] = 0.0
-        towards /= np.linalg.norm(towards)
-        return stem + self.views_cfg["roi_front_m"] * towards, towards
-
-    def stems(self) -> list[tuple]:
-        x, y = (float(v) for v in self.cfg["plant_position_m"][:2])
-        return [((x, y, -2.0), (x, y, 3.0), self.views_cfg["stem_radius_m"])]
+        return search_region(self.cfg["plant_position_m"][:2], self.home_camera()[:3, 3], self.views_cfg["roi_front_m"])
 
     def camera_reachable(self, camera: np.ndarray) -> bool:
         return self.ports.reachable(geometry.tip_for_camera(camera, self.ports.hand_eye()))
 
-    def look(self, camera: np.ndarray, what: str):
+    def look(self, camera: np.ndarray, what: str, until_s: float):
         """Move the camera to ``camera`` and look for ``look_s``: (reached, largest fruit features or None, the
-        camera pose at their stamp, the move's message). Preemption gives reached None."""
+        camera pose at their stamp, the move's message). Preemption gives reached None. The clock passing
+        ``until_s`` (the search's time limit) stops the move (not reached) or cuts the look short."""
         tip_T_cam = self.ports.hand_eye()
         self.views_taken += 1
-        result = self.move(geometry.tip_for_camera(camera, tip_T_cam), what)
+        result = self.move(geometry.tip_for_camera(camera, tip_T_cam), what, until_s=until_s)
         if result.preempted:
             return None, None, None, result.message
         if not result.reached:
             return False, None, None, result.message
         arrival = self.ports.now()
         best, best_camera = None, None
-        while self.ports.now() - arrival < self.views_cfg["look_s"]:
+        while self.ports.now() - arrival < self.views_cfg["look_s"] and self.ports.now() < until_s:
             if self.stopping():
                 return None, None, None, "preempted"
             features = self.ports.latest_features()
@@ -189,7 +184,9 @@ class PlanView(ViewSearch):
         t0 = self.ports.now()
         centre, straight_on = self.region()
         grid = OccupancyGrid(centre, vc["grid_size_m"], vc["grid_resolution_m"])
-        planner = ViewPlanner(grid, centre, straight_on, self.camera_reachable, self.stems(), self._plan_settings())
+        planner = ViewPlanner(grid, centre, straight_on, self.camera_reachable,
+                              stem_segments(self.cfg["plant_position_m"][:2], vc["stem_radius_m"]),
+                              plan_settings(vc, self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"]))
         # the frames of the scan before (and of the way home): a move takes at most move_timeout_s
         self._map_start = t0 - self.cfg["move_timeout_s"]
         if not (self._integrate(grid) or self._wait_frames(grid)):
@@ -199,30 +196,34 @@ class PlanView(ViewSearch):
             return "no map"
         best: Seen | None = None
         tip_T_cam = self.ports.hand_eye()
+        until = t0 + vc["max_time_s"]
         while True:
             if self.stopping():
                 return PREEMPTED
-            if self.ports.now() - t0 > vc["max_time_s"]:
-                why = f"no view found within {vc['max_time_s']:.0f} s"
-                return self.hand_off(ud, best, why) if best else self.give_up(ud, why)
+            if self.ports.now() >= until:
+                why = f"time limit of {vc['max_time_s']:.0f} s reached"
+                if best is not None:
+                    return self.hand_off(ud, best, f"best view seen; {why}")
+                return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
             here = self.ports.endpoint()
             current = None if here is None else here @ tip_T_cam
-            view, why = planner.next_view(current)
+            view, why = planner.next_view(current, until - self.ports.now())
             if view is None:
                 if best is not None:
                     return self.hand_off(ud, best, f"best view seen; planning stopped: {why}")
                 return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
             self.ports.log("info", f"PlanView: view {len(planner.visited) + 1}: azimuth {view.azimuth_deg:+.0f}, "
                                    f"elevation {view.elevation_deg:+.0f} deg, expected gain {view.gain:.2f}")
-            reached, features, camera, message = self.look(view.camera, f"PlanView view {len(planner.visited) + 1}")
+            reached, features, camera, message = self.look(view.camera, f"PlanView view {len(planner.visited) + 1}",
+                                                           until)
             if reached is None:
                 return PREEMPTED
             planner.mark_visited(view.camera)
             if not reached:
                 self.ports.log("warn", f"PlanView: view not reached ({message}); planning on")
                 continue
-            frames = self._integrate(grid) or self._wait_frames(grid)
-            if not frames:
+            frames = self._integrate(grid) or self._wait_frames(grid, until)
+            if not frames and self.ports.now() < until:
                 ud.error_cause = (f"PlanView: the map is stale: no new depth frame within {vc['map_timeout_s']:.1f} s "
                                   "of reaching a view")
                 self.ports.log("warn", ud.error_cause)
@@ -243,18 +244,6 @@ class PlanView(ViewSearch):
             if best.area_px >= vc["good_area_px"]:
                 return self.hand_off(ud, best, f"seen well after {len(planner.visited)} view(s)")
 
-    def _plan_settings(self) -> PlanSettings:
-        vc = self.views_cfg
-        return PlanSettings(
-            azimuths_deg=tuple(float(a) for a in vc["view_azimuths_deg"]),
-            elevations_deg=tuple(float(e) for e in vc["view_elevations_deg"]),
-            distances_m=tuple(float(d) for d in vc["view_distances_m"]),
-            unknown_decay_m=vc["unknown_decay_m"], motion_cost_per_m=vc["motion_cost_per_m"], min_gain=vc["min_gain"],
-            max_views=vc["max_views"], stem_clearance_m=vc["stem_clearance_m"] + vc["stem_radius_m"],
-            standoff_m=self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"],
-            revisit_spacing_m=vc["revisit_spacing_m"], surface_points=vc["surface_points"],
-            roi_radius_m=vc["roi_radius_m"], roi_targets=vc["roi_targets"])
-
     def _integrate(self, grid: OccupancyGrid) -> list:
         """Add the depth frames stamped after the newest one in the map; the frames added."""
         since = grid.last_stamp_s if grid.last_stamp_s is not None else self._map_start
@@ -265,9 +254,12 @@ class PlanView(ViewSearch):
             self.ports.show_map(grid)
         return frames
 
-    def _wait_frames(self, grid: OccupancyGrid) -> list:
-        """Wait up to map_timeout_s for new depth frames; the frames integrated ([] at the timeout)."""
+    def _wait_frames(self, grid: OccupancyGrid, until_s: float | None = None) -> list:
+        """Wait up to map_timeout_s (and not past ``until_s``) for new depth frames; the frames integrated ([] at
+        the timeout)."""
         deadline = self.ports.now() + self.views_cfg["map_timeout_s"]
+        if until_s is not None:
+            deadline = min(deadline, until_s)
         while self.ports.now() < deadline and not self.stopping():
             frames = self._integrate(grid)
             if frames:
@@ -286,7 +278,7 @@ class MoveToSee(ViewSearch):
 
     def search(self, ud) -> str:
         vc = self.views_cfg
-        t0 = self.ports.now()
+        until = self.ports.now() + vc["max_time_s"]
         centre, straight_on = self.region()
         distance = float(vc["view_distances_m"][0])
         ascent = GradientAscent(vc["mts_step_deg"], vc["mts_min_improvement_px"], vc["max_views"],
@@ -297,8 +289,8 @@ class MoveToSee(ViewSearch):
         while True:
             if self.stopping():
                 return PREEMPTED
-            if self.ports.now() - t0 > vc["max_time_s"]:
-                return self._end(ud, seen, ascent, f"no view found within {vc['max_time_s']:.0f} s")
+            if self.ports.now() >= until:
+                return self._end(ud, seen, ascent, f"time limit of {vc['max_time_s']:.0f} s reached")
             probe, why = ascent.next_probe()
             if probe is None:
                 return self._end(ud, seen, ascent, why)
@@ -306,7 +298,7 @@ class MoveToSee(ViewSearch):
             if not self.camera_reachable(camera):
                 ascent.record(probe, -math.inf)
                 continue
-            reached, features, at, message = self.look(camera, f"MoveToSee probe {ascent.views}")
+            reached, features, at, message = self.look(camera, f"MoveToSee probe {ascent.views}", until)
             if reached is None:
                 return PREEMPTED
             if not reached:

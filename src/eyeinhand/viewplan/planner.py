@@ -26,6 +26,7 @@ fully hidden fruit gives no gradient at all, or when its views are spent.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -64,6 +65,9 @@ class PlanSettings:
     surface_points: int = 200
     roi_radius_m: float = 0.12
     roi_targets: int = 200
+    move_s_per_m: float = 9.0       # estimated move time per metre of camera travel, s/m
+    move_s_per_rad: float = 3.7     # ... and per radian of camera turn, s/rad
+    view_overhead_s: float = 4.5    # ... plus settling, looking and the map update at the view, s
 
 
 def sphere_points(n: int) -> np.ndarray:
@@ -81,6 +85,38 @@ def view_direction(straight_on: np.ndarray, azimuth_deg: float, elevation_deg: f
     a = math.atan2(straight_on[1], straight_on[0]) + math.radians(azimuth_deg)
     e = math.radians(elevation_deg)
     return np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e), math.sin(e)])
+
+
+def search_region(stem_xy, home_camera_position, roi_front_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(ROI centre, straight-on unit vector from it towards the home camera), base: the centre lies
+    ``roi_front_m`` in front of the stem at ``stem_xy`` (towards the home camera), at the camera's height."""
+    home = np.asarray(home_camera_position, float).reshape(3)
+    stem = np.array([float(stem_xy[0]), float(stem_xy[1]), home[2]])
+    towards = home - stem
+    towards[2] = 0.0
+    towards /= np.linalg.norm(towards)
+    return stem + roi_front_m * towards, towards
+
+
+def stem_segments(stem_xy, radius_m: float) -> list[tuple]:
+    """The plant's stem as a vertical (bottom, top, radius) segment through ``stem_xy``."""
+    x, y = float(stem_xy[0]), float(stem_xy[1])
+    return [((x, y, -2.0), (x, y, 3.0), float(radius_m))]
+
+
+def plan_settings(views_cfg: dict, standoff_m: float) -> PlanSettings:
+    """The planner's settings from config/views.yaml (checked); ``standoff_m``: camera to fruit centre at the
+    end of the approach."""
+    vc = views_cfg
+    return PlanSettings(
+        azimuths_deg=tuple(float(a) for a in vc["view_azimuths_deg"]),
+        elevations_deg=tuple(float(e) for e in vc["view_elevations_deg"]),
+        distances_m=tuple(float(d) for d in vc["view_distances_m"]),
+        unknown_decay_m=vc["unknown_decay_m"], motion_cost_per_m=vc["motion_cost_per_m"], min_gain=vc["min_gain"],
+        max_views=vc["max_views"], stem_clearance_m=vc["stem_clearance_m"] + vc["stem_radius_m"],
+        standoff_m=standoff_m, revisit_spacing_m=vc["revisit_spacing_m"], surface_points=vc["surface_points"],
+        roi_radius_m=vc["roi_radius_m"], roi_targets=vc["roi_targets"], move_s_per_m=vc["move_s_per_m"],
+        move_s_per_rad=vc["move_s_per_rad"], view_overhead_s=vc["view_overhead_s"])
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -205,8 +241,28 @@ class ViewPlanner:
         direction /= np.linalg.norm(direction)
         return geometry.camera_looking_at(target + self.settings.standoff_m * direction, target)
 
-    def next_view(self, current_camera: np.ndarray | None) -> tuple[Candidate | None, str]:
-        """(best reachable candidate, "") or (None, why there is none)."""
+    def reaches(self, candidate: Candidate) -> bool:
+        """The robot's reach test of a view: the IK reaches the view and the stand-off at the end of the
+        approach from it."""
+        self.ik_checks += 1
+        return bool(self.reachable(candidate.camera) and self.reachable(self.approach_end(candidate)))
+
+    def view_time_s(self, candidate: Candidate, current_camera: np.ndarray | None) -> float:
+        """Estimated sim time of taking ``candidate`` from ``current_camera`` (None: unknown, no move counted):
+        the move, from the camera's travel and turn, plus settling, looking and the map update."""
+        s = self.settings
+        if current_camera is None:
+            return s.view_overhead_s
+        current = np.asarray(current_camera, float)
+        travel = float(np.linalg.norm(candidate.camera[:3, 3] - current[:3, 3]))
+        cos_turn = (np.trace(current[:3, :3].T @ candidate.camera[:3, :3]) - 1.0) / 2.0
+        turn = math.acos(min(1.0, max(-1.0, float(cos_turn))))
+        return s.view_overhead_s + s.move_s_per_m * travel + s.move_s_per_rad * turn
+
+    def next_view(self, current_camera: np.ndarray | None,
+                  time_left_s: float | None = None) -> tuple[Candidate | None, str]:
+        """(best reachable candidate, "") or (None, why there is none); with ``time_left_s`` only candidates
+        whose estimated :meth:`view_time_s` fits in it."""
         s = self.settings
         if len(self.visited) >= s.max_views:
             return None, f"view budget of {s.max_views} views spent"
@@ -216,15 +272,17 @@ class ViewPlanner:
         best_gain = max(c.gain for c in ranked)
         if best_gain < s.min_gain:
             return None, f"expected gain {best_gain:.3f} of the best view is below {s.min_gain}"
-        tried = 0
-        for c in ranked:
-            if c.gain < s.min_gain:
-                break
-            tried += 1
-            self.ik_checks += 1
-            if self.reachable(c.camera) and self.reachable(self.approach_end(c)):
+        worth = list(itertools.takewhile(lambda c: c.gain >= s.min_gain, ranked))  # best score first
+        if time_left_s is not None:
+            worth = [c for c in worth if self.view_time_s(c, current_camera) <= time_left_s]
+            if not worth:
+                left = max(time_left_s, 0.0)
+                return None, f"no view with enough gain fits in the {left:.1f} s left of the time budget"
+        for c in worth:
+            if self.reaches(c):
                 return c, ""
-        return None, f"IK failed for every one of the {tried} candidate views with enough gain"
+        return None, f"IK failed for every one of the {len(worth)} candidate views with enough gain" + (
+            " that fit in the time left" if time_left_s is not None else "")
 
     def mark_visited(self, camera: np.ndarray) -> None:
         """A view was taken from ``camera``: it is not proposed again; the fruit points it saw are observed."""
