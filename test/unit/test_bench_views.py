@@ -36,6 +36,8 @@ def test_rates_views_and_times_per_strategy_with_train_apart():
     assert values["views.extra_views_median"] == 1          # the trial whose count was published
     assert values["views.extra_time_s_median"] == 7.5       # PlanView time of the found trials
     assert values["views.noview_gave_up_rate"] == 1.0 and values["views.noview_cycle_time_s_max"] == 12.5
+    assert values["views.none_end_s_median"] == 12.5
+    assert values["views.none_end_reason"] == "PlanView: fruit not found after N view(s): IK failed for every one"
     assert values["views.train.planner_found_rate"] == 1.0 and values["views.train.extra_views_median"] == 3
     assert values["views.train.fixed_found_rate"] is None    # no such trials
 

@@ -397,7 +397,16 @@ def view_trial_facts(trial: dict) -> dict:
     gave_up = any(a in SEARCH_STATES and b == "Error" for a, b in zip(states, states[1:]))
     views_taken = 0 if trial.get("variant") == "fixed" else search.get("views")
     return {"found": "VisualServo" in states, "harvested": bool(trial.get("success")), "views": views_taken,
-            "search_s": search_s, "gave_up": gave_up}
+            "search_s": search_s, "gave_up": gave_up, "reason": end_reason(trial) if gave_up else None}
+
+
+def end_reason(trial: dict) -> str:
+    """Why a cycle ended in Error: the search's logged cause (the ``Error: ...`` part of the trial's failure),
+    with its numbers replaced by N so that the same reason counts once."""
+    failure = trial.get("failure") or ""
+    cause = failure.split("Error: ", 1)[1] if "Error: " in failure else failure
+    cause = cause.split("; the fruit was not reached", 1)[0]
+    return re.sub(r"\d+(\.\d+)?", "N", cause)
 
 
 def views_group(trials: list[dict]) -> dict:
@@ -405,6 +414,8 @@ def views_group(trials: list[dict]) -> dict:
     found = [f for f in facts if f["found"]]
     cycle = [float(t["cycle_time_s"]) for t in trials if t.get("cycle_time_s") is not None]
     counted = [f["views"] for f in found if f["views"] is not None]
+    ended = [float(t["cycle_time_s"]) for t, f in zip(trials, facts)
+             if f["gave_up"] and t.get("cycle_time_s") is not None]
     return {"trials": len(trials),
             "found_rate": len(found) / len(trials) if trials else None,
             "harvest_rate": sum(f["harvested"] for f in facts) / len(trials) if trials else None,
@@ -413,6 +424,8 @@ def views_group(trials: list[dict]) -> dict:
             "cycle_time_s_median": statistics.median(cycle) if cycle else None,
             "cycle_time_s_max": max(cycle) if cycle else None,
             "gave_up_rate": sum(f["gave_up"] for f in facts) / len(trials) if trials else None,
+            "gave_up_cycle_s_median": statistics.median(ended) if ended else None,
+            "gave_up_reasons": dict(Counter(f["reason"] for f in facts if f["gave_up"]).most_common()),
             "failure_causes": dict(Counter(failure_cause(t) for t in trials if not t.get("success")).most_common())}
 
 
@@ -438,6 +451,10 @@ def views_result(trials: list[dict]) -> SectionResult:
         none = table.get(f"{split}/none/planner") or {}
         values[f"{prefix}.noview_gave_up_rate"] = none.get("gave_up_rate")
         values[f"{prefix}.noview_cycle_time_s_max"] = none.get("cycle_time_s_max")
+        # sim time from the cycle's start to Error with the reason, on the scenes no reachable view sees into
+        values[f"{prefix}.none_end_s_median"] = none.get("gave_up_cycle_s_median")
+        reasons = none.get("gave_up_reasons") or {}
+        values[f"{prefix}.none_end_reason"] = next(iter(reasons), None)
     return SectionResult("views", values=values, details={"by_group": table, "trials": trials})
 
 
