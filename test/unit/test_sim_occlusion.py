@@ -3,8 +3,6 @@ config/scenes/occlusion/seeds.yaml, with the leaves 3-8 cm in front of the fruit
 which reachable view sees the fruit (or that none does). The rendered check itself runs in the generator."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import yaml
@@ -35,8 +33,9 @@ def test_scene_file_is_the_generators_draw(kin, split, kind, seed):
     path = occlusion.scene_path(split, seed)
     entry = INDEX[f"{split}/{path.name}"]
     assert entry["kind"] == kind
-    data, fruit, _ = list(occlusion.draws(kin, seed, kind, split))[entry["attempts"] - 1]
-    assert yaml.safe_load(path.read_text()) == yaml.safe_load(yaml.safe_dump(data))
+    data, _, _ = list(occlusion.draws(kin, seed, kind, split))[entry["attempts"] - 1]
+    stored = yaml.safe_load(path.read_text())
+    assert stored == yaml.safe_load(yaml.safe_dump(occlusion.described(data, entry)))
     scene = Scene.load(path)
     for occ in scene.occluders:
         gap = occ.distance_m - occlusion.FRUIT_RADIUS_M
@@ -44,13 +43,30 @@ def test_scene_file_is_the_generators_draw(kin, split, kind, seed):
     assert max(entry["scan_visible"].values()) <= occlusion.HIDDEN_FRACTION
     if kind == "view":
         best = entry["best_view"]
-        assert best["visible"] >= occlusion.SEEN_FRACTION
-        towards_home = np.asarray(scene.robot_home[:2]) - fruit[:2]
-        straight_on = math.degrees(math.atan2(towards_home[1], towards_home[0]))
-        direction = occlusion.view_direction(straight_on, best["azimuth_deg"], best["elevation_deg"])
-        assert occlusion.view_reachable(kin, fruit, direction, occlusion.experiment.tip_T_camera(kin))
+        assert best["visible"] >= occlusion.SEEN_FRACTION and entry["seeing_views"] >= 1
+        named = f"azimuth {best['azimuth_deg']:+.0f}, elevation {best['elevation_deg']:+.0f} deg"
+        assert named in stored["description"]
     else:
         assert entry["best_view"] is None and entry["seeing_views"] == 0
+        assert entry["most_visible_reachable"] <= occlusion.HIDDEN_FRACTION
+        assert "no view the planner can reach sees it" in stored["description"]
+
+
+def test_the_best_view_is_a_candidate_of_the_planner_that_passes_its_reach_test(kin):
+    """The index's view of a scene is one of the planner's own candidates, and its counts are the planner's reach
+    test's."""
+    tip_T_cam = occlusion.experiment.tip_T_camera(kin)
+    split, seed = "train", SEEDS["train"]["view"][0]
+    path = occlusion.scene_path(split, seed)
+    best = INDEX[f"{split}/{path.name}"]["best_view"]
+    planner = occlusion.view_planner(kin, Scene.load(path), tip_T_cam)
+    chosen = [c for c in planner.candidates() if (c.azimuth_deg, c.elevation_deg, c.distance_m)
+              == (best["azimuth_deg"], best["elevation_deg"], best["distance_m"])]
+    assert len(chosen) == 1 and planner.reaches(chosen[0])
+    entry = INDEX[f"{split}/{path.name}"]
+    candidates = planner.candidates()
+    assert len(candidates) == entry["candidate_views"]
+    assert sum(planner.reaches(c) for c in candidates) == entry["reachable_views"] < len(candidates)
 
 
 def test_draws_are_deterministic_per_seed(kin):

@@ -7,20 +7,28 @@ Per seed (``numpy.random.default_rng(seed)``), one scene of a ``kind``:
   at a random azimuth and height; a broad leaf whose surface lies ``GAP_RANGE_M`` (3-8 cm) in front of the
   fruit's surface, facing the robot within a few degrees, and, for half the seeds, a second leaf as close on
   one side; the scene is kept only when the fruit is hidden (visible fraction <= ``HIDDEN_FRACTION``) from
-  home and from the scan's +-10 degree waypoints, and at least one candidate view (:func:`candidate_views`)
-  sees it (>= ``SEEN_FRACTION``) with the arm reaching both that view and the end of the approach from it;
+  home and from the scan's +-10 degree waypoints, and at least one of the view planner's candidate views
+  sees it (>= ``SEEN_FRACTION``) and passes the planner's reach test;
 * ``none``: the fruit at the paper's reach limit (1.05 m from s1, where the arm brings the camera near only
-  from within about 10 degrees of straight on) behind a broad leaf as close; kept only when no reachable
-  candidate view sees the fruit: the right answer is to give up and say why.
+  from within about 10 degrees of straight on) behind a broad leaf as close; kept only when the fruit stays
+  hidden (<= ``HIDDEN_FRACTION``, as from the scan) from every candidate view that passes the reach test:
+  the right answer is to give up and say why.
+
+The candidate views and the reach test are the planner's own (:func:`view_planner`: PlanView's
+:class:`~eyeinhand.viewplan.planner.ViewPlanner` with config/views.yaml and the approach's stand-off from
+config/application_control.yaml, before any view has seen the fruit: around the region of interest, the
+stem's collision filter, the IK of the view and of the stand-off at the end of the approach from it); the
+IK is the robot's kinematics (:class:`~eyeinhand.sim.kinematics.Kinematics`) as the simulator's IK service
+runs it, seeded at the home pose.
 
 A sample that fails its check is redrawn from the same generator (attempts are counted), so a seed always
 gives the same scene. The check renders the fruit's visible fraction (:meth:`Simulator.visible_fraction`)
-and asks the robot's kinematics (:class:`~eyeinhand.sim.kinematics.Kinematics`) for each candidate.
+from every candidate that passes the reach test.
 
 ``python -m eyeinhand.sim.occlusion`` rewrites config/scenes/occlusion/{train,test}/*.yaml for the seeds
 of config/scenes/occlusion/seeds.yaml and writes config/scenes/occlusion/index.yaml: per scene its kind,
 the attempts, and the best reachable view found (azimuth and elevation offsets from the straight-on
-approach, distance, visible fraction) or none.
+approach, distance, visible fraction) or none; each scene file's description names that view too.
 """
 from __future__ import annotations
 
@@ -32,10 +40,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from eyeinhand.config import CONFIG_DIR, load_yaml
-from eyeinhand.geometry import matrix_to_quat
+from eyeinhand.config import CONFIG_DIR, defaults, load_yaml
+from eyeinhand.geometry import matrix_to_quat, pose_matrix
+from eyeinhand.harvest import geometry, views
 from eyeinhand.sim import experiment
 from eyeinhand.sim.kinematics import Kinematics
+from eyeinhand.viewplan.grid import OccupancyGrid
+from eyeinhand.viewplan.planner import ViewPlanner, plan_settings, search_region, stem_segments
 
 OUT_DIR = CONFIG_DIR / "scenes" / "occlusion"
 SEEDS_FILE = OUT_DIR / "seeds.yaml"
@@ -45,46 +56,44 @@ REACH_LIMIT_M = experiment.FRUIT_RADIUS_M   # kind none: the paper's "just out o
 AZIMUTH_RANGE_DEG = (-40.0, -12.0)  # fruit azimuth seen from the shoulder, deg
 HEIGHT_RANGE_M = (0.15, 0.32)   # fruit centre z in base, m
 GAP_RANGE_M = (0.03, 0.08)      # leaf surface to fruit surface, m ("leaves 3-8 cm in front of it")
-HIDDEN_FRACTION = 0.05          # at most this visible from home and the scan waypoints
+HIDDEN_FRACTION = 0.05          # at most this visible from home and the scan waypoints (and, kind none, from
+                                # every reachable candidate view)
 SEEN_FRACTION = 0.5             # a view "sees" the fruit with at least this visible
-VIEW_DISTANCE_M = 0.30          # candidate views look at the fruit centre from this far, m
-REACH_END_M = 0.105             # the approach must bring the camera this near the fruit centre (the
-                                # scorer's 60 mm stop distance + the fruit radius), m
-AZIMUTH_OFFSETS_DEG = (-75, -60, -45, -30, -15, 0, 15, 30, 45, 60, 75)
-ELEVATION_OFFSETS_DEG = (-45, -30, -15, 0, 15, 30, 45, 60)
 MAX_ATTEMPTS = 25
 
 
 @dataclass(frozen=True)
 class ViewCheck:
-    """One candidate view of the check: offsets from the straight-on approach, deg; visible fraction; reach."""
+    """One candidate view of the check: offsets from the straight-on approach, deg; distance, m; visible
+    fraction (nan when not reachable); whether it passed the planner's reach test."""
 
     azimuth_deg: float
     elevation_deg: float
+    distance_m: float
     visible: float
     reachable: bool
 
 
-def view_direction(straight_on_deg: float, azimuth_deg: float, elevation_deg: float) -> np.ndarray:
-    """Unit vector from the fruit towards a camera ``azimuth_deg``, ``elevation_deg`` off the straight-on
-    approach (whose direction from the fruit points back to the robot, ``straight_on_deg`` about z)."""
-    a, e = math.radians(straight_on_deg + azimuth_deg), math.radians(elevation_deg)
-    return np.array([math.cos(a) * math.cos(e), math.sin(a) * math.cos(e), math.sin(e)])
+def view_planner(kin: Kinematics, scene, tip_T_cam: np.ndarray) -> ViewPlanner:
+    """PlanView's planner for ``scene`` as the search starts (no fruit seen yet), with the IK of ``kin`` seeded
+    at the home pose for its reach test (the simulator's IK service: the current joints, then its fallback
+    seeds)."""
+    vc, harvest = views.settings(), defaults("application_control")
+    home_tip = pose_matrix(scene.robot_home[:3], scene.robot_home[3:])
+    fallbacks = int(defaults("baxter_sim")["ik_fallback_seeds"])
+    home = kin.ik(home_tip[:3, 3], matrix_to_quat(home_tip[:3, :3]), current=np.array(experiment.UNTUCK),
+                  fallback_count=fallbacks)
+    q_home = home.q if home.valid else np.array(experiment.UNTUCK)
 
+    def reachable(camera: np.ndarray) -> bool:
+        tip = geometry.tip_for_camera(camera, tip_T_cam)
+        return kin.ik(tip[:3, 3], matrix_to_quat(tip[:3, :3]), current=q_home, fallback_count=fallbacks).valid
 
-def view_reachable(kin: Kinematics, fruit: np.ndarray, direction: np.ndarray, tip_T_cam: np.ndarray,
-                   distances=(VIEW_DISTANCE_M, REACH_END_M)) -> bool:
-    """Whether the arm reaches the camera at every one of ``distances`` from ``fruit`` along ``direction``,
-    looking at the fruit (the view itself and the end of the straight approach from it)."""
-    cam_T_tip = np.linalg.inv(tip_T_cam)
-    q = np.array(experiment.UNTUCK)
-    for dist in distances:
-        tip = experiment.look_at(fruit + dist * direction, fruit) @ cam_T_tip
-        res = kin.ik(tip[:3, 3], matrix_to_quat(tip[:3, :3]), current=q)
-        if not res.valid:
-            return False
-        q = res.q
-    return True
+    stem_xy = scene.plant.position[:2]
+    centre, straight_on = search_region(stem_xy, (home_tip @ tip_T_cam)[:3, 3], vc["roi_front_m"])
+    return ViewPlanner(OccupancyGrid(centre, vc["grid_size_m"], vc["grid_resolution_m"]), centre, straight_on,
+                       reachable, stem_segments(stem_xy, vc["stem_radius_m"]),
+                       plan_settings(vc, harvest["nominal_fruit_radius_m"] + harvest["standoff_m"]))
 
 
 def draws(kin: Kinematics, seed: int, kind: str, split: str):
@@ -130,45 +139,58 @@ def _draw(rng, s1, seed: int, kind: str, split: str) -> tuple[dict, np.ndarray, 
     return data, fruit, towards_robot
 
 
-def check_views(kin: Kinematics, sim, fruit: np.ndarray, straight_on_deg: float, tip_T_cam) -> list[ViewCheck]:
-    """Every candidate view of the check grid: reachability first, the rendered fraction for reachable ones."""
+def check_views(planner: ViewPlanner, sim) -> list[ViewCheck]:
+    """Every candidate view of the planner: its reach test, and the rendered fraction for those that pass it."""
     out = []
-    for daz in AZIMUTH_OFFSETS_DEG:
-        for el in ELEVATION_OFFSETS_DEG:
-            direction = view_direction(straight_on_deg, daz, el)
-            reachable = view_reachable(kin, fruit, direction, tip_T_cam)
-            visible = sim.visible_fraction(experiment.look_at(fruit + VIEW_DISTANCE_M * direction, fruit))[0] \
-                if reachable else float("nan")
-            out.append(ViewCheck(daz, el, visible, reachable))
+    for c in planner.candidates():
+        reachable = planner.reaches(c)
+        visible = sim.visible_fraction(c.camera)[0] if reachable else float("nan")
+        out.append(ViewCheck(c.azimuth_deg, c.elevation_deg, c.distance_m, visible, reachable))
     return out
 
 
 def generate(kin: Kinematics, seed: int, kind: str, split: str) -> tuple[dict, dict] | None:
-    """(scene data, index entry) of the first draw of ``seed`` that passes its kind's check, else None."""
+    """(scene data, index entry) of the first draw of ``seed`` that passes its kind's check, else None; the scene's
+    description names the view that sees the fruit (:func:`described`)."""
     from eyeinhand.sim.scene import Scene
     from eyeinhand.sim.simulator import Simulator
 
     tip_T_cam = experiment.tip_T_camera(kin)
-    for attempt, (data, fruit, straight_on) in enumerate(draws(kin, seed, kind, split), start=1):
+    for attempt, (data, _, _) in enumerate(draws(kin, seed, kind, split), start=1):
         scene = Scene.from_dict(data, source=data["name"])
         sim = Simulator(scene, {"camera_noise_std": 0.0})
         try:
             scan = {name: sim.visible_fraction(pose)[0] for name, pose in experiment.scan_views(kin, scene).items()}
             if max(scan.values()) > HIDDEN_FRACTION:
                 continue
-            views = check_views(kin, sim, fruit, straight_on, tip_T_cam)
+            checked = check_views(view_planner(kin, scene, tip_T_cam), sim)
         finally:
             sim.close()
-        seeing = sorted((v for v in views if v.reachable and v.visible >= SEEN_FRACTION), key=lambda v: -v.visible)
-        if (kind == "view") != bool(seeing):
+        reachable = [v for v in checked if v.reachable]
+        seeing = sorted((v for v in reachable if v.visible >= SEEN_FRACTION), key=lambda v: -v.visible)
+        most = max((v.visible for v in reachable), default=0.0)
+        if (kind == "view" and not seeing) or (kind == "none" and most > HIDDEN_FRACTION):
             continue
         entry = {"kind": kind, "attempts": attempt, "scan_visible": {k: round(v, 3) for k, v in scan.items()},
-                 "reachable_views": sum(v.reachable for v in views), "seeing_views": len(seeing),
+                 "candidate_views": len(checked), "reachable_views": len(reachable), "seeing_views": len(seeing),
+                 "most_visible_reachable": round(most, 3),
                  "best_view": None if not seeing else {
                      "azimuth_deg": seeing[0].azimuth_deg, "elevation_deg": seeing[0].elevation_deg,
-                     "distance_m": VIEW_DISTANCE_M, "visible": round(seeing[0].visible, 3)}}
-        return data, entry
+                     "distance_m": seeing[0].distance_m, "visible": round(seeing[0].visible, 3)}}
+        return described(data, entry), entry
     return None
+
+
+def described(data: dict, entry: dict) -> dict:
+    """The scene data with its check in the description: the view that sees the fruit, or that none does."""
+    best = entry["best_view"]
+    if best is None:
+        check = (f"no view the planner can reach sees it (at most {entry['most_visible_reachable']:.2f} visible from "
+                 f"its {entry['reachable_views']} reachable candidates)")
+    else:
+        check = (f"seen ({best['visible']:.2f} visible) from the planner's view at azimuth {best['azimuth_deg']:+.0f}, "
+                 f"elevation {best['elevation_deg']:+.0f} deg off straight on, {best['distance_m']:.2f} m")
+    return {**data, "description": f"{data['description']}; {check}"}
 
 
 def load_seeds(path: Path = SEEDS_FILE) -> dict[str, dict[str, list[int]]]:
@@ -212,13 +234,14 @@ def main(argv: list[str]) -> int:
                 index[f"{split}/{path.name}"] = entry
                 best = entry["best_view"]
                 print(f"{split}/{path.name}: {kind}, attempt {entry['attempts']}, scan visible "
-                      f"{max(entry['scan_visible'].values()):.2f}, {entry['reachable_views']} reachable / "
-                      f"{entry['seeing_views']} seeing views"
+                      f"{max(entry['scan_visible'].values()):.2f}, {entry['candidate_views']} candidates, "
+                      f"{entry['reachable_views']} reachable / {entry['seeing_views']} seeing views"
                       + (f", best az {best['azimuth_deg']} el {best['elevation_deg']} visible {best['visible']}"
-                         if best else ", none sees it"), flush=True)
+                         if best else f", none sees it (at most {entry['most_visible_reachable']})"), flush=True)
     index_header = ("# Generated by `python -m eyeinhand.sim.occlusion`: per scene its kind, the draws tried, the\n"
-                    "# visible fraction from home and the scan waypoints, and the best reachable view\n"
-                    "# (offsets from the straight-on approach, deg) or null.\n")
+                    "# visible fraction from home and the scan waypoints, the view planner's candidate views,\n"
+                    "# how many pass its reach test and how many of those see the fruit, the most any of them\n"
+                    "# sees, and the best (offsets from the straight-on approach, deg; distance, m) or null.\n")
     index_path.write_text(index_header + yaml.safe_dump(dict(sorted(index.items())), sort_keys=False, width=110))
     return 1 if failed else 0
 

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s101
 description: 'severe occlusion (view), seed 101: fruit 0.84 m from the right shoulder at azimuth -13.6 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (1.00 visible) from the planner''s view at azimuth -60, elevation -15 deg off straight on,
+  0.30 m'
 seed: 101
 plant:
   position: [0.9956, -0.5211, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s102
 description: 'severe occlusion (view), seed 102: fruit 0.87 m from the right shoulder at azimuth -35.5 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.95 visible) from the planner''s view at azimuth +45, elevation +30 deg off straight on,
+  0.30 m'
 seed: 102
 plant:
   position: [0.8741, -0.8512, -0.92]

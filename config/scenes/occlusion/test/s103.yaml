@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s103
 description: 'severe occlusion (view), seed 103: fruit 0.83 m from the right shoulder at azimuth -31.2 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.97 visible) from the planner''s view at azimuth -60, elevation +15 deg off straight on,
+  0.30 m'
 seed: 103
 plant:
   position: [0.8754, -0.7705, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s104
 description: 'severe occlusion (view), seed 104: fruit 0.88 m from the right shoulder at azimuth -16.5 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.97 visible) from the planner''s view at azimuth +45, elevation +15 deg off straight on,
+  0.30 m'
 seed: 104
 plant:
   position: [1.0217, -0.5774, -0.92]

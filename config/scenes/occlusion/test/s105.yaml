@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s105
 description: 'severe occlusion (view), seed 105: fruit 0.92 m from the right shoulder at azimuth -22.1 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.94 visible) from the planner''s view at azimuth -45, elevation +45 deg off straight on,
+  0.30 m'
 seed: 105
 plant:
   position: [1.0243, -0.6785, -0.92]

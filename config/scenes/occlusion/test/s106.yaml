@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s106
 description: 'severe occlusion (view), seed 106: fruit 0.80 m from the right shoulder at azimuth -12.5 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.92 visible) from the planner''s view at azimuth -60, elevation +60 deg off straight on,
+  0.30 m'
 seed: 106
 plant:
   position: [0.9621, -0.496, -0.92]

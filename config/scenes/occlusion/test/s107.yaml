@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s107
 description: 'severe occlusion (view), seed 107: fruit 0.86 m from the right shoulder at azimuth -21.8 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.92 visible) from the planner''s view at azimuth -45, elevation +60 deg off straight on,
+  0.30 m'
 seed: 107
 plant:
   position: [0.9689, -0.651, -0.92]

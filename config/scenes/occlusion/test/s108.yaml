@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s108
 description: 'severe occlusion (view), seed 108: fruit 0.88 m from the right shoulder at azimuth -16.0 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.90 visible) from the planner''s view at azimuth -45, elevation +60 deg off straight on,
+  0.30 m'
 seed: 108
 plant:
   position: [1.0171, -0.5677, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s109
 description: 'severe occlusion (view), seed 109: fruit 0.90 m from the right shoulder at azimuth -24.8 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.86 visible) from the planner''s view at azimuth +45, elevation +30 deg off straight on,
+  0.30 m'
 seed: 109
 plant:
   position: [0.9899, -0.7126, -0.92]

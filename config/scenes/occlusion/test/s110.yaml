@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_test_s110
 description: 'severe occlusion (view), seed 110: fruit 0.86 m from the right shoulder at azimuth -13.9 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (1.00 visible) from the planner''s view at azimuth -60, elevation +0 deg off straight on,
+  0.30 m'
 seed: 110
 plant:
   position: [1.012, -0.5311, -0.92]

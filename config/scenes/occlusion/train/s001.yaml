@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s001
 description: 'severe occlusion (view), seed 1: fruit 0.91 m from the right shoulder at azimuth -25.7 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.95 visible) from the planner''s view at azimuth -30, elevation +45 deg off straight on,
+  0.30 m'
 seed: 1
 plant:
   position: [0.9953, -0.7319, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s002
 description: 'severe occlusion (view), seed 2: fruit 0.84 m from the right shoulder at azimuth -32.7 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (1.00 visible) from the planner''s view at azimuth +45, elevation -30 deg off straight on,
+  0.30 m'
 seed: 2
 plant:
   position: [0.8711, -0.7941, -0.92]

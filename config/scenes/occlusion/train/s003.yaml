@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s003
 description: 'severe occlusion (view), seed 3: fruit 0.83 m from the right shoulder at azimuth -37.6 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (1.00 visible) from the planner''s view at azimuth -60, elevation +0 deg off straight on,
+  0.30 m'
 seed: 3
 plant:
   position: [0.8206, -0.853, -0.92]

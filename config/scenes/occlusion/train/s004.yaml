@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s004
 description: 'severe occlusion (view), seed 4: fruit 0.86 m from the right shoulder at azimuth -13.6 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.93 visible) from the planner''s view at azimuth -60, elevation +30 deg off straight on,
+  0.30 m'
 seed: 4
 plant:
   position: [1.0132, -0.5256, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s005
 description: 'severe occlusion (view), seed 5: fruit 0.90 m from the right shoulder at azimuth -17.5 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.95 visible) from the planner''s view at azimuth +15, elevation +45 deg off straight on,
+  0.30 m'
 seed: 5
 plant:
   position: [1.0305, -0.5964, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s006
 description: 'severe occlusion (view), seed 6: fruit 0.84 m from the right shoulder at azimuth -24.9 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.97 visible) from the planner''s view at azimuth +60, elevation +15 deg off straight on,
+  0.30 m'
 seed: 6
 plant:
   position: [0.9346, -0.6898, -0.92]

@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s007
 description: 'severe occlusion (view), seed 7: fruit 0.91 m from the right shoulder at azimuth -22.5 deg, 1 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.95 visible) from the planner''s view at azimuth -45, elevation +30 deg off straight on,
+  0.30 m'
 seed: 7
 plant:
   position: [1.0115, -0.68, -0.92]

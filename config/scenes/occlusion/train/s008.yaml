@@ -2,7 +2,8 @@
 # edit the generator or seeds.yaml, not this file.
 name: occlusion_train_s008
 description: 'severe occlusion (view), seed 8: fruit 0.92 m from the right shoulder at azimuth -30.8 deg, 2 leaf/leaves
-  3-8 cm in front'
+  3-8 cm in front; seen (0.94 visible) from the planner''s view at azimuth -45, elevation +45 deg off straight on,
+  0.30 m'
 seed: 8
 plant:
   position: [0.9572, -0.8121, -0.92]
