@@ -20,10 +20,5 @@ harvest_service: /sim/harvest        # sim: std_srvs/Trigger
 gripper_command: grip                # gripper: baxter_core_msgs/EndEffectorCommand command
 gripper_args: ""                     # gripper: its args (JSON)
 gripper_time_s: 1.0                  # gripper: the harvest action takes this long, s
-# which map fruits the session plans with (the others are hypotheses of specks, far-away red, one view)
-min_times_seen: 10                   # seen in at least this many frames
-fruit_radius_range_m: [0.02, 0.08]   # with a radius in [min, max], m
-plant_radius_m: 0.25                 # within this horizontal distance of the stem (plant_position_m), m
-max_sigma_m: 0.03                    # located to this position standard deviation (largest axis), m
 world_model_node: /world_model       # the world model node: its ~query, ~set_status services and ~map topic
 service_timeout_s: 2.0               # wait for a world-model or harvest service at most this long, s

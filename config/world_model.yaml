@@ -23,6 +23,19 @@ stem_gate_m: 0.02                # a stem detection (the plane through the camer
 stem_angle_gate_deg: 8.0         # ... and whose axis is within this angle of the plane, deg
 stem_extent_margin_m: 0.1        # ... and where both ends of the image line meet the axis at most this far beyond
                                  #   the stem's ends (a stem is seen a piece at a time), m
+border_margin_px: 2.0            # a region whose box comes this close to the image border is cut by it, px. Cut by
+                                 #   one border, its circle is completed from the box (the border is a chord): a
+                                 #   bearing, not a size; cut by more, it only keeps the fruit it fits seen (no
+                                 #   position, no size, never a new hypothesis)
+cut_centre_sigma_fraction: 0.2   # more centre noise of a completed region, per px of its completed radius
+overlap_merge_fraction: 0.6      # two hypotheses, both located (confirm_max_sigma_m), whose centres are nearer than
+                                 #   this fraction of the sum of their radii are one fruit and merge, dimensionless
+# a hypothesis is a confirmed fruit (what a session plans with) when the map's evidence says so:
+confirm_min_seen: 10             # seen in at least this many frames
+confirm_radius_range_m: [0.02, 0.08]  # with a radius in [min, max], m
+confirm_max_sigma_m: 0.03        # located to this position standard deviation (largest axis), m
+plant_position_m: [1.17, -0.50]  # [x, y] of the plant's stem in base (launch arg plant_position), m
+plant_radius_m: 0.25             # within this horizontal distance of the stem, m
 
 # the world_model node's (eyeinhand.ros.world_model.NODE_SPEC)
 plant_id: default                  # key of the plant in the map file

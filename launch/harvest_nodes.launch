@@ -44,6 +44,7 @@
     <rosparam command="load" file="$(find eyeinhand)/config/world_model.yaml" />
     <param name="plant_id" value="$(arg plant_id)" if="$(eval arg('plant_id') != '')" />
     <param name="db_path" value="$(arg map_file)" if="$(eval arg('map_file') != '')" />
+    <rosparam param="plant_position_m" subst_value="true" if="$(eval arg('plant_position') != '')">$(arg plant_position)</rosparam>
     <remap from="fruit_detections" to="fruit_detection_node/detections" />
     <remap from="camera_info" to="camera/camera_info" />
   </node>

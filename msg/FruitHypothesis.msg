@@ -8,4 +8,5 @@ uint32 times_seen              # detections associated with it
 geometry_msgs/Point[] views    # camera positions it was seen from, m
 string status                  # seen, attempted, harvested, failed or unreachable
 string reason                  # why it failed (status failed), else empty
+bool confirmed                 # the map's evidence makes it a fruit (eyeinhand.world.model.WorldModel.confirms)
 time last_update               # stamp of its latest detection or status change

@@ -19,7 +19,8 @@ print(json.dumps({"visit": scene["visit"], "harvested_before": scene["harvested"
 
 def arguments(tmp_path, **change):
     values = {"scene": str(plant.PLANT_SCENE), "seed": 3, "visit": 3, "approach_max_speed": None,
-              "timeout": 30.0, "keep_logs": False, "map_file": str(tmp_path / "map.sqlite"), "one_visit": False}
+              "timeout": 30.0, "keep_logs": False, "map_file": str(tmp_path / "map.sqlite"), "one_visit": False,
+              "record": None}
     return argparse.Namespace(**{**values, **change})
 
 
@@ -41,3 +42,11 @@ def test_bad_arguments_are_one_line(tmp_path, change, message):
 def test_one_visit_needs_a_map_file(tmp_path):
     with pytest.raises(InputError, match="--one-visit needs --map-file"):
         plant.run(arguments(tmp_path, one_visit=True, map_file=None))
+
+
+def test_record_gives_each_visit_its_own_bag_in_the_folder(tmp_path):
+    args = arguments(tmp_path, record=str(tmp_path / "bags"))
+    cmd = plant.visit_command(tmp_path / "plant_seed3_visit2.yaml", tmp_path / "map.sqlite", args)
+    assert cmd[cmd.index("--record") + 1] == str((tmp_path / "bags" / "plant_seed3_visit2.bag").resolve())
+    assert "--record" not in plant.visit_command(tmp_path / "plant_seed3_visit2.yaml", tmp_path / "m", arguments(
+        tmp_path))

@@ -1,8 +1,6 @@
 """The plant session's ROS ports: FruitDetections -> regions, bad entries left out."""
 import math
 
-import pytest
-
 from eyeinhand.msg import FruitDetections
 from eyeinhand.ros.plant_ports import regions_from_msg
 
@@ -24,9 +22,3 @@ def test_mismatched_arrays_give_only_the_complete_entries():
                           bbox_y=[5.0, 5.0], bbox_width=[10.0, 10.0], bbox_height=[10.0, 10.0], ripeness=["ripe"] * 2)
     assert len(regions_from_msg(msg).regions) == 1
 
-
-def test_sigma_of_a_covariance():
-    from eyeinhand.ros.plant_ports import sigma_of
-
-    assert sigma_of([4e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-6]) == pytest.approx(0.02)
-    assert sigma_of([math.nan] * 9) == math.inf and sigma_of([1.0]) == math.inf

@@ -98,11 +98,17 @@ def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monk
     visit = {"visit": 1, "fruits_ripe": 2, "fruits_ripe_reachable": 2, "fruits_harvested": 2, "unripe_attempts": 0,
              "stem_contacts": 0, "session_time_s": 30.0, "time_per_fruit_s": [12.0, 9.0], "complete": True,
              "fruits": [{"kind": "red", "reachable": True, "harvested": True, "map_error_mm": 6.0}] * 2}
-    printed = {"visits": [visit, {**visit, "visit": 2, "fruits_harvested": 0, "session_time_s": 9.0}],
+    printed = {"visits": [{**visit, "bag": "v1.bag"},
+                          {**visit, "visit": 2, "fruits_harvested": 0, "session_time_s": 9.0, "bag": "v2.bag"}],
                "revisit_time_ratio": 0.3}
-    monkeypatch.setattr(sections, "run_json", lambda args, timeout_s, result: {**result, **printed})
+    commands = []
+    monkeypatch.setattr(sections, "run_json", lambda args, timeout_s, result: commands.append(args) or {
+        **result, **printed})
+    # the bags' offline scores: visit 1's identical, visit 2's map error differs
+    monkeypatch.setattr(sections, "rescore", lambda bag, live: [] if bag == "v1.bag" else ["map_error_mm_median"])
     trials = [sections.run_plant_trial({"id": f"plant-{g}-s1", "group": g, "scene": "s.yaml", "seed": 1,
-                                        "visit_count": 2}, 60.0) for g in ("test", "train")]
+                                        "visit_count": 2, "bags": str(tmp_path / g)}, 60.0) for g in ("test", "train")]
+    assert commands[0][commands[0].index("--record") + 1] == str(tmp_path / "test")
     result = sections.plant_result(trials)
     values = result.values
     report.write([result], tmp_path, "quick")
@@ -111,6 +117,8 @@ def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monk
     assert values["plant.harvest_rate"] == 1.0 and values["plant.train.fruits_harvested"] == 2
     assert values["plant.time_per_fruit_s_median"] == 10.5 and values["plant.revisit_time_ratio"] == 0.3
     assert set(sections.PLANT_KEYS) <= {k.removeprefix("plant.") for k in values}
+    assert values["plant.bags_rescored"] == 2 and values["plant.rescore_mismatches"] == 1
+    assert "| identical |" in text and "| map_error_mm_median |" in text
 
 
 def test_a_session_that_never_returned_to_ready_is_incomplete():

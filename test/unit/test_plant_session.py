@@ -36,7 +36,7 @@ class FakePlant(FakeWorld, PlantPorts):
         self.status_log = []
         self.on_state = None  # called with (label, userdata) as each state starts
         self.renamed = {}  # map id -> the id the map gives that fruit now (a merge renumbered it)
-        self.ghosts = []  # map hypotheses that are no fruit
+        self.ghosts = []  # map hypotheses the world model did not confirm
 
     # --- the camera: every fruit on the plant is a region ---------------------------------------------
     def _step(self, dt):
@@ -70,15 +70,14 @@ class FakePlant(FakeWorld, PlantPorts):
     # --- PlantPorts --------------------------------------------------------------------------------------
     def map_fruits(self):
         fruits = [MapFruit(self.renamed.get(i + 1, i + 1), self.fruits[i] + self.map_offset, self.radius,
-                           self.kinds[i], self.status[i + 1], 50) for i in range(len(self.fruits))]
+                           self.kinds[i], self.status[i + 1], True) for i in range(len(self.fruits))]
         return fruits + list(self.ghosts)
 
     def map_stems(self):
         return list(self.stems)
 
     def set_fruit_status(self, fruit_id, status, reason=""):
-        if fruit_id in self.renamed:  # the old id is gone from the map
-            raise HarvestFault(f"no fruit {fruit_id} in the map")
+        # the world model resolves an id it merged away to the fruit that absorbed it
         fruit_id = {new: old for old, new in self.renamed.items()}.get(fruit_id, fruit_id)
         if fruit_id not in self.status:
             raise HarvestFault(f"no fruit {fruit_id} in the map")
@@ -189,20 +188,20 @@ def test_a_fruit_that_vanishes_mid_approach_is_marked_failed_and_the_session_goe
     assert len([ok for _, ok in world.harvest_calls if ok]) == 1
 
 
-def test_the_plan_survives_a_map_that_renumbers_and_gains_ghosts_during_the_approaches():
+def test_the_session_follows_a_map_that_renumbers_and_never_approaches_unconfirmed_hypotheses():
     world = FakePlant(FRUITS[:4])
 
     def disturb(label, ud):  # the close views of the first approach merge fruit 2 into a new id, add ghosts
         if label == "ApproachFruit" and not world.renamed:
             world.renamed = {2: 17}
-            world.ghosts = [MapFruit(30, world.fruits[3] + [0.0, 0.0, 0.045], 0.045, RIPE, "seen", 3),
-                            MapFruit(31, np.array([1.5, -0.5, 0.25]), 0.045, RIPE, "seen", 2)]
+            world.ghosts = [MapFruit(30, world.fruits[3] + [0.0, 0.0, 0.045], 0.045, RIPE, "seen", False),
+                            MapFruit(31, np.array([1.5, -0.5, 0.25]), 0.045, RIPE, "seen", False)]
 
     world.on_state = disturb
     trace = run_session(world)
     assert world.detached == {0, 1, 3} and "Error" not in trace
     assert world.status[2] == "harvested"  # recorded on the fruit's new id
-    assert len(world.harvest_calls) == 3   # the ghosts, seen only a few times, were never approached
+    assert len(world.harvest_calls) == 3   # the ghosts, not confirmed by the world model, were never approached
 
 
 def test_budget_ends_the_session():
@@ -230,10 +229,9 @@ def test_segment_distance(p0, p1, q0, q1, expected):
     assert segment_distance(p0, p1, q0, q1) == pytest.approx(expected)
 
 
-@pytest.mark.parametrize("change,ok", [({}, True), ({"times_seen": 3}, False), ({"radius_m": 0.004}, False),
-                                       ({"position": np.array([0.80, -0.50, 0.25])}, False),
-                                       ({"sigma_m": 0.2}, False)])
-def test_only_plausible_map_fruits_are_planned(change, ok):
-    fruit = MapFruit(1, np.array([1.08, -0.50, 0.25]), 0.045, RIPE, "seen", 40, 0.004)
-    fields = {**fruit.__dict__, **change}
-    assert plant_session.plausible(MapFruit(**fields), plant_session._defaults(), (1.17, -0.50)) is ok
+def test_coldboot_waits_for_the_world_model_only_when_the_transitions_run_the_plant_session():
+    plant = plant_session._defaults()
+    assert plant_session.required_services(plant) == ["/world_model/query", "/world_model/set_status", "/sim/harvest"]
+    assert plant_session.required_services({**plant, "harvest_action": "gripper"})[-1] == "/world_model/set_status"
+    assert plant_session.uses_plant_session(["ColdBoot", "MapPlant", "SelectFruit"])
+    assert not plant_session.uses_plant_session(["ColdBoot", "Ready", "MoveToHome", "VisualServo"])

@@ -272,3 +272,84 @@ def test_bad_input_is_one_error_and_leaves_the_model_unchanged(make, match):
         after[0].times_seen == before[0].times_seen and np.array_equal(after[0].position, before[0].position))
     # and it keeps working
     assert model.update(view(camera_pose(0.0), 9.0), [good]).assigned == (1,)
+
+
+def cut_by_border(pose, centre):
+    """The detection of a fruit that the image's border cuts: its box, area and centre are the visible part's."""
+    full = detect(pose, centre)
+    x, y, w, h = full.bbox
+    radius_px = math.sqrt(full.area_px / math.pi)
+    assert min(w, h) < 2 * radius_px - 1.0   # the border cuts it
+    return Detection((x + 0.5 * w, y + 0.5 * h), 0.7 * w * h, full.bbox, full.ripeness)
+
+
+def looking_beside(pose, right_m, down_m=0.0):
+    """The camera at ``pose``'s position, turned to look ``right_m`` right of (and ``down_m`` below) PLANT."""
+    return camera_looking_at(pose[:3, 3], PLANT + right_m * pose[:3, 0] + down_m * pose[:3, 1])
+
+
+def test_a_region_cut_by_one_border_is_completed_to_a_bearing_and_one_cut_by_two_only_keeps_its_fruit_seen():
+    model = WorldModel()
+    fuse(model, [PLANT], [-20.0, 0.0, 20.0])
+    (before,) = model.fruits()
+    for k, angle in enumerate((-10.0, 10.0)):   # the left border cuts it: its visible part's centre is 10 px off
+        pose = looking_beside(camera_pose(angle), 0.19)
+        assert model.update(view(pose, 5.0 + k), [cut_by_border(pose, PLANT)]).assigned == (1,)
+    (after,) = model.fruits()
+    assert after.times_seen == before.times_seen + 2 and after.radius_m == before.radius_m   # not sized by it
+    assert np.linalg.norm(after.position - PLANT) < 0.002
+    alone = WorldModel()   # completed regions of a fruit that is always cut locate it
+    for k, angle in enumerate((-20.0, 0.0, 20.0)):
+        pose = looking_beside(camera_pose(angle), 0.19)
+        alone.update(view(pose, float(k)), [cut_by_border(pose, PLANT)])
+    assert np.linalg.norm(alone.fruits()[0].position - PLANT) < 0.005
+    corner = looking_beside(camera_pose(0.0), 0.19, 0.14)   # the left and the top border
+    x, y, w, h = detect(corner, PLANT).bbox
+    assert x == 0.0 and y == 0.0
+    empty = WorldModel()
+    update = empty.update(view(corner, 0.0), [cut_by_border(corner, PLANT)])
+    assert update.assigned == (0,) and update.created == () and empty.fruits() == []
+    position = after.position
+    assert model.update(view(corner, 9.0), [cut_by_border(corner, PLANT)]).assigned == (1,)
+    assert np.array_equal(model.fruits()[0].position, position)
+
+
+def test_a_hypothesis_is_confirmed_by_its_evidence_only():
+    model = WorldModel({"confirm_min_seen": 4})
+    fuse(model, [PLANT], [-20.0, 0.0, 20.0])
+    assert not model.fruits()[0].confirmed                   # seen 3 times
+    fuse(model, [PLANT], [10.0])
+    assert model.fruits()[0].confirmed and model.fruit(1).confirmed
+    far = WorldModel({"confirm_min_seen": 4, "plant_position_m": [PLANT[0] + 0.4, PLANT[1]]})
+    fuse(far, [PLANT], [-20.0, 0.0, 20.0, 10.0])
+    assert not far.fruits()[0].confirmed                     # red beyond the plant
+    assert not WorldModel({"confirm_min_seen": 1, "confirm_radius_range_m": [0.05, 0.08]}).confirms(
+        model.fruits()[0])                                   # too small for a fruit
+
+
+def test_one_fruit_split_into_two_regions_of_one_frame_merges_and_its_old_id_still_answers():
+    model = WorldModel()
+    halves = (PLANT + [0.0, 0.006, 0.0], PLANT - [0.0, 0.006, 0.0])   # two regions of one fruit in every frame
+    fuse(model, halves, [-20.0, 0.0, 20.0])
+    (fruit,) = model.fruits()
+    assert np.linalg.norm(fruit.position - PLANT) < 0.012   # within the spread of the two parts
+    absorbed = 3 - fruit.id   # ids 1 and 2; the lower one is kept
+    assert model.set_status(absorbed, "attempted").id == fruit.id and model.fruit(fruit.id).status == "attempted"
+    touching = WorldModel()   # two touching fruits (centres a diameter apart) stay two
+    fuse(touching, [PLANT, PLANT + [0.0, 2 * RADIUS, 0.0]], [-20.0, 0.0, 20.0])
+    assert len(touching.fruits()) == 2
+
+
+def test_a_harvested_fruit_spot_does_not_come_back_as_a_ghost():
+    model = WorldModel({"confirm_min_seen": 2, "association_gate": 0.5})
+    fuse(model, [PLANT], [-20.0, 0.0, 20.0])
+    model.set_status(1, "harvested")
+    assert [(f.id, f.status) for f in model.fruits()] == [(1, "harvested")]
+    # whatever is seen at the spot afterwards is absorbed as soon as it is located: it is never confirmed
+    for k, angle in enumerate(np.linspace(-30.0, 30.0, 12)):
+        pose = camera_pose(angle)
+        model.update(view(pose, 10.0 + k), [detect(pose, PLANT + [0.003, 0.0, 0.0])])
+        assert not any(f.confirmed for f in model.fruits() if f.status != "harvested")
+    neighbour = PLANT + [0.0, 2.5 * RADIUS, 0.0]   # a fruit beside the spot is mapped as usual
+    fuse(model, [neighbour], [-20.0, 0.0, 20.0])
+    assert [f.confirmed for f in model.fruits(["seen"]) if np.linalg.norm(f.position - neighbour) < 0.01] == [True]

@@ -55,6 +55,10 @@ def test_map_message_and_markers():
     assert (msg.id, msg.status, msg.reason, msg.times_seen, len(msg.views)) == (2, "failed", "IK found no solution",
                                                                                 2, 2)
     np.testing.assert_allclose(msg.covariance, model.fruit(2).covariance.ravel())
+    assert not msg.confirmed   # seen twice
+    confirmed = WorldModel()
+    fuse(confirmed, [PLANT], np.linspace(-25.0, 25.0, 10))
+    assert fruit_to_msg(confirmed.fruit(1)).confirmed
     markers = markers_of(model.fruits(), model.stems(), "base", rospy.Time(5), 0.8).markers
     assert markers[0].action == Marker.DELETEALL
     by_key = {(m.ns, m.id): m for m in markers[1:]}

@@ -185,6 +185,11 @@ def _plot_views(details: dict, path: Path) -> bool:
     return True
 
 
+def _rescore(mismatch) -> str:
+    """A visit's re-scoring: no bag, identical, or the keys that differ."""
+    return "no bag" if mismatch is None else "identical" if not mismatch else ", ".join(mismatch)
+
+
 def _plant_lines(details: dict) -> list[str]:
     """The plant section: how it was measured, the test and training groups, every session."""
     lines = ["## Whole-plant sessions (issue 14)", "",
@@ -195,7 +200,9 @@ def _plant_lines(details: dict) -> list[str]:
              "scorer's own IK test reaches; unripe attempts and stem contacts count every visit; the map error is "
              "each fruit's distance to the nearest map fruit at the end of visit 1; the time per fruit runs from "
              "the session's start (scan included) to each harvest; the revisit ratio is the last visit's session "
-             "time over the first's. Bags are not recorded.", "",
+             "time over the first's. Each visit records a bag (bags/<trial>/); `scripts/eyeinhand score BAG` "
+             "re-scores it, and the rescore column names the keys whose offline value differs (none: identical).",
+             "",
              "| group | sessions | ripe reachable | harvested | rate | unripe attempts | stem contacts | "
              "map mm (median, p90) | s per fruit | session s | revisit ratio |", "|---" * 11 + "|"]
     for group, g in details["by_group"].items():
@@ -205,14 +212,15 @@ def _plant_lines(details: dict) -> list[str]:
                      f"{_fmt(g['time_per_fruit_s_median'])} | {_fmt(g['session_time_s'])} | "
                      f"{_fmt(g['revisit_time_ratio'])} |")
     lines += ["", "| trial | visit | ripe | reachable | harvested | unripe | contacts | map mm | s per fruit | "
-              "session s | failure |", "|---" * 11 + "|"]
+              "session s | rescore | failure |", "|---" * 12 + "|"]
     for t in details["trials"]:
         for v in t.get("visits") or [{}]:
             lines.append(f"| {t['id']} | {v.get('visit', '')} | {v.get('fruits_ripe', '')} | "
                          f"{v.get('fruits_ripe_reachable', '')} | {v.get('fruits_harvested', '')} | "
                          f"{v.get('unripe_attempts', '')} | {v.get('stem_contacts', '')} | "
                          f"{_fmt(v.get('map_error_mm_median'))} | {_fmt(v.get('time_per_fruit_s_median'))} | "
-                         f"{_fmt(v.get('session_time_s'))} | {v.get('failure') or t.get('failure') or ''} |")
+                         f"{_fmt(v.get('session_time_s'))} | {_rescore(v.get('rescore_mismatch'))} | "
+                         f"{v.get('failure') or t.get('failure') or ''} |")
     return lines + [""]
 
 

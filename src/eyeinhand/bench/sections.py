@@ -445,16 +445,21 @@ def views_result(trials: list[dict]) -> SectionResult:
 PLANT_GRACE_S = 120.0  # wall clock a plant trial gets beyond its visits' limits (start-up, stops), s
 PLANT_KEYS = ("fruits_ripe", "fruits_ripe_reachable", "fruits_harvested", "harvest_rate", "unripe_attempts",
               "stem_contacts", "map_error_mm_median", "map_error_mm_p90", "time_per_fruit_s_median",
-              "session_time_s", "revisit_time_ratio", "revisit_harvested_again", "sessions", "complete_sessions")
+              "session_time_s", "revisit_time_ratio", "revisit_harvested_again", "sessions", "complete_sessions",
+              "bags_rescored", "rescore_mismatches")
 
 
 def run_plant_trial(trial: dict, timeout_s: float) -> dict:
-    """One ``eyeinhand harvest-plant`` run (visits 1..N); a crash or timeout is a failed trial with its cause."""
+    """One ``eyeinhand harvest-plant`` run (visits 1..N), a bag per visit in ``trial['bags']``, each re-scored
+    (``rescore_mismatch`` of each visit); a crash or timeout is a failed trial with its cause."""
     args = [EIH, "harvest-plant", "--scene", trial["scene"], "--seed", str(trial["seed"]), "--visit",
-            str(trial["visit_count"]), "--json", "--timeout", str(timeout_s)]
+            str(trial["visit_count"]), "--json", "--timeout", str(timeout_s), "--record", trial["bags"]]
     # each visit has its own limit (harvest-plant --timeout); this one only catches a hung run
     result = run_json(args, timeout_s * trial["visit_count"] + PLANT_GRACE_S, {"complete": False, "failure": None,
                                                                           "visits": []})
+    for visit in result.get("visits") or []:
+        if visit.get("bag"):
+            visit["rescore_mismatch"] = rescore(visit["bag"], visit)
     return {**result, **trial}
 
 
@@ -464,7 +469,8 @@ def plant_summary(trials: list[dict]) -> dict:
     The harvest, map and time numbers are of each trial's first visit; ``revisit_time_ratio`` is the median
     over trials of the last visit's session time over the first's (the last visit finds nothing newly ripe:
     the scenes ripen their fruit by visit 2); ``revisit_harvested_again`` sums the later visits'
-    ``harvested_again`` (fruits picked earlier whose map record is not harvested any more)."""
+    ``harvested_again`` (fruits picked earlier whose map record is not harvested any more); ``bags_rescored``
+    counts the visits whose bag was re-scored, ``rescore_mismatches`` those whose offline score differs."""
     firsts = [t["visits"][0] for t in trials if t.get("visits")]
     reachable = sum(v["fruits_ripe_reachable"] for v in firsts)
     harvested_reachable = sum(sum(f["harvested"] and f["reachable"] and f["kind"] == "red" for f in v["fruits"])
@@ -474,6 +480,8 @@ def plant_summary(trials: list[dict]) -> dict:
     sessions = [v["session_time_s"] for v in firsts if v.get("session_time_s") is not None]
     ratios = [t["revisit_time_ratio"] for t in trials if t.get("revisit_time_ratio") is not None]
     again = sum(v.get("harvested_again", 0) for t in trials for v in t.get("visits", [])[1:])
+    rescored = [v["rescore_mismatch"] for t in trials for v in t.get("visits", []) if v.get("rescore_mismatch")
+                is not None]
     return {
         "sessions": len(trials), "complete_sessions": sum(bool(t.get("visits")) and all(
             v.get("complete") for v in t["visits"]) for t in trials),
@@ -488,6 +496,7 @@ def plant_summary(trials: list[dict]) -> dict:
         "session_time_s": statistics.median(sessions) if sessions else None,
         "revisit_time_ratio": statistics.median(ratios) if ratios else None,
         "revisit_harvested_again": again,
+        "bags_rescored": len(rescored), "rescore_mismatches": sum(bool(m) for m in rescored),
     }
 
 
@@ -503,8 +512,10 @@ def plant(opts: Options) -> SectionResult:
     groups = {"test": opts.seeds or seeds["test"], "train": seeds["train"]}
     if opts.quick:
         groups = {"test": groups["test"][:cfg["quick_test_seeds"]], "train": groups["train"][:cfg["quick_train_seeds"]]}
+    bag_dir = opts.out_dir / "bags"
     trials = [{"id": f"plant-{group}-s{seed}", "group": group, "scene": cfg["scene"], "seed": seed,
-               "visit_count": cfg["visits"]} for group, values in groups.items() for seed in values]
+               "visit_count": cfg["visits"], "bags": str(bag_dir / f"plant-{group}-s{seed}")}
+              for group, values in groups.items() for seed in values]
     progress = Progress("plant", len(trials))
     return plant_result(parallel_map(lambda t: run_plant_trial(t, cfg["session_timeout_s"]), trials, cfg["workers"],
                                      progress))

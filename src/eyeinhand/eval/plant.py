@@ -6,7 +6,9 @@ master per process): the world model's map file persists from one visit to the n
 harvested on a visit are off the plant on the next, and fruits ripen by their ``ripens_at_visit``.
 The JSON line is the last visit's score (:mod:`eyeinhand.eval.plant_score` defines every field) with a
 summary of each visit under ``visits`` and, from visit 2 on, ``revisit_time_ratio`` (the last visit's
-session time over the first's).
+session time over the first's). ``--record DIR`` keeps a bag of each visit in DIR
+(``<scene>_seed<N>_visit<V>.bag``, its path under the visit's ``bag``); ``eyeinhand score BAG`` re-scores
+one to the visit's numbers.
 """
 from __future__ import annotations
 
@@ -39,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "fresh one for the run)")
     parser.add_argument("--one-visit", action="store_true", help="one session on the scene as it is (its visit and "
                         "harvested fields), on --map-file: what each visit of a run does in a process of its own")
+    parser.add_argument("--record", metavar="DIR", default=None, help="record a bag of each visit into DIR "
+                        "(with --one-visit: the bag file); `eyeinhand score BAG` re-scores it")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_timeout_argument(parser)
     parser.add_argument("--keep-logs", action="store_true", help="keep the ROS log directory and print its path")
@@ -64,11 +68,13 @@ def summary_lines(result: dict) -> list[str]:
 
 
 def visit_command(scene: Path, map_file: Path, args: argparse.Namespace) -> list[str]:
-    """The ``harvest-plant --one-visit`` command line of one visit."""
+    """The ``harvest-plant --one-visit`` command line of one visit (scene file ``<name>_seed<N>_visit<V>.yaml``)."""
     cmd = [str(config.PACKAGE_ROOT / "scripts" / "eyeinhand"), "harvest-plant", "--one-visit", "--scene", str(scene),
            "--map-file", str(map_file), "--timeout", str(args.timeout), "--json"]
     if args.approach_max_speed is not None:
         cmd += ["--approach-max-speed", str(args.approach_max_speed)]
+    if args.record:
+        cmd += ["--record", str(Path(args.record).resolve() / f"{scene.stem}.bag")]
     return cmd + (["--keep-logs"] if args.keep_logs else [])
 
 
@@ -84,6 +90,8 @@ def run_visits(args: argparse.Namespace) -> dict:
     base = config.load_yaml(source)
     if args.seed is not None:
         base["seed"] = args.seed
+    if args.record:
+        Path(args.record).mkdir(parents=True, exist_ok=True)
     cfg = settings()
     t0 = time.monotonic()
     workdir = Path(tempfile.mkdtemp(prefix="eyeinhand-plant-"))
@@ -129,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         from eyeinhand.ros.plant_runner import run_one_visit  # the ROS layer, only when a session is run
 
         result = run_one_visit(Path(args.scene), Path(args.map_file), args.timeout, args.approach_max_speed,
-                               args.keep_logs)
+                               args.keep_logs, Path(args.record) if args.record else None)
     else:
         result = run_visits(args)
     print(json.dumps(result) if args.json else "\n".join(summary_lines(result)))

@@ -3,7 +3,8 @@
 The records: the state trace (:class:`~eyeinhand.eval.cycle_score.StateEvent`, the session is the
 cycle from its start event to the next Ready), the simulator's harvest events (``/sim/harvest_events``:
 each call of the harvest action, with the fruit nearest the optical axis and whether it came off), its
-ground truth samples (stem contact) and the world model's map at the end. Definitions:
+ground truth samples (stem contact) and the world model's map as the session left it (:func:`session_map`:
+the last map message stamped at or before the session's end). Definitions:
 
 * ``fruits_ripe``: red fruits on the plant at this visit (the ones picked on earlier visits are gone);
 * ``reachable``: a fruit is reachable when, for some approach within +-``REACH_AZIMUTH_DEG`` of the
@@ -117,6 +118,23 @@ def reachable_fruits(scene, home_camera_position, kinematics) -> list[bool]:
                 break
         out.append(ok and index not in scene.harvested)
     return out
+
+
+def session_end_s(states: Sequence[StateEvent], requested_s: float | None = None) -> float | None:
+    """The stamp of the Ready that ends the session (:func:`score_session`'s), None while it has not ended."""
+    first = cycle_start(states, requested_s)
+    end = cycle_end(states, first) if first is not None else None
+    return states[end].time_s if end is not None else None
+
+
+def session_map(maps: Sequence[tuple[float, list[MappedFruit]]], states: Sequence[StateEvent],
+                requested_s: float | None = None) -> list[MappedFruit]:
+    """The map as the session left it: of the world model's map messages (stamp s, fruits), in the order they
+    came, the last one stamped at or before the session's end (:func:`session_end_s`); the last one of all
+    while the session has not ended; none without any."""
+    end = session_end_s(states, requested_s)
+    before = [fruits for stamp, fruits in maps if end is None or stamp <= end]
+    return before[-1] if before else []
 
 
 def _percentile(values: Sequence[float], q: float) -> float | None:

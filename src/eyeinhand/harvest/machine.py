@@ -34,5 +34,5 @@ def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
                              "last_seen_features": None, "recovery_attempts": 0, "error_cause": "",
                              "servo_result": None, "resume_from_current": False, "view_search": None,
                              "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
-                             "tried": set(), "approach_line": None, "plan": {}})
+                             "tried": set(), "approach_line": None})
     return machine

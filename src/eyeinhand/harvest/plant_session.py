@@ -6,8 +6,9 @@ States (config/transitions_plant.yaml wires them):
   region of every frame into its map (a visit that starts from a map an earlier session worked on,
   some fruit not just ``seen``, scans only ``revisit_scan_angles_deg``: the harvested points need no
   sensing), then reads the map;
-* :class:`SelectFruit` picks the next fruit of the plan (the scan's map, :func:`planned_fruits`): ripe
-  (``ripe_classes``), not harvested, attempted fewer than ``max_attempts`` times in this session, with
+* :class:`SelectFruit` picks the next of the map's confirmed fruits (the world model confirms a hypothesis
+  by its evidence, :meth:`eyeinhand.world.model.WorldModel.confirms`): ripe (``ripe_classes``), not
+  harvested, attempted fewer than ``max_attempts`` times in this session, with
   an approach that the robot's IK reaches (start and stand-off) whose camera path keeps
   ``stem_clearance_m`` from every stem of the map (and the pole) and from every other fruit; the
   cheapest approach (camera travel to its start plus the approach itself) first. Fruits with no such
@@ -21,17 +22,16 @@ States (config/transitions_plant.yaml wires them):
 * :class:`MarkFailed` writes why an approach failed; :class:`Retreat` backs the camera out along
   the approach line, so the next move does not sweep through the plant.
 
-Userdata added to the one-fruit cycle's: ``plan`` ({fruit id: MapFruit}: the map as the scan left it,
-with the statuses this session wrote, :func:`planned_fruits`), ``target_id``, ``target_position``
-(base, m), ``session_start_s``, ``attempts`` ({fruit id: count}), ``tried`` (set of (fruit id, approach
-azimuth)), ``approach_line`` ((start camera, stand-off camera) 4x4 poses).
+Userdata added to the one-fruit cycle's: ``target_id``, ``target_position`` (base, m),
+``session_start_s``, ``attempts`` ({fruit id: count}), ``tried`` (set of (fruit id, approach azimuth)),
+``approach_line`` ((start camera, stand-off camera) 4x4 poses).
 """
 from __future__ import annotations
 
 import functools
 import math
 from abc import abstractmethod
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from eyeinhand import config
 from eyeinhand.config import Param
 from eyeinhand.harvest import geometry
 from eyeinhand.harvest.base import PREEMPTED, HarvestState
-from eyeinhand.harvest.ports import Features, HarvestPorts
+from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts
 from eyeinhand.harvest.states import VisualServo
 
 SPEC = (
@@ -67,16 +67,11 @@ SPEC = (
     Param("gripper_command", str, "gripper: the EndEffectorCommand command of the harvest action"),
     Param("gripper_args", str, "gripper: its JSON args"),
     Param("gripper_time_s", float, "gripper: the harvest action takes this long, s", 0.0, 30.0),
-    Param("min_times_seen", int, "a map fruit is planned once seen in this many frames", 1, 10000),
-    Param("fruit_radius_range_m", list, "a map fruit is planned with a radius in [min, max], m"),
-    Param("plant_radius_m", float, "a map fruit is planned within this horizontal distance of the stem, m", 0.01, 2.0),
-    Param("max_sigma_m", float, "a map fruit is planned with a position std up to this, m", 1e-4, 1.0),
     Param("world_model_node", str, "the world model node (its ~query, ~set_status, ~map)"),
     Param("service_timeout_s", float, "wait for a world-model or harvest service at most this long, s", 0.1, 60.0),
 )
 
 UNAVAILABLE = ("harvested",)  # statuses never selected again
-OVERLAP = 0.8  # two map fruits whose centres are nearer than this x the sum of their radii overlap: one fruit
 
 
 @functools.lru_cache(maxsize=1)
@@ -98,8 +93,7 @@ class MapFruit:
     radius_m: float
     ripeness: str
     status: str
-    times_seen: int = 0
-    sigma_m: float = 0.0  # position standard deviation along the covariance's largest axis, m
+    confirmed: bool = False  # the world model's evidence makes it a fruit
 
 
 @dataclass(frozen=True)
@@ -144,6 +138,19 @@ class PlantPorts(HarvestPorts):
     @abstractmethod
     def latest_regions(self) -> Regions | None:
         """Every fruit region of the newest image (None before the first)."""
+
+
+def required_services(plant: dict) -> list[str]:
+    """The services a plant session cannot start without: the world model's query and set_status, and the
+    simulator's harvest action when ``harvest_action`` is sim (ColdBoot waits for them)."""
+    node = plant["world_model_node"].rstrip("/")
+    return [f"{node}/query", f"{node}/set_status"] + ([plant["harvest_service"]] if plant["harvest_action"] == "sim"
+                                                      else [])
+
+
+def uses_plant_session(labels) -> bool:
+    """Whether a state machine of these state labels runs the plant session's states."""
+    return bool(set(labels) & set(STATES))
 
 
 def segment_distance(p0, p1, q0, q1) -> float:
@@ -251,46 +258,13 @@ def pick_region(regions, reference, gate_px: float) -> Region | None:
     return min(near, key=distance) if near else None
 
 
-def plausible(fruit: MapFruit, plant: dict, stem_xy) -> bool:
-    """A map fruit worth planning: seen ``min_times_seen`` times, of a fruit's radius
-    (``fruit_radius_range_m``), on this plant (within ``plant_radius_m`` of the stem) and located to
-    ``max_sigma_m``. The rest are hypotheses of specks, of far-away red or of a single view."""
-    low, high = plant["fruit_radius_range_m"]
-    return (fruit.times_seen >= plant["min_times_seen"] and low <= fruit.radius_m <= high
-            and float(np.linalg.norm(fruit.position[:2] - np.asarray(stem_xy, float)[:2])) <= plant["plant_radius_m"]
-            and fruit.sigma_m <= plant["max_sigma_m"])
-
-
-def planned_fruits(plan: dict, live: list[MapFruit], plant: dict, stem_xy) -> list[MapFruit]:
-    """The fruits to choose from: the scan's map (``plan``: position and ripeness as mapped from the scan
-    views; status as this session wrote it), and the live map's fruits that are new since, :func:`plausible`
-    and not overlapping a planned one (a fruit that came into view after a harvest).
-
-    The approach's close views add hypotheses and move, merge or drop the planned ones (a fruit filling the
-    image, cut by its border); the plan keeps what the scan saw."""
-    planned = list(plan.values())
-    new = [f for f in live if f.id not in plan and plausible(f, plant, stem_xy)
-           and all(np.linalg.norm(f.position - p.position) > OVERLAP * (f.radius_m + p.radius_m) for p in planned)]
-    return sorted(planned + new, key=lambda f: f.id)
-
-
-def record_status(ports: PlantPorts, ud, fruit: MapFruit, status: str, reason: str = "") -> None:
-    """Write ``status`` to the plan and to the map: to ``fruit``'s record, or, when the map merged or dropped
-    it meanwhile, to the live fruit nearest its planned position within its diameter; a map that has
-    neither only gets a warning (the session goes on)."""
-    ud.plan = {**ud.plan, fruit.id: replace(fruit, status=status)}
-    live = {f.id: f for f in ports.map_fruits()}
-    target = fruit.id if fruit.id in live else None
-    if target is None:
-        near = [f for f in live.values() if f.status not in UNAVAILABLE
-                and np.linalg.norm(f.position - fruit.position) <= 2.0 * fruit.radius_m]
-        if near:
-            target = min(near, key=lambda f: float(np.linalg.norm(f.position - fruit.position))).id
-            ports.log("info", f"the map holds fruit {fruit.id} as fruit {target} now")
-    if target is None:
-        ports.log("warn", f"fruit {fruit.id} is not in the map any more: its status {status} is not recorded there")
-        return
-    ports.set_fruit_status(target, status, reason)
+def record_status(ports: PlantPorts, fruit_id: int, status: str, reason: str = "") -> None:
+    """Write ``status`` to the map's fruit ``fruit_id`` (the world model resolves an id it merged into
+    another); a map that dropped the fruit meanwhile only gets a warning (the session goes on)."""
+    try:
+        ports.set_fruit_status(fruit_id, status, reason)
+    except HarvestFault as err:
+        ports.log("warn", f"fruit {fruit_id}: status {status} not recorded in the map: {err}")
 
 
 class MapPlant(HarvestState):
@@ -298,12 +272,12 @@ class MapPlant(HarvestState):
 
     def __init__(self, ports: PlantPorts, cfg):
         super().__init__(ports, cfg, ["mapped", "no ripe fruit", "goal not reached", PREEMPTED],
-                         output_keys=["session_start_s", "attempts", "tried", "plan", "error_cause"])
+                         output_keys=["session_start_s", "attempts", "tried", "error_cause"])
         self.plant = plant_settings(cfg)
 
     def execute(self, ud) -> str:
         ud.session_start_s = self.ports.now()
-        ud.attempts, ud.tried, ud.plan = {}, set(), {}
+        ud.attempts, ud.tried = {}, set()
         stored = self.ports.map_fruits()
         # a map that an earlier session worked on (some status beyond seen): a revisit. The map of a first
         # visit holds only what the detections of the moves so far added, all seen.
@@ -325,10 +299,9 @@ class MapPlant(HarvestState):
             ud.error_cause = "MapPlant: no scan waypoint reached"
             return "goal not reached"
         self.ports.sleep(self.plant["map_settle_s"])
-        fruits = [f for f in self.ports.map_fruits() if plausible(f, self.plant, self.cfg["plant_position_m"])]
-        ud.plan = {f.id: f for f in fruits}
+        fruits = [f for f in self.ports.map_fruits() if f.confirmed]
         ripe = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE]
-        self.ports.log("info", f"MapPlant: the map holds {len(fruits)} plausible fruits, {len(ripe)} ripe to harvest")
+        self.ports.log("info", f"MapPlant: the map holds {len(fruits)} confirmed fruits, {len(ripe)} ripe to harvest")
         return "mapped" if ripe else "no ripe fruit"
 
 
@@ -337,9 +310,9 @@ class SelectFruit(HarvestState):
 
     def __init__(self, ports: PlantPorts, cfg):
         super().__init__(ports, cfg, ["fruit chosen", "none left", "budget spent", PREEMPTED],
-                         input_keys=["session_start_s", "attempts", "tried", "plan"],
+                         input_keys=["session_start_s", "attempts", "tried"],
                          output_keys=["target_id", "target_position", "best_pose", "approach_line", "attempts",
-                                      "tried", "plan", "resume_from_current", "recovery_attempts"])
+                                      "tried", "resume_from_current", "recovery_attempts"])
         self.plant = plant_settings(cfg)
 
     def execute(self, ud) -> str:
@@ -349,8 +322,7 @@ class SelectFruit(HarvestState):
         if elapsed > self.plant["time_budget_s"]:
             self.ports.log("info", f"SelectFruit: time budget of {self.plant['time_budget_s']:.0f} s spent")
             return "budget spent"
-        fruits = planned_fruits(ud.plan, self.ports.map_fruits(), self.plant, self.cfg["plant_position_m"])
-        ud.plan = {f.id: f for f in fruits}
+        fruits = [f for f in self.ports.map_fruits() if f.confirmed]
         attempts, tried = dict(ud.attempts), set(ud.tried)
         candidates = [f for f in fruits if f.ripeness in self.plant["ripe_classes"] and f.status not in UNAVAILABLE
                       and attempts.get(f.id, 0) < self.plant["max_attempts"]]
@@ -365,7 +337,7 @@ class SelectFruit(HarvestState):
                 best = cheapest
         for fruit in blocked:
             if fruit.status != "unreachable" and attempts.get(fruit.id, 0) == 0:
-                record_status(self.ports, ud, fruit, "unreachable")
+                record_status(self.ports, fruit.id, "unreachable")
                 self.ports.log("info", f"SelectFruit: fruit {fruit.id} has no clear approach the arm reaches")
         if best is None:
             self.ports.log("info", f"SelectFruit: no ripe reachable fruit left after {elapsed:.1f} s")
@@ -378,7 +350,7 @@ class SelectFruit(HarvestState):
         ud.best_pose = geometry.tip_for_camera(best.start, self.ports.hand_eye())
         ud.approach_line = (best.start, best.end)
         ud.resume_from_current, ud.recovery_attempts = False, 0
-        record_status(self.ports, ud, fruit, "attempted")
+        record_status(self.ports, fruit.id, "attempted")
         self.ports.log("info", f"SelectFruit: fruit {fruit.id} at {np.round(fruit.position, 3).tolist()} m, approach "
                                f"{best.azimuth_deg:+.0f} deg, {best.cost_m:.2f} m of camera travel "
                                f"(attempt {attempts[fruit.id]})")
@@ -403,9 +375,7 @@ class SelectFruit(HarvestState):
         straight /= max(np.linalg.norm(straight), 1e-9)
         standoff = cfg["nominal_fruit_radius_m"] + cfg["standoff_m"]
         stems = self.obstacles()
-        # other fruits on the plant; one overlapping this one is a second hypothesis of it, not an obstacle
-        others = [f for f in fruits if f.id != fruit.id and f.status not in UNAVAILABLE
-                  and np.linalg.norm(f.position - fruit.position) > OVERLAP * (f.radius_m + fruit.radius_m)]
+        others = [f for f in fruits if f.id != fruit.id and f.status not in UNAVAILABLE]  # on the plant
         out = []
         for azimuth in plant["approach_azimuths_deg"]:
             a = math.radians(float(azimuth))
@@ -447,17 +417,15 @@ class HarvestFruit(HarvestState):
     """The harvest action at the stand-off; the map records harvested, or failed with what happened."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id", "plan"],
-                         output_keys=["plan"])
+        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id"])
 
     def execute(self, ud) -> str:
         detached, message = self.ports.harvest()
-        fruit = ud.plan[ud.target_id]
         if detached:
-            record_status(self.ports, ud, fruit, "harvested")
+            record_status(self.ports, ud.target_id, "harvested")
             self.ports.log("info", f"HarvestFruit: fruit {ud.target_id}: {message}")
             return "harvested"
-        record_status(self.ports, ud, fruit, "failed", f"harvest action: {message}")
+        record_status(self.ports, ud.target_id, "failed", f"harvest action: {message}")
         self.ports.log("warn", f"HarvestFruit: fruit {ud.target_id}: {message}")
         return "missed"
 
@@ -466,12 +434,12 @@ class MarkFailed(HarvestState):
     """An approach that ended without reaching the fruit: the map records why."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["marked", PREEMPTED], input_keys=["target_id", "plan", "error_cause"],
-                         output_keys=["plan", "error_cause"])
+        super().__init__(ports, cfg, ["marked", PREEMPTED], input_keys=["target_id", "error_cause"],
+                         output_keys=["error_cause"])
 
     def execute(self, ud) -> str:
         reason = ud.get("error_cause") or "the fruit was lost during the approach"
-        record_status(self.ports, ud, ud.plan[ud.target_id], "failed", reason)
+        record_status(self.ports, ud.target_id, "failed", reason)
         self.ports.log("warn", f"MarkFailed: fruit {ud.target_id}: {reason}")
         ud.error_cause = ""
         return "marked"

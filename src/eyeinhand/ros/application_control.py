@@ -277,6 +277,7 @@ class RosPorts(RosPlantPorts):
         service_names = {s for s, _ in services}
         missing = [f"node {n}" for n in self.cfg["required_nodes"] if n not in nodes]
         missing += [f"service {s}" for s in self.cfg["required_services"] if s not in service_names]
+        missing += [f"service {s} (the plant session's)" for s in self.plant_services if s not in service_names]
         missing += [f"topic {t}" for t in self.cfg["required_topics"] if t not in topics]
         if not self.move_client.wait_for_server(rospy.Duration(0.05)):
             missing.append("action server robot_control_right_arm")
@@ -421,6 +422,8 @@ class ApplicationControlNode:
             self.machine = build_machine(self.ports, cfg, log=lambda m: rospy.logerr("%s: %s", rospy.get_name(), m))
         except (EyeInHandError, FSMError) as err:
             raise EyeInHandError(f"{rospy.get_name()}: {err}") from None
+        if plant_session.uses_plant_session(self.machine.states):  # ColdBoot waits for the world model too
+            self.ports.plant_services = [rospy.resolve_name(n) for n in plant_session.required_services(cfg["plant"])]
         self.state_pub = rospy.Publisher("~current_state", State, queue_size=10, latch=True)
         self.result_pub = rospy.Publisher("~servo_result", String, queue_size=1, latch=True)
         self.dot_pub = rospy.Publisher("~graph_dot", String, queue_size=1, latch=True)

@@ -102,8 +102,9 @@ def record_command(path: Path, name: str, topics: tuple[str, ...] = RECORD_TOPIC
     return ["rosbag", "record", "-O", str(path), f"__name:={name}", *topics]
 
 
-def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None:
-    """Publish the run info (latched) and record RECORD_TOPICS to ``record``, images throttled."""
+def start_recording(run: Run, record: str, info: dict, timeout_s: float,
+                    topics: tuple[str, ...] = RECORD_TOPICS) -> None:
+    """Publish the run info (latched) and record ``topics`` to ``record``, images throttled."""
     import rospy
     from std_msgs.msg import String
 
@@ -113,7 +114,7 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None
     record_path.parent.mkdir(parents=True, exist_ok=True)
     run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
                            str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
-    run.start("rosbag", record_command(record_path, "harvest_recorder"))
+    run.start("rosbag", record_command(record_path, "harvest_recorder", topics))
     if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], timeout_s)
             and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), timeout_s)):
         raise EyeInHandError(f"rosbag record or the image throttle did not subscribe within {timeout_s:.0f} s")

@@ -44,19 +44,12 @@ def regions_from_msg(msg: FruitDetections) -> Regions:
                    int(msg.image_height) or 480)
 
 
-def sigma_of(covariance) -> float:
-    """Standard deviation along the largest axis of a row-major 3x3 covariance, m (inf when it is not one)."""
-    values = np.asarray(covariance, float)
-    if values.size != 9 or not np.isfinite(values).all():
-        return math.inf
-    return float(math.sqrt(max(np.linalg.eigvalsh(values.reshape(3, 3))[-1], 0.0)))
-
-
 class RosPlantPorts(plant_session.PlantPorts):
     """The world map, every region and the harvest action over ROS; RosPorts calls :meth:`init_plant`."""
 
     def init_plant(self, plant: dict) -> None:
         self.plant = plant
+        self.plant_services: list[str] = []  # resolved names ColdBoot waits for (set when the session is wired)
         self._plant_lock = threading.Lock()
         self._regions: Regions | None = None
         self._stems: list = []
@@ -92,7 +85,7 @@ class RosPlantPorts(plant_session.PlantPorts):
         if response.error:
             raise HarvestFault(f"{self.query_service_name}: {response.error}")
         return [MapFruit(f.id, np.array([f.position.x, f.position.y, f.position.z]), f.radius, f.ripeness, f.status,
-                         f.times_seen, sigma_of(f.covariance)) for f in response.fruits]
+                         f.confirmed) for f in response.fruits]
 
     def map_stems(self):
         with self._plant_lock:

@@ -7,7 +7,10 @@ Parameters (defaults and ranges in config/world_model.yaml)
     ~depth_sigma_m (m), ~depth_sigma_fraction, ~nominal_radius_m (m), ~size_depth_sigma_fraction,
     ~min_ray_spread_deg (deg), ~association_gate, ~merge_gate (sigma), ~drop_after_misses (views),
     ~visibility_margin_px (px), ~visibility_max_range_m (m), ~revisit_sigma_m (m), ~stem_gate_m (m),
-    ~stem_angle_gate_deg (deg), ~stem_extent_margin_m (m).
+    ~stem_angle_gate_deg (deg), ~stem_extent_margin_m (m), ~border_margin_px (px),
+    ~cut_centre_sigma_fraction, ~overlap_merge_fraction, ~confirm_min_seen (frames),
+    ~confirm_radius_range_m (m), ~confirm_max_sigma_m (m), ~plant_position_m (m, launch arg
+    plant_position), ~plant_radius_m (m).
     The node's: ~plant_id (str), ~db_path (str, the SQLite map file), ~load_on_start (bool: start
     from the plant's stored map), ~base_frame (str), ~tf_timeout_s (s), ~update_rate_hz (Hz),
     ~queue_size (messages), ~save_period_s (s), ~marker_alpha.
@@ -25,8 +28,10 @@ Publishes
     unreachable grey), ns labels (TEXT_VIEW_FACING "id status"), ns stems (CYLINDER); a DELETEALL first.
 
 Services
-    ~query (eyeinhand/QueryWorldMap): the fruits with one of the given statuses (all when none).
-    ~set_status (eyeinhand/SetFruitStatus): sets a fruit's status and saves the map file before the reply.
+    ~query (eyeinhand/QueryWorldMap): the fruits with one of the given statuses (all when none); each
+    says whether the map's evidence confirms it (``confirmed``, what a plant session plans with).
+    ~set_status (eyeinhand/SetFruitStatus): sets a fruit's status (an id merged into another reaches the
+    fruit that absorbed it) and saves the map file before the reply.
 
 The map file is written on every status change, every save_period_s when the map changed, and at
 shutdown, each write one transaction. A corrupt map file or one of a newer version stops the node
@@ -105,7 +110,8 @@ def fruit_to_msg(fruit: world.FruitHypothesis) -> FruitHypothesis:
                            covariance=[float(v) for v in np.ravel(fruit.covariance)], radius=float(fruit.radius_m),
                            ripeness=fruit.ripeness, times_seen=fruit.times_seen,
                            views=[Point(*v.camera_position) for v in fruit.views], status=fruit.status,
-                           reason=fruit.reason, last_update=rospy.Time.from_sec(max(fruit.last_update_s, 0.0)))
+                           reason=fruit.reason, confirmed=fruit.confirmed,
+                           last_update=rospy.Time.from_sec(max(fruit.last_update_s, 0.0)))
 
 
 def stem_to_msg(stem: world.Stem) -> StemObstacle:

@@ -54,7 +54,7 @@ from scipy.optimize import linear_sum_assignment
 from eyeinhand import config, geometry
 from eyeinhand.camera.model import PinholeCamera
 from eyeinhand.config import Param
-from eyeinhand.errors import InputError
+from eyeinhand.errors import ConfigError, InputError
 from eyeinhand.harvest.geometry import ray_normal_equations, triangulate
 
 SPEC = (
@@ -74,6 +74,19 @@ SPEC = (
     Param("stem_gate_m", float, "a stem's image line joins a mapped stem this close to its plane, m", 0.001, 1.0),
     Param("stem_angle_gate_deg", float, "... and within this angle of it, deg", 0.1, 90.0),
     Param("stem_extent_margin_m", float, "... and within this far beyond its ends along it, m", 0.0, 10.0),
+    Param("border_margin_px", float, "a region whose box comes this close to the image border is cut by it, px",
+          0.0, 1000.0),
+    Param("cut_centre_sigma_fraction", float, "more centre noise of a completed cut region per px of its radius",
+          0.0, 10.0),
+    Param("overlap_merge_fraction", float, "two located hypotheses nearer than this x the sum of their radii merge",
+          0.0, 1.0),
+    Param("confirm_min_seen", int, "a confirmed fruit was seen in at least this many frames", 1, 100000),
+    Param("confirm_radius_range_m", list, "a confirmed fruit has a radius in [min, max], m"),
+    Param("confirm_max_sigma_m", float, "a confirmed fruit is located to this position std (largest axis), m",
+          1e-4, 10.0),
+    Param("plant_position_m", list, "[x, y] of the plant's stem in base, m"),
+    Param("plant_radius_m", float, "a confirmed fruit lies within this horizontal distance of the stem, m",
+          0.01, 100.0),
 )
 
 #: every status of a fruit; ``failed`` carries a reason
@@ -92,7 +105,14 @@ def load_settings(values: Mapping | None = None) -> dict:
     """The checked fusion settings: config/world_model.yaml's (the keys of SPEC) with ``values`` over them."""
     merged = dict(_defaults())
     merged.update(values or {})
-    return config.check(SPEC, merged, where="world_model fusion")
+    checked = config.check(SPEC, merged, where="world_model fusion")
+    for name, ordered in (("confirm_radius_range_m", True), ("plant_position_m", False)):
+        value = checked[name]
+        if len(value) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value) \
+                or (ordered and not 0.0 <= value[0] <= value[1]):
+            raise ConfigError(f"world_model fusion: {name} must be two finite numbers"
+                             f"{' [min, max], 0 <= min <= max' if ordered else ''}, got {value!r}")
+    return checked
 
 
 @dataclass(frozen=True)
@@ -150,6 +170,7 @@ class FruitHypothesis:
     status: str = "seen"
     reason: str = ""
     last_update_s: float = 0.0
+    confirmed: bool = False   # the evidence of the map makes it a fruit (WorldModel.fruits sets it)
 
     @property
     def sigma_m(self) -> float:
@@ -189,6 +210,8 @@ class _Ray:
     tan_radius: float         # the region's equivalent radius over the focal length
     centre_t_m: float | None  # from a metric depth: distance of the fruit centre along the ray, m
     centre_sigma_m: float     # its standard deviation, m
+    cut: bool = False         # cut by two image borders or more: it only keeps its fruit seen
+    completed: bool = False   # cut by one border: centre and radius completed from its box (not sized by it)
 
 
 @dataclass
@@ -295,6 +318,7 @@ class WorldModel:
         self._stem_tracks: list[_StemTrack] = []
         self._next_id = 1
         self._frame = 0
+        self._aliases: dict[int, int] = {}   # id of a merged-away hypothesis -> the id that absorbed it
 
     # --- reading ---------------------------------------------------------------------------------
     def fruits(self, statuses: Sequence[str] | None = None) -> list[FruitHypothesis]:
@@ -303,12 +327,34 @@ class WorldModel:
             unknown = sorted(set(statuses) - set(STATUSES))
             if unknown:
                 raise InputError(f"unknown status {', '.join(unknown)}; choose from {', '.join(STATUSES)}")
-        return [t.record for i, t in sorted(self._tracks.items()) if statuses is None or t.record.status in statuses]
+        return [self._public(t.record) for i, t in sorted(self._tracks.items())
+                if statuses is None or t.record.status in statuses]
 
     def fruit(self, fruit_id: int) -> FruitHypothesis:
+        """The fruit ``fruit_id``, or the one that absorbed it in a merge."""
+        return self._public(self._tracks[self._resolve(fruit_id)].record)
+
+    def _resolve(self, fruit_id: int) -> int:
+        while fruit_id in self._aliases:
+            fruit_id = self._aliases[fruit_id]
         if fruit_id not in self._tracks:
             raise InputError(f"no fruit {fruit_id} in the map (known: {sorted(self._tracks) or 'none'})")
-        return self._tracks[fruit_id].record
+        return fruit_id
+
+    def confirms(self, record: FruitHypothesis) -> bool:
+        """Whether the map's evidence makes ``record`` a fruit: seen in ``confirm_min_seen`` frames, of a
+        fruit's radius (``confirm_radius_range_m``), located to ``confirm_max_sigma_m`` and on this plant
+        (within ``plant_radius_m`` of ``plant_position_m``). The rest are hypotheses of specks, of a few
+        views or of red beyond the plant."""
+        s = self.settings
+        low, high = s["confirm_radius_range_m"]
+        stem = np.asarray(s["plant_position_m"], float)
+        return (record.times_seen >= s["confirm_min_seen"] and low <= record.radius_m <= high
+                and record.sigma_m <= s["confirm_max_sigma_m"]
+                and float(np.linalg.norm(np.asarray(record.position)[:2] - stem)) <= s["plant_radius_m"])
+
+    def _public(self, record: FruitHypothesis) -> FruitHypothesis:
+        return replace(record, confirmed=self.confirms(record))
 
     def stems(self) -> list[Stem]:
         return [s for _, s in sorted(self._stems.items())]
@@ -329,11 +375,13 @@ class WorldModel:
             track.record = replace(track.record, covariance=track.prior[1])
         self._stems = {s.id: s for s in stems}
         self._stem_tracks = [_StemTrack(stem=s) for s in stems]
+        self._aliases = {}
         self._next_id = max([0, *self._tracks, *self._stems]) + 1
 
     def set_status(self, fruit_id: int, status: str, reason: str = "", stamp_s: float | None = None) -> FruitHypothesis:
         """Set a fruit's status (``failed`` needs a reason); returns the updated record."""
-        record = self.fruit(fruit_id)
+        fruit_id = self._resolve(fruit_id)
+        record = self._tracks[fruit_id].record
         if status not in STATUSES:
             raise InputError(f"unknown status {status!r}; choose from {', '.join(STATUSES)}")
         if status == "failed" and not reason.strip():
@@ -343,7 +391,9 @@ class WorldModel:
         record = replace(record, status=status, reason=reason.strip() if status == "failed" else "",
                          last_update_s=record.last_update_s if stamp_s is None else stamp_s)
         self._tracks[fruit_id].record = record
-        return record
+        if status == "harvested":
+            self._merge()  # what the close views added at its spot goes with it
+        return self._public(record)
 
     def add_stem(self, start, end, radius_m: float) -> Stem:
         """Add a stem segment (base, m) with its radius (m) as an obstacle."""
@@ -375,18 +425,27 @@ class WorldModel:
         for index, (ray, detection) in enumerate(zip(rays, detections)):
             fruit_id = pairs.get(index)
             if fruit_id is None:
+                part = self._part_of(ray, {pairs[i] for i in pairs})
+                if part is not None:  # a second region of a fruit seen in this frame (split by a leaf, a highlight)
+                    assigned.append(part)
+                    continue
+            if fruit_id is None and ray.cut:
+                assigned.append(0)  # a part of a fruit at the border: no position, no size to start one from
+                continue
+            if fruit_id is None:
                 fruit_id = self._next_id
                 self._next_id += 1
                 created.append(fruit_id)
                 self._tracks[fruit_id] = _Track(FruitHypothesis(
                     fruit_id, np.zeros(3), np.eye(3), self.settings["nominal_radius_m"], detection.ripeness, 0, ()))
             track = self._tracks[fruit_id]
-            track.rays.append(ray)
             track.frames.add(self._frame)
             track.misses = 0
             track.record = replace(track.record, ripeness=detection.ripeness, times_seen=track.record.times_seen + 1,
                                    views=(*track.record.views, seen_from), last_update_s=float(view.stamp_s))
-            self._estimate(track)
+            if not ray.cut:  # a cut region only says the fruit is still there (a bearing, which it fits)
+                track.rays.append(ray)
+                self._estimate(track)
             assigned.append(fruit_id)
         dropped = self._count_misses(base_T_camera, view.camera, set(live) - set(assigned), detections)
         merged = self._merge()
@@ -502,12 +561,26 @@ class WorldModel:
     # --- the estimator ---------------------------------------------------------------------------
     def _ray(self, base_T_camera: np.ndarray, camera: PinholeCamera, detection: Detection) -> _Ray:
         s = self.settings
-        x, y = camera.to_normalized(*detection.centre_px)
+        centre_px, radius_px, sides = detection.centre_px, math.sqrt(detection.area_px / math.pi), 0
+        sigma_px = math.hypot(s["centre_sigma_px"], s["centre_sigma_fraction"] * radius_px)
+        x0, y0, w, h = detection.bbox
+        margin = s["border_margin_px"]
+        cuts = (x0 <= margin, x0 + w >= camera.width - margin, y0 <= margin, y0 + h >= camera.height - margin)
+        sides = sum(cuts)
+        if sides == 1:  # the visible part of a round fruit cut by one straight border: complete the circle
+            across, along = (h, w) if cuts[0] or cuts[1] else (w, h)   # extent along the border, and away from it
+            half = 0.5 * across
+            radius_px = half if along >= half else (half * half + along * along) / (2.0 * along)
+            inward = {0: (x0 + w - radius_px, y0 + 0.5 * h), 1: (x0 + radius_px, y0 + 0.5 * h),
+                      2: (x0 + 0.5 * w, y0 + h - radius_px), 3: (x0 + 0.5 * w, y0 + radius_px)}
+            centre_px = inward[cuts.index(True)]
+            sigma_px = math.hypot(sigma_px, s["cut_centre_sigma_fraction"] * radius_px)
+        elif sides > 1:  # a corner or a fruit filling the image: the visible part says little about the centre
+            sigma_px = math.hypot(sigma_px, max(radius_px, 0.5 * max(w, h)))
+        x, y = camera.to_normalized(*centre_px)
         in_camera = np.array([float(x), float(y), 1.0])
         direction = base_T_camera[:3, :3] @ (in_camera / np.linalg.norm(in_camera))
         focal = 0.5 * (camera.fx + camera.fy)
-        radius_px = math.sqrt(detection.area_px / math.pi)
-        sigma_px = math.hypot(s["centre_sigma_px"], s["centre_sigma_fraction"] * radius_px)
         centre_t = centre_sigma = None
         if detection.depth_m is not None:
             surface_t = detection.depth_m * float(np.linalg.norm(in_camera))   # optical z -> along the ray
@@ -516,7 +589,7 @@ class WorldModel:
             centre_t = surface_t / shortfall
             centre_sigma = (s["depth_sigma_m"] + s["depth_sigma_fraction"] * surface_t) / shortfall
         return _Ray(self._frame, base_T_camera[:3, 3].copy(), direction, sigma_px / focal, radius_px / focal,
-                    centre_t, centre_sigma or 0.0)
+                    centre_t, centre_sigma or 0.0, sides > 1, sides == 1)
 
     def _estimate(self, track: _Track) -> None:
         """Re-estimate a track's position, covariance and radius from its rays (and its prior)."""
@@ -551,7 +624,8 @@ class WorldModel:
         covariance = np.linalg.inv(info)
         covariance = 0.5 * (covariance + covariance.T)
         distances = np.linalg.norm(guess - origins, axis=1)
-        radius = float(np.median(distances * sin_radius))
+        sized = np.array([not r.completed for r in rays])   # a completed circle locates; the whole ones size
+        radius = float(np.median((distances * sin_radius)[sized] if sized.any() else distances * sin_radius))
         track.record = replace(track.record, position=guess, covariance=covariance, radius_m=radius)
 
     def _associate(self, rays: Sequence[_Ray], live: Sequence[int]) -> dict[int, int]:
@@ -622,24 +696,63 @@ class WorldModel:
                 dropped.append(fruit_id)
         return dropped
 
+    def _part_of(self, ray: _Ray, seen: set[int]) -> int | None:
+        """The located fruit of ``seen`` (assigned a region of this frame) whose centre the ray passes within
+        ``overlap_merge_fraction`` x its radius, if any: the ray's region is another part of that fruit."""
+        s = self.settings
+        for fruit_id in sorted(seen):
+            record = self._tracks[fruit_id].record
+            offset = record.position - ray.origin
+            t = float(offset @ ray.direction)
+            if t > 0.0 and record.sigma_m <= s["confirm_max_sigma_m"] and \
+                    float(np.linalg.norm(offset - t * ray.direction)) < s["overlap_merge_fraction"] * record.radius_m:
+                return fruit_id
+        return None
+
+    def _same_fruit(self, ta: _Track, tb: _Track) -> bool:
+        """Two hypotheses of one fruit: never seen in one frame and within the merge gate; or, both located
+        (to ``confirm_max_sigma_m``), nearer than ``overlap_merge_fraction`` x their radii (fruits do not
+        interpenetrate: one fruit split into two regions in some frames)."""
+        s = self.settings
+        a, b = ta.record, tb.record
+        if not (ta.rays or tb.rays):
+            return False  # both only stored, already kept apart
+        diff = a.position - b.position
+        if not ta.frames & tb.frames:
+            if float(diff @ np.linalg.solve(a.covariance + b.covariance, diff)) <= s["merge_gate"] ** 2:
+                return True
+        return (max(a.sigma_m, b.sigma_m) <= s["confirm_max_sigma_m"]
+                and float(np.linalg.norm(diff)) < s["overlap_merge_fraction"] * (a.radius_m + b.radius_m))
+
     def _merge(self) -> list[tuple[int, int]]:
-        """Merge pairs of hypotheses within the merge gate that were never seen in one frame."""
-        gate2 = self.settings["merge_gate"] ** 2
+        """Merge the hypotheses of one fruit (:meth:`_same_fruit`); a hypothesis located inside a harvested
+        fruit (its std below that radius, its centre within it) goes with the harvested record: that spot is
+        empty, what was seen there is the fruit before it came off."""
         merged = []
         changed = True
         while changed:
             changed = False
             live = [i for i, t in sorted(self._tracks.items()) if t.record.status != "harvested"]
+            harvested = [t.record for t in self._tracks.values() if t.record.status == "harvested"]
+            for fruit_id in live:
+                record = self._tracks[fruit_id].record
+                spot = next((h for h in harvested if record.sigma_m <= h.radius_m
+                             and float(np.linalg.norm(record.position - h.position)) <= h.radius_m), None)
+                if spot is not None:
+                    del self._tracks[fruit_id]
+                    self._aliases[fruit_id] = spot.id
+                    merged.append((spot.id, fruit_id))
+                    changed = True
+                    break
+            if changed:
+                continue
             for a_index, a in enumerate(live):
                 for b in live[a_index + 1:]:
                     ta, tb = self._tracks[a], self._tracks[b]
-                    if ta.frames & tb.frames or not (ta.rays or tb.rays):
-                        continue  # seen together, so two fruits; or both only stored, already kept apart
-                    diff = ta.record.position - tb.record.position
-                    m2 = float(diff @ np.linalg.solve(ta.record.covariance + tb.record.covariance, diff))
-                    if m2 <= gate2:
+                    if self._same_fruit(ta, tb):
                         self._absorb(ta, tb)
                         del self._tracks[b]
+                        self._aliases[b] = a
                         merged.append((a, b))
                         changed = True
                         break
