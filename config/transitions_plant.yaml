@@ -6,7 +6,7 @@
 - outcomes: [shutdown]
 - state:
     state_label: ColdBoot
-    descriptive_name: Waits for every required node, topic and service, with timeouts.
+    descriptive_name: Waits for every required node, topic and service (the world model's and the harvest action's too), with timeouts.
     transitions:
       ready: Ready
       not ready: Error

@@ -126,3 +126,60 @@ def test_a_session_that_never_returned_to_ready_is_incomplete():
     trace = [StateEvent(0.5, "Ready"), StateEvent(1.0, "MoveToHome"), StateEvent(3.0, "MapPlant")]
     out = score_session(scene, [True] * 4, trace, [], [], [], requested_s=0.7)
     assert not out["complete"] and out["session_time_s"] is None and out["states"][-1][0] == "MapPlant"
+
+
+def test_a_plant_bag_scores_like_the_live_visit_with_the_map_the_session_left(tmp_path):
+    """A bag written with Debian's rosbag: `eyeinhand score` of it equals score_session of its records."""
+    import json
+
+    import rosbag
+    import rospy
+    from geometry_msgs.msg import Point, Pose, Quaternion
+    from std_msgs.msg import String
+
+    from eyeinhand.eval import bag_rescore, messages
+    from eyeinhand.eval.plant_score import session_map
+    from eyeinhand.msg import FruitDetections, FruitFeatures, FruitHypothesis, SimGroundTruth, State, WorldMap
+
+    path = tmp_path / "visit1.bag"
+    records = {"states": [], "truth": [], "events": [], "maps": []}
+    with rosbag.Bag(str(path), "w") as bag:
+        def write(topic, msg, t):
+            bag.write(topic, msg, rospy.Time.from_sec(t))
+
+        info = {"scene": "three", "seed": 1, "visit": 1, "plant": True, "scene_data": SCENE}
+        write(messages.RUN_INFO_TOPIC, String(data=json.dumps(info)), 0.5)
+        for t, name in [(1.0, "Ready"), (2.0, "MoveToHome"), (4.0, "MapPlant"), (9.0, "SelectFruit"),
+                        (30.0, "Ready")]:
+            msg = State(name=name)
+            msg.header.stamp = rospy.Time.from_sec(t)
+            write(messages.STATE_TOPIC, msg, t)
+            records["states"].append(messages.state_event(msg))
+        for k in range(20):
+            gt = SimGroundTruth(fruit_centre=Point(1.08, -0.50, 0.25), fruit_radius=0.045, stem_contact=k == 7,
+                                camera_pose=Pose(Point(0.8, -0.5, 0.25), Quaternion(-0.5, 0.5, -0.5, 0.5)))
+            gt.header.stamp = rospy.Time.from_sec(2.0 * k)
+            write(messages.TRUTH_TOPIC, gt, 2.0 * k)
+            records["truth"].append(messages.truth_sample(gt))
+        event = String(data=json.dumps({"time_s": 20.0, "fruit": 0, "kind": "red", "lateral_m": 0.003,
+                                        "distance_m": 0.04, "detached": True}))
+        write(messages.HARVEST_EVENTS_TOPIC, event, 20.0)
+        records["events"].append(messages.harvest_event(event))
+        for t, status in [(10.0, "seen"), (25.0, "harvested"), (31.0, "seen")]:   # the last comes after Ready
+            world_map = WorldMap(fruits=[FruitHypothesis(id=1, position=Point(1.082, -0.50, 0.25), ripeness="ripe",
+                                                         status=status)])
+            world_map.header.stamp = rospy.Time.from_sec(t)
+            write(messages.WORLD_MAP_TOPIC, world_map, t)
+            records["maps"].append(messages.world_map(world_map))
+        write(messages.FEATURES_TOPIC, FruitFeatures(found=False), 1.0)
+        write("/fruit_detection_node/detections", FruitDetections(), 1.0)
+    scene = Scene.from_dict(SCENE)
+    mapped = session_map(records["maps"], records["states"])
+    assert [m.status for m in mapped] == ["harvested"]
+    live = score_session(scene, reachable_fruits(scene, reference_point(scene), Kinematics.from_urdf()),
+                         records["states"], records["events"], records["truth"], mapped)
+    live.update(scene="three", seed=1, visit=1)
+    assert bag_rescore.is_plant_bag(path)
+    offline = bag_rescore.score(str(path))
+    assert offline.pop("bag") == str(path.resolve()) and offline == live
+    assert live["fruits_harvested"] == 1 and live["stem_contacts"] == 1 and live["session_time_s"] == 28.0
