@@ -26,7 +26,7 @@ fruit's radius of where it hung. The stem segmentation (eyeinhand.detection.stem
 scored per pixel against the simulator's stem labels, and the mapped stems against the true axes.
 
 Prints one line per seed and a final JSON line. Run: scripts/eyeinhand exec python bench/bench_world.py
-[--seeds test|train|1-10] [--frames 6] [--approach-frames 8] [--scan-only] [--json FILE]
+[--seeds test|train|1-10] [--frames 6] [--approach-frames 8] [--scan-only] [--set KEY=VALUE] [--json FILE]
 """
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ import json
 import sys
 
 import numpy as np
+import yaml
 
 from eyeinhand import config
 from eyeinhand.detection import evaluate, registry
@@ -102,9 +103,9 @@ def approach_line(fruit: np.ndarray, home: np.ndarray) -> tuple[np.ndarray, np.n
 class Mapper:
     """Renders views of one plant, detects and fuses them; keeps the stem pixel counts of the scored views."""
 
-    def __init__(self, sim: Simulator, detector: RegionDetector, stem_detector: StemDetector):
+    def __init__(self, sim: Simulator, detector: RegionDetector, stem_detector: StemDetector, settings: dict):
         self.sim, self.detector, self.stem_detector = sim, detector, stem_detector
-        self.model = world.WorldModel()
+        self.model = world.WorldModel(settings)
         self.pixels = np.zeros(3, int)
         self.views = 0
 
@@ -172,9 +173,13 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6, help="rendered views per scan leg")
     parser.add_argument("--approach-frames", type=int, default=8, help="rendered views per approach")
     parser.add_argument("--scan-only", action="store_true", help="no approaches: score the scan's map only")
+    parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                        help="a fusion setting over config/world_model.yaml's (YAML value), to tune on train seeds")
     parser.add_argument("--json", metavar="FILE", help="also write the per-seed results here")
     args = parser.parse_args(argv)
     seeds = seed_list(args.seeds, Scene.load(PLANT_SCENE).seeds)
+    settings = {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in args.set)}
+    world.load_settings(settings)  # a bad key or value: one line before anything is rendered
     detection_config = registry.load_config()
     detector, stem_detector = RegionDetector.from_config(detection_config), StemDetector.from_config(detection_config)
     detector.prepare()
@@ -188,7 +193,7 @@ def main(argv=None) -> int:
         home = pose_matrix(scene.robot_home[:3], scene.robot_home[3:]) @ camera_in_tip
         sim = Simulator(scene, {"real_time_factor": 0.0})
         try:
-            mapper = Mapper(sim, detector, stem_detector)
+            mapper = Mapper(sim, detector, stem_detector, settings)
             for pose in scan_views(scene, home, args.frames):
                 mapper.view(pose, score_stem_pixels=True)
             scores = {"scan": (score_map(mapper.model.fruits(), scene_truth(scene)), mapper.model.fruits())}

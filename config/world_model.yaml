@@ -28,6 +28,8 @@ border_margin_px: 2.0            # a region whose box comes this close to the im
                                  #   bearing, not a size; cut by more, it only keeps the fruit it fits seen (no
                                  #   position, no size, never a new hypothesis)
 cut_centre_sigma_fraction: 0.2   # more centre noise of a completed region, per px of its completed radius
+hidden_sigma_fraction: 1.0       # more centre noise of a region smaller than its fruit's projection (partly hidden by
+                                 #   a leaf or a fruit in front), per unit of the missing angular radius
 overlap_merge_fraction: 0.6      # two hypotheses, both located (confirm_max_sigma_m), whose centres are nearer than
                                  #   this fraction of the sum of their radii are one fruit and merge, dimensionless
 # a hypothesis is a confirmed fruit (what a session plans with) when the map's evidence says so:

@@ -353,3 +353,23 @@ def test_a_harvested_fruit_spot_does_not_come_back_as_a_ghost():
     neighbour = PLANT + [0.0, 2.5 * RADIUS, 0.0]   # a fruit beside the spot is mapped as usual
     fuse(model, [neighbour], [-20.0, 0.0, 20.0])
     assert [f.confirmed for f in model.fruits(["seen"]) if np.linalg.norm(f.position - neighbour) < 0.01] == [True]
+
+
+def partly_hidden(detection: Detection, shift_fraction: float = 0.6, visible: float = 0.35) -> Detection:
+    """The region of a fruit a leaf hides in part: smaller, its centre moved towards the visible side."""
+    radius_px = math.sqrt(detection.area_px / math.pi)
+    u, v = detection.centre_px
+    return replace(detection, centre_px=(u + shift_fraction * radius_px, v), area_px=visible * detection.area_px)
+
+
+def test_a_region_smaller_than_its_fruit_counts_for_less():
+    errors = {}
+    for fraction in (0.0, 1.0):
+        model = WorldModel({"hidden_sigma_fraction": fraction})
+        for k, angle in enumerate(np.linspace(-30.0, 30.0, 9)):
+            pose = camera_pose(angle)
+            detection = detect(pose, PLANT)
+            model.update(view(pose, float(k)), [partly_hidden(detection) if k % 3 == 1 else detection])
+        (fruit,) = model.fruits()
+        errors[fraction] = float(np.linalg.norm(fruit.position - PLANT))
+    assert errors[1.0] < 0.5 * errors[0.0]

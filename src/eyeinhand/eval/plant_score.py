@@ -204,6 +204,6 @@ def score_session(scene, reachable: Sequence[bool], states: Sequence[StateEvent]
         "complete": complete,
         "failure": next((s.description for s in session if s.name == "Error"), None) if session else
         "the session never started",
-        "states": [(s.name, round(s.time_s - t0, 2)) for s in session],
+        "states": [[s.name, round(s.time_s - t0, 2)] for s in session],  # lists, as its JSON reads back
         "fruits": fruits,
     }

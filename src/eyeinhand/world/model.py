@@ -78,6 +78,8 @@ SPEC = (
           0.0, 1000.0),
     Param("cut_centre_sigma_fraction", float, "more centre noise of a completed cut region per px of its radius",
           0.0, 10.0),
+    Param("hidden_sigma_fraction", float, "more centre noise of a region smaller than its fruit, per missing radius",
+          0.0, 10.0),
     Param("overlap_merge_fraction", float, "two located hypotheses nearer than this x the sum of their radii merge",
           0.0, 1.0),
     Param("confirm_min_seen", int, "a confirmed fruit was seen in at least this many frames", 1, 100000),
@@ -599,13 +601,22 @@ class WorldModel:
         directions = np.array([r.direction for r in rays])
         sin_radius = np.array([math.sin(math.atan(r.tan_radius)) for r in rays])
         size_t = s["nominal_radius_m"] / np.maximum(sin_radius, 1e-9)  # size-based distances along the rays
+        sized = np.array([not r.completed for r in rays])   # a completed circle locates; the whole ones size
         guess = track.prior[0] if track.prior is not None else None
+        sigma = np.array([r.sigma_rad for r in rays])
+        radius = None
         for _ in range(3):  # the weights depend on the ranges, hence on the point: iterate
             if guess is None:
                 ranges = size_t
             else:
                 ranges = np.maximum(np.einsum("ij,ij->i", guess - origins, directions), 1e-3)
-            weights = 1.0 / (np.array([r.sigma_rad for r in rays]) * ranges) ** 2
+                radius = self._radius(guess, origins, sin_radius, sized)
+            if radius is not None and s["hidden_sigma_fraction"] > 0.0:
+                # a region smaller than the fruit's projection is partly hidden: its centre may be off by the
+                # missing angular radius
+                hidden = [self._hidden(radius, t, r.tan_radius) for t, r in zip(ranges, rays)]
+                sigma = np.hypot([r.sigma_rad for r in rays], s["hidden_sigma_fraction"] * np.array(hidden))
+            weights = 1.0 / (sigma * ranges) ** 2
             info, vector = ray_normal_equations(origins, directions, weights)
             if track.prior is not None:
                 prior_info = np.linalg.inv(track.prior[1])
@@ -623,16 +634,27 @@ class WorldModel:
             guess = np.linalg.solve(info, vector)
         covariance = np.linalg.inv(info)
         covariance = 0.5 * (covariance + covariance.T)
-        distances = np.linalg.norm(guess - origins, axis=1)
-        sized = np.array([not r.completed for r in rays])   # a completed circle locates; the whole ones size
-        radius = float(np.median((distances * sin_radius)[sized] if sized.any() else distances * sin_radius))
-        track.record = replace(track.record, position=guess, covariance=covariance, radius_m=radius)
+        track.record = replace(track.record, position=guess, covariance=covariance,
+                               radius_m=self._radius(guess, origins, sin_radius, sized))
+
+    @staticmethod
+    def _hidden(radius_m: float, range_m: float, tan_radius: float) -> float:
+        """The angular radius (rad) a region of ``tan_radius`` lacks of a fruit of ``radius_m`` at ``range_m``."""
+        return max(math.asin(min(radius_m / max(range_m, 1e-9), 1.0)) - math.atan(tan_radius), 0.0)
+
+    @staticmethod
+    def _radius(centre: np.ndarray, origins: np.ndarray, sin_radius: np.ndarray, sized: np.ndarray) -> float:
+        """The fruit's radius at ``centre``: the median over the sized rays (all when none is) of range x sin(angular
+        radius), m."""
+        radii = np.linalg.norm(centre - origins, axis=1) * sin_radius
+        return float(np.median(radii[sized] if sized.any() else radii))
 
     def _associate(self, rays: Sequence[_Ray], live: Sequence[int]) -> dict[int, int]:
         """Detection index -> fruit id: an optimal one-to-one assignment of the rays within the gate."""
         if not rays or not live:
             return {}
         gate2 = self.settings["association_gate"] ** 2
+        hidden_fraction = self.settings["hidden_sigma_fraction"]
         cost = np.full((len(rays), len(live)), np.inf)
         mahalanobis2 = np.full_like(cost, np.inf)
         for j, fruit_id in enumerate(live):
@@ -644,7 +666,8 @@ class WorldModel:
                     continue
                 basis = _lateral_basis(ray.direction)
                 error = basis.T @ offset
-                s = basis.T @ record.covariance @ basis + (ray.sigma_rad * t) ** 2 * np.eye(2)
+                sigma = math.hypot(ray.sigma_rad, hidden_fraction * self._hidden(record.radius_m, t, ray.tan_radius))
+                s = basis.T @ record.covariance @ basis + (sigma * t) ** 2 * np.eye(2)
                 m2 = float(error @ np.linalg.solve(s, error))
                 logdet = math.log(max(np.linalg.det(s), 1e-300))
                 if ray.centre_t_m is not None:
