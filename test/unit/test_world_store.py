@@ -191,6 +191,7 @@ def test_cli_show_and_clear(tmp_path, capsys):
     shown = json.loads(capsys.readouterr().out)
     assert [f["status"] for f in shown["fruits"]] == ["harvested", "seen"] and len(shown["stems"]) == 1
     np.testing.assert_allclose(shown["fruits"][0]["position_m"], model.fruit(1).position, atol=1e-6)
+    assert [f["confirmed"] for f in shown["fruits"]] == [f.confirmed for f in model.fruits()]
     assert cli.main(["map", "show", "p", "--db", str(path)]) == 0
     table = capsys.readouterr().out
     assert "2 fruits, 1 stems" in table and "harvested" in table

@@ -15,13 +15,32 @@ associated with it in this session and re-estimates its position from all of the
 A map loaded for another visit gives each stored fruit a prior: its stored position with its
 covariance widened by ``revisit_sigma_m``.
 
+Partial views: a region whose box touches one image border (within ``border_margin_px``) is the
+visible part of a round fruit cut by a chord; its circle (centre and radius) is completed from the box
+and used as a bearing with ``cut_centre_sigma_fraction`` x that radius more centre noise, never for the
+fruit's size. A region cut by two borders or more (a corner, a fruit filling the image at the
+stand-off) only keeps the hypothesis it fits seen: no ray, no size, never a new hypothesis. A region
+smaller than its fruit's projection (partly hidden by a leaf or a fruit in front) gets the missing
+angular radius, x ``hidden_sigma_fraction``, as more centre noise, in the estimate and in association.
+
 Association: a detection joins the hypothesis its ray passes closest to in the Mahalanobis sense
 (hypothesis covariance plus the ray's lateral noise at that range), within ``association_gate``;
-one detection per hypothesis per frame (an optimal assignment); else it starts a new hypothesis.
-Two hypotheses within ``merge_gate`` of each other that were never seen in one frame are merged. A
+one detection per hypothesis per frame (an optimal assignment); an unassigned detection whose ray
+passes within ``overlap_merge_fraction`` x the radius of a located fruit assigned in the same frame is
+another part of it (a fruit split by a leaf); else it starts a new hypothesis. Two hypotheses within
+``merge_gate`` of each other that were never seen in one frame are merged, and so are two located
+ones (position std within ``confirm_max_sigma_m``) nearer than ``overlap_merge_fraction`` x the sum of
+their radii (fruits do not interpenetrate); the merged-away id resolves to the one that absorbed it. A
 hypothesis that should have been seen (in front of the camera, within range, inside the image, not
 behind a nearer known fruit or inside a detected region) and was not, ``drop_after_misses`` views in
-a row, is dropped, unless harvested. Harvested fruit are kept as records and take part in nothing.
+a row, is dropped, unless harvested. Harvested fruit are kept as records and are associated with
+nothing; a located hypothesis (std within the harvested radius) whose centre lies inside a harvested
+fruit goes with that record: the spot is empty, what was seen there is the fruit before it came off.
+
+Confirmation (:meth:`WorldModel.confirms`, each record's ``confirmed``): a hypothesis is a fruit when seen
+in ``confirm_min_seen`` frames, with a radius in ``confirm_radius_range_m``, located to
+``confirm_max_sigma_m`` and within ``plant_radius_m`` of the stem at ``plant_position_m``; the rest are
+specks, single views or red beyond the plant. A plant session plans with confirmed fruits only.
 
 Stems: a stem detection (the two ends of its axis in the image and its width) defines the plane
 through the camera and that image line. It joins the mapped stem whose axis lies in that plane
