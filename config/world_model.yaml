@@ -27,6 +27,8 @@ border_margin_px: 2.0            # a region whose box comes this close to the im
                                  #   one border, its circle is completed from the box (the border is a chord): a
                                  #   bearing, not a size; cut by more, it only keeps the fruit it fits seen (no
                                  #   position, no size, never a new hypothesis)
+cut_min_visible: 0.4             # a region cut by one border is completed when it shows at least this fraction of its
+                                 #   completed diameter away from the border (a thinner slice is a sighting only)
 cut_centre_sigma_fraction: 0.2   # more centre noise of a completed region, per px of its completed radius
 hidden_sigma_fraction: 1.0       # more centre noise of a region smaller than its fruit's projection (partly hidden by
                                  #   a leaf or a fruit in front), per unit of the missing angular radius

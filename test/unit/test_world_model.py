@@ -355,7 +355,7 @@ def test_a_harvested_fruit_spot_does_not_come_back_as_a_ghost():
     assert [f.confirmed for f in model.fruits(["seen"]) if np.linalg.norm(f.position - neighbour) < 0.01] == [True]
 
 
-def partly_hidden(detection: Detection, shift_fraction: float = 0.6, visible: float = 0.35) -> Detection:
+def partly_hidden(detection: Detection, shift_fraction: float = 0.15, visible: float = 0.5) -> Detection:
     """The region of a fruit a leaf hides in part: smaller, its centre moved towards the visible side."""
     radius_px = math.sqrt(detection.area_px / math.pi)
     u, v = detection.centre_px

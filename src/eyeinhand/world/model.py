@@ -16,12 +16,13 @@ A map loaded for another visit gives each stored fruit a prior: its stored posit
 covariance widened by ``revisit_sigma_m``.
 
 Partial views: a region whose box touches one image border (within ``border_margin_px``) is the
-visible part of a round fruit cut by a chord; its circle (centre and radius) is completed from the box
-and used as a bearing with ``cut_centre_sigma_fraction`` x that radius more centre noise, never for the
-fruit's size. A region cut by two borders or more (a corner, a fruit filling the image at the
+visible part of a round fruit cut by a chord; when it shows ``cut_min_visible`` of the diameter or more,
+its circle (centre and radius) is completed from the box and used as a bearing with
+``cut_centre_sigma_fraction`` x that radius more centre noise, never for the fruit's size. A thinner
+slice, and a region cut by two borders or more (a corner, a fruit filling the image at the
 stand-off) only keeps the hypothesis it fits seen: no ray, no size, never a new hypothesis. A region
 smaller than its fruit's projection (partly hidden by a leaf or a fruit in front) gets the missing
-angular radius, x ``hidden_sigma_fraction``, as more centre noise, in the estimate and in association.
+angular radius, x ``hidden_sigma_fraction``, as more centre noise in the estimate.
 
 Association: a detection joins the hypothesis its ray passes closest to in the Mahalanobis sense
 (hypothesis covariance plus the ray's lateral noise at that range), within ``association_gate``;
@@ -95,6 +96,8 @@ SPEC = (
     Param("stem_extent_margin_m", float, "... and within this far beyond its ends along it, m", 0.0, 10.0),
     Param("border_margin_px", float, "a region whose box comes this close to the image border is cut by it, px",
           0.0, 1000.0),
+    Param("cut_min_visible", float, "a cut region is completed when it shows this fraction of its diameter",
+          0.0, 1.0),
     Param("cut_centre_sigma_fraction", float, "more centre noise of a completed cut region per px of its radius",
           0.0, 10.0),
     Param("hidden_sigma_fraction", float, "more centre noise of a region smaller than its fruit, per missing radius",
@@ -592,6 +595,9 @@ class WorldModel:
             across, along = (h, w) if cuts[0] or cuts[1] else (w, h)   # extent along the border, and away from it
             half = 0.5 * across
             radius_px = half if along >= half else (half * half + along * along) / (2.0 * along)
+            if along < s["cut_min_visible"] * 2.0 * radius_px:
+                sides = 2   # too thin a slice to complete: a sighting only
+        if sides == 1:
             inward = {0: (x0 + w - radius_px, y0 + 0.5 * h), 1: (x0 + radius_px, y0 + 0.5 * h),
                       2: (x0 + 0.5 * w, y0 + h - radius_px), 3: (x0 + 0.5 * w, y0 + radius_px)}
             centre_px = inward[cuts.index(True)]
@@ -673,7 +679,6 @@ class WorldModel:
         if not rays or not live:
             return {}
         gate2 = self.settings["association_gate"] ** 2
-        hidden_fraction = self.settings["hidden_sigma_fraction"]
         cost = np.full((len(rays), len(live)), np.inf)
         mahalanobis2 = np.full_like(cost, np.inf)
         for j, fruit_id in enumerate(live):
@@ -685,8 +690,7 @@ class WorldModel:
                     continue
                 basis = _lateral_basis(ray.direction)
                 error = basis.T @ offset
-                sigma = math.hypot(ray.sigma_rad, hidden_fraction * self._hidden(record.radius_m, t, ray.tan_radius))
-                s = basis.T @ record.covariance @ basis + (sigma * t) ** 2 * np.eye(2)
+                s = basis.T @ record.covariance @ basis + (ray.sigma_rad * t) ** 2 * np.eye(2)
                 m2 = float(error @ np.linalg.solve(s, error))
                 logdet = math.log(max(np.linalg.det(s), 1e-300))
                 if ray.centre_t_m is not None:
