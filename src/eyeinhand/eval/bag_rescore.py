@@ -49,6 +49,8 @@ def read_messages(path: str | Path, topics: tuple[str, ...] = TOPICS,
             missing = [t for t in required if not any(c.topic == t for c in connections)]
             if missing:
                 raise InputError(f"{path}: not a harvest recording: no {', '.join(missing)} in the bag")
+            if not connections:
+                return out  # (rosbags reads every connection when given none)
             for conn in connections:
                 if conn.msgtype not in store.types:
                     store.register(get_types_from_msg(conn.msgdef, conn.msgtype))
