@@ -98,11 +98,17 @@ def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monk
     visit = {"visit": 1, "fruits_ripe": 2, "fruits_ripe_reachable": 2, "fruits_harvested": 2, "unripe_attempts": 0,
              "stem_contacts": 0, "session_time_s": 30.0, "time_per_fruit_s": [12.0, 9.0], "complete": True,
              "fruits": [{"kind": "red", "reachable": True, "harvested": True, "map_error_mm": 6.0}] * 2}
-    printed = {"visits": [visit, {**visit, "visit": 2, "fruits_harvested": 0, "session_time_s": 9.0}],
+    printed = {"visits": [{**visit, "bag": "v1.bag"},
+                          {**visit, "visit": 2, "fruits_harvested": 0, "session_time_s": 9.0, "bag": "v2.bag"}],
                "revisit_time_ratio": 0.3}
-    monkeypatch.setattr(sections, "run_json", lambda args, timeout_s, result: {**result, **printed})
+    commands = []
+    monkeypatch.setattr(sections, "run_json", lambda args, timeout_s, result: commands.append(args) or {
+        **result, **printed})
+    # the bags' offline scores: visit 1's identical, visit 2's map error differs
+    monkeypatch.setattr(sections, "rescore", lambda bag, live: [] if bag == "v1.bag" else ["map_error_mm_median"])
     trials = [sections.run_plant_trial({"id": f"plant-{g}-s1", "group": g, "scene": "s.yaml", "seed": 1,
-                                        "visit_count": 2}, 60.0) for g in ("test", "train")]
+                                        "visit_count": 2, "bags": str(tmp_path / g)}, 60.0) for g in ("test", "train")]
+    assert commands[0][commands[0].index("--record") + 1] == str(tmp_path / "test")
     result = sections.plant_result(trials)
     values = result.values
     report.write([result], tmp_path, "quick")
@@ -111,6 +117,8 @@ def test_plant_trials_keep_their_visits_and_the_section_reports_both_groups(monk
     assert values["plant.harvest_rate"] == 1.0 and values["plant.train.fruits_harvested"] == 2
     assert values["plant.time_per_fruit_s_median"] == 10.5 and values["plant.revisit_time_ratio"] == 0.3
     assert set(sections.PLANT_KEYS) <= {k.removeprefix("plant.") for k in values}
+    assert values["plant.bags_rescored"] == 2 and values["plant.rescore_mismatches"] == 1
+    assert "| identical |" in text and "| map_error_mm_median |" in text
 
 
 def test_a_session_that_never_returned_to_ready_is_incomplete():
@@ -118,3 +126,60 @@ def test_a_session_that_never_returned_to_ready_is_incomplete():
     trace = [StateEvent(0.5, "Ready"), StateEvent(1.0, "MoveToHome"), StateEvent(3.0, "MapPlant")]
     out = score_session(scene, [True] * 4, trace, [], [], [], requested_s=0.7)
     assert not out["complete"] and out["session_time_s"] is None and out["states"][-1][0] == "MapPlant"
+
+
+def test_a_plant_bag_scores_like_the_live_visit_with_the_map_the_session_left(tmp_path):
+    """A bag written with Debian's rosbag: `eyeinhand score` of it equals score_session of its records."""
+    import json
+
+    import rosbag
+    import rospy
+    from geometry_msgs.msg import Point, Pose, Quaternion
+    from std_msgs.msg import String
+
+    from eyeinhand.eval import bag_rescore, messages
+    from eyeinhand.eval.plant_score import session_map
+    from eyeinhand.msg import FruitDetections, FruitFeatures, FruitHypothesis, SimGroundTruth, State, WorldMap
+
+    path = tmp_path / "visit1.bag"
+    records = {"states": [], "truth": [], "events": [], "maps": []}
+    with rosbag.Bag(str(path), "w") as bag:
+        def write(topic, msg, t):
+            bag.write(topic, msg, rospy.Time.from_sec(t))
+
+        info = {"scene": "three", "seed": 1, "visit": 1, "plant": True, "scene_data": SCENE}
+        write(messages.RUN_INFO_TOPIC, String(data=json.dumps(info)), 0.5)
+        for t, name in [(1.0, "Ready"), (2.0, "MoveToHome"), (4.0, "MapPlant"), (9.0, "SelectFruit"),
+                        (30.0, "Ready")]:
+            msg = State(name=name)
+            msg.header.stamp = rospy.Time.from_sec(t)
+            write(messages.STATE_TOPIC, msg, t)
+            records["states"].append(messages.state_event(msg))
+        for k in range(20):
+            gt = SimGroundTruth(fruit_centre=Point(1.08, -0.50, 0.25), fruit_radius=0.045, stem_contact=k == 7,
+                                camera_pose=Pose(Point(0.8, -0.5, 0.25), Quaternion(-0.5, 0.5, -0.5, 0.5)))
+            gt.header.stamp = rospy.Time.from_sec(2.0 * k)
+            write(messages.TRUTH_TOPIC, gt, 2.0 * k)
+            records["truth"].append(messages.truth_sample(gt))
+        event = String(data=json.dumps({"time_s": 20.0, "fruit": 0, "kind": "red", "lateral_m": 0.003,
+                                        "distance_m": 0.04, "detached": True}))
+        write(messages.HARVEST_EVENTS_TOPIC, event, 20.0)
+        records["events"].append(messages.harvest_event(event))
+        for t, status in [(10.0, "seen"), (25.0, "harvested"), (31.0, "seen")]:   # the last comes after Ready
+            world_map = WorldMap(fruits=[FruitHypothesis(id=1, position=Point(1.082, -0.50, 0.25), ripeness="ripe",
+                                                         status=status)])
+            world_map.header.stamp = rospy.Time.from_sec(t)
+            write(messages.WORLD_MAP_TOPIC, world_map, t)
+            records["maps"].append(messages.world_map(world_map))
+        write(messages.FEATURES_TOPIC, FruitFeatures(found=False), 1.0)
+        write("/fruit_detection_node/detections", FruitDetections(), 1.0)
+    scene = Scene.from_dict(SCENE)
+    mapped = session_map(records["maps"], records["states"])
+    assert [m.status for m in mapped] == ["harvested"]
+    live = score_session(scene, reachable_fruits(scene, reference_point(scene), Kinematics.from_urdf()),
+                         records["states"], records["events"], records["truth"], mapped)
+    live.update(scene="three", seed=1, visit=1)
+    assert bag_rescore.is_plant_bag(path)
+    offline = bag_rescore.score(str(path))
+    assert offline.pop("bag") == str(path.resolve()) and offline == live
+    assert live["fruits_harvested"] == 1 and live["stem_contacts"] == 1 and live["session_time_s"] == 28.0
