@@ -1,4 +1,5 @@
 """Colour constancy before segmentation and the shape priors of the blob stage."""
+import cv2
 import numpy as np
 import pytest
 
@@ -49,6 +50,22 @@ def test_saturated_pixels_do_not_vote():
     image = np.full((100, 100, 3), 100, np.uint8)
     image[:50] = (255, 255, 120)  # blown-out highlights of unknown colour
     assert constancy.estimate_gains(image, "grey_world") == pytest.approx([1, 1, 1])
+
+
+def test_gains_from_histograms_match_the_percentile_and_mean_of_the_usable_pixels():
+    rng = np.random.default_rng(5)
+    image = rng.integers(0, 256, (97, 131, 3), dtype=np.uint8)  # odd size: the subsampling is not a plain stride
+    image[:20] = 255                                             # saturated rows do not vote
+    sub = cv2.resize(image, (131 // constancy.STRIDE, 97 // constancy.STRIDE),
+                     interpolation=cv2.INTER_NEAREST).reshape(-1, 3)
+    brightest = sub.max(axis=1)
+    usable = sub[(brightest < constancy.SATURATED_LEVEL) & (brightest >= constancy.DARK_LEVEL)].astype(float)
+    means = usable.mean(axis=0)
+    assert constancy.estimate_gains(image, "grey_world").tolist() == (means.mean() / means).tolist()
+    # white patch: the smallest level whose cumulative count reaches the percentile's rank
+    levels = [np.searchsorted(np.cumsum(np.bincount(usable[:, c].astype(int), minlength=256)), 0.9 * len(usable))
+              for c in range(3)]
+    assert constancy.estimate_gains(image, "white_patch", 90.0).tolist() == (255.0 / np.array(levels, float)).tolist()
 
 
 def test_priors_refuse_a_stem_and_keep_the_smaller_fruit():

@@ -180,7 +180,8 @@ def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: i
     if opening_diameter_px > 1:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(opening_diameter_px),
                                 borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+    # Grana's block-based labelling: the same labels and stats as OpenCV's default (Spaghetti), in less time here
+    count, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_GRANA)
     areas = stats[1:, cv2.CC_STAT_AREA]
 
     def reason_of(index: int) -> str:

@@ -27,13 +27,14 @@ DARK_LEVEL = 8       # pixels whose channels are all below this grey level carry
 SATURATED_LEVEL = 254
 
 
-def _samples(rgb: np.ndarray) -> np.ndarray:
-    """(N, 3) uint8 of the subsampled pixels that are neither saturated nor near black."""
+def _histograms(rgb: np.ndarray) -> np.ndarray:
+    """(3, 256) int64 histograms of R, G, B over the subsampled pixels that are neither saturated nor near black."""
     height, width = rgb.shape[:2]
     size = (max(1, width // STRIDE), max(1, height // STRIDE))
-    sub = cv2.resize(rgb, size, interpolation=cv2.INTER_NEAREST).reshape(-1, 3)
-    brightest = np.maximum(np.maximum(sub[:, 0], sub[:, 1]), sub[:, 2])
-    return sub[(brightest < SATURATED_LEVEL) & (brightest >= DARK_LEVEL)]
+    sub = cv2.resize(rgb, size, interpolation=cv2.INTER_NEAREST)
+    usable = cv2.inRange(np.maximum(np.maximum(sub[..., 0], sub[..., 1]), sub[..., 2]), DARK_LEVEL,
+                         SATURATED_LEVEL - 1)
+    return np.stack([cv2.calcHist([sub], [c], usable, [256], [0, 256])[:, 0] for c in range(3)]).astype(np.int64)
 
 
 def estimate_gains(rgb: np.ndarray, method: str, percentile: float = 99.0, max_gain: float = 4.0) -> np.ndarray:
@@ -43,19 +44,25 @@ def estimate_gains(rgb: np.ndarray, method: str, percentile: float = 99.0, max_g
     ones = np.ones(3)
     if method == "none":
         return ones
-    pixels = _samples(rgb)
-    if len(pixels) < 16:
+    counts = _histograms(rgb)
+    usable = int(counts[0].sum())
+    if usable < 16:
         return ones
     if method == "grey_world":
-        means = pixels.mean(axis=0)
+        means = (counts @ np.arange(256, dtype=np.float64)) / usable
         gains = means.mean() / np.maximum(means, 1.0)
     else:
-        counts = np.stack([np.bincount(pixels[:, c], minlength=256) for c in range(3)])
         cumulative = np.cumsum(counts, axis=1)
-        rank = percentile / 100.0 * len(pixels)
+        rank = percentile / 100.0 * usable
         levels = np.array([np.searchsorted(cumulative[c], rank) for c in range(3)], float)
         gains = 255.0 / np.maximum(levels, 1.0)
     return np.clip(gains, 1.0 / max_gain, max_gain)
+
+
+def gain_table(gains) -> np.ndarray:
+    """(256, 3) uint8: each channel's level times its gain, rounded and saturated at 255."""
+    levels = np.arange(256, dtype=np.float64)[:, None] * np.asarray(gains, float)[None, :]
+    return np.clip(np.rint(levels), 0, 255).astype(np.uint8)
 
 
 def apply_gains(rgb: np.ndarray, gains) -> np.ndarray:
@@ -63,9 +70,7 @@ def apply_gains(rgb: np.ndarray, gains) -> np.ndarray:
     gains = np.asarray(gains, float)
     if np.all(gains == 1.0):
         return rgb
-    levels = np.arange(256, dtype=np.float64)[:, None] * gains[None, :]
-    table = np.clip(np.rint(levels), 0, 255).astype(np.uint8).reshape(256, 1, 3)
-    return cv2.LUT(rgb, table)
+    return cv2.LUT(rgb, gain_table(gains).reshape(256, 1, 3))
 
 
 def correct(rgb: np.ndarray, method: str, percentile: float = 99.0, max_gain: float = 4.0) -> np.ndarray:
