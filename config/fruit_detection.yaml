@@ -30,7 +30,7 @@ ripeness_classes:
     min_solidity: 0.0
     split_touching: true
     split_min_radius_fraction: 0.35
-  - name: unripe              # green fruit: green hue, and round and convex, unlike a leaf blade
+  - name: unripe              # green fruit: green hue, and round, convex and shaded, unlike a leaf blade
     detector: hsv_range
     params:
       hue_min_deg: 75.0       # deg
@@ -40,6 +40,7 @@ ripeness_classes:
       opening_diameter_px: 9  # px: cuts the thin links to touching leaves and peduncles
       max_elongation: 1.8     # a fruit's equivalent ellipse is about round
       min_region_px: 400      # px
+      min_shading: 0.10       # brightness std / mean: a curved fruit is shaded, a leaf blade seen face-on is flat
     min_solidity: 0.85
     split_touching: true
     split_min_radius_fraction: 0.35
@@ -79,6 +80,7 @@ detectors:
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
     max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    min_shading: 0.0          # refuse regions whose brightness std / mean (brightest channel) is smaller; 0 = off
 
   # Hexcone HSV ranges. Defaults pick a yellow fruit; a red one is hue_min_deg 340, hue_max_deg 20 (wraps).
   hsv_range:
@@ -96,6 +98,7 @@ detectors:
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
     max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    min_shading: 0.0          # refuse regions whose brightness std / mean (brightest channel) is smaller; 0 = off
 
   # HSI ranges (the paper: "for other use cases or colours ... the HSI colourspace might be more suitable").
   hsi_range:
@@ -113,3 +116,4 @@ detectors:
     max_gain: 4.0             # colour constancy gains are clamped to [1/max_gain, max_gain]; [1, 16]
     max_elongation: 8.0       # refuse regions whose equivalent ellipse is longer than this ratio; 0 = off
     min_width_px: 10.0        # refuse regions whose equivalent-ellipse minor axis is narrower, px; 0 = off
+    min_shading: 0.0          # refuse regions whose brightness std / mean (brightest channel) is smaller; 0 = off

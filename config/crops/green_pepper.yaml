@@ -1,7 +1,8 @@
 # Crop profile: green (unripe) sweet pepper. HSV ranges fitted by `eyeinhand calibrate-detector` to the
 # simulator's fruit masks on the training scenes (paper locations 01-05, fruit colour 0.22 0.45 0.04).
-# Colour alone barely separates a green fruit from green leaves: see README "Perception" for what this
-# profile reaches. --params file (shape of config/fruit_detection.yaml).
+# Colour alone barely separates a green fruit from green leaves; the shading prior and a tighter elongation
+# limit (chosen on the same training scenes) refuse the flat leaf blades: see README "Perception" for what
+# this profile reaches. --params file (shape of config/fruit_detection.yaml).
 detector: hsv_range
 detectors:
   hsv_range:
@@ -19,4 +20,7 @@ detectors:
     # fruit size limits as for the red pepper (8-10 cm fruit, 0.1-0.6 m away)
     min_region_px: 50         # px
     min_width_px: 10.0        # px
-    max_elongation: 8.0
+    # green fruit from green leaves: a leaf blade seen whole is longer than 4x its width, and flat and
+    # evenly lit (brightness std / mean under 0.11), a fruit is curved: shaded, with a highlight
+    max_elongation: 4.0
+    min_shading: 0.11

@@ -29,7 +29,13 @@ def test_profile_finds_its_fruit_and_refuses_the_pole(crop):
     image[:60] = WALL
     image[:, 450:475] = POLE
     fruit = (cols - 250) ** 2 + (rows - 260) ** 2 <= 60 ** 2
-    image[fruit] = FRUIT_RGB[crop]
+    lit = (cols - 240) ** 2 + (rows - 250) ** 2 <= 42 ** 2     # a curved fruit: lit on one side, shaded towards its rim
+
+    def draw(rgb):
+        image[fruit] = np.asarray(rgb) * 0.6
+        image[fruit & lit] = rgb
+
+    draw(FRUIT_RGB[crop])
     features = detector.detect_reference(image)
     assert features.found and abs(features.cog_x - 250) < 2 and abs(features.cog_y - 260) < 2
     # a fruit of another crop's colour is not this crop's; red pepper and tomato share their colour, and the
@@ -37,5 +43,5 @@ def test_profile_finds_its_fruit_and_refuses_the_pole(crop):
     shared = ({"red_pepper", "tomato"}, {"green_pepper", "yellow_pepper"})
     others = [c for c in FRUIT_RGB if c != crop and not any({c, crop} <= pair for pair in shared)]
     for other in others:
-        image[fruit] = FRUIT_RGB[other]
+        draw(FRUIT_RGB[other])
         assert not detector.detect_reference(image).found, other

@@ -10,6 +10,7 @@ from eyeinhand.errors import ConfigError, InputError
 BACKGROUND = (200, 200, 205)  # a light wall: white patch leaves the fruit colours about as drawn
 RED = (150, 12, 9)            # the simulator's ripe pepper as rendered
 GREEN = (40, 110, 20)         # an unripe one
+GREEN_RIM = (24, 66, 12)      # its shaded rim
 YELLOW = (220, 180, 20)
 
 
@@ -26,9 +27,13 @@ def detector(config):
 
 
 def image(*shapes):
-    """A 640x480 image of BACKGROUND with filled discs (colour, (cx, cy), radius) drawn in order."""
+    """A 640x480 image of BACKGROUND with filled discs (colour, (cx, cy), radius) drawn in order; a GREEN disc
+    is a curved fruit, shaded towards its rim (the unripe class refuses flat regions: leaf blades)."""
     out = np.full((480, 640, 3), BACKGROUND, np.uint8)
     for colour, centre, radius in shapes:
+        if colour == GREEN:
+            cv2.circle(out, centre, radius, GREEN_RIM, -1)
+            radius = int(0.7 * radius)
         cv2.circle(out, centre, radius, colour, -1)
     return out
 
@@ -68,10 +73,12 @@ def test_green_leaf_shapes_are_not_unripe_fruit(detector):
     cv2.circle(crescent, (500, 330), 70, 1, -1)
     cv2.circle(crescent, (540, 330), 60, 0, -1)                           # a curled blade: not convex
     rgb[crescent > 0] = GREEN
+    cv2.circle(rgb, (320, 420), 40, GREEN, -1)                            # a blade seen face-on: round but flat
     found = detector.detect(rgb)
     (green,) = found.of_class("unripe")
     assert green.centre_px == pytest.approx((320, 240), abs=0.5)
     assert any("elongated" in r for r in found.rejected)
+    assert any(r.startswith("unripe: flat (shading") and "at (320, 420)" in r for r in found.rejected)
 
 
 def test_no_pixel_belongs_to_two_classes():

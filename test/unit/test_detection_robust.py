@@ -68,6 +68,30 @@ def test_gains_from_histograms_match_the_percentile_and_mean_of_the_usable_pixel
     assert constancy.estimate_gains(image, "white_patch", 90.0).tolist() == (255.0 / np.array(levels, float)).tolist()
 
 
+def shaded_disc(image, cx, cy, r, rgb, shading):
+    """A disc lit from the top left: brightness falls by ``shading`` from its lit side to the far side."""
+    rows, cols = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+    inside = (cols - cx) ** 2 + (rows - cy) ** 2 <= r ** 2
+    light = 1.0 - shading * ((cols - cx + rows - cy) / (2 * r) + 0.5)
+    image[inside] = np.clip(np.asarray(rgb)[None] * light[inside][:, None], 0, 255).astype(np.uint8)
+
+
+def test_shading_prior_refuses_a_flat_blade_and_keeps_a_shaded_fruit():
+    image = np.zeros((240, 320, 3), np.uint8)
+    image[:] = (90, 90, 110)
+    image[40:200, 180:300] = (50, 150, 10)                 # a flat, evenly lit green blade, larger than the fruit
+    shaded_disc(image, 90, 120, 45, (60, 180, 12), 0.6)    # the green fruit, shaded over its curved surface
+    params = {"hue_min_deg": 75.0, "hue_max_deg": 150.0, "saturation_min": 0.5, "colour_constancy": "none"}
+    plain = create("hsv_range", params).detect(image)
+    assert plain.cog_x == pytest.approx(240, abs=1)         # without the prior the blade wins
+    detector = create("hsv_range", {**params, "min_shading": 0.1})
+    features = detector.detect(image)
+    assert features.cog_x == pytest.approx(90, abs=2) and features.rejected[0].startswith("flat (shading 0.0")
+    assert detector.detect_reference(image) == features
+    with pytest.raises(InputError, match="needs the image"):
+        blob_features(np.ones((10, 10), np.uint8), 1, priors=ShapePriors(min_shading=0.1))
+
+
 def test_priors_refuse_a_stem_and_keep_the_smaller_fruit():
     mask = np.zeros((480, 640), np.uint8)
     mask[:, 300:330] = 1                       # a pole: 30 x 480 px, larger than the fruit

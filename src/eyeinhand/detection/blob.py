@@ -60,14 +60,27 @@ class ShapePriors:
     ``max_elongation``: largest ratio of the ellipse's major to minor axis (a round fruit is about 1,
     a stem seen along its length many times that); 0 = no limit. ``min_width_px``: smallest minor
     axis, px (4 sqrt of the smaller moment eigenvalue; a W px wide bar gives 1.15 W); 0 = no limit.
+    ``min_shading``: smallest spread of the region's brightness (:func:`shading`): a fruit is a curved,
+    glossy body, shaded from its lit side to its edges and with a highlight, a leaf blade is flat and
+    evenly lit; 0 = no limit (it needs the image, see :func:`components`).
     """
 
     max_elongation: float = 0.0
     min_width_px: float = 0.0
+    min_shading: float = 0.0
 
     @property
     def active(self) -> bool:
-        return self.max_elongation > 0 or self.min_width_px > 0
+        return self.max_elongation > 0 or self.min_width_px > 0 or self.min_shading > 0
+
+    def shading_reason(self, brightness: np.ndarray, area: int, cog_x: float, cog_y: float) -> str:
+        """Why a region whose pixels have these brightness values is not a fruit; "" when it may be one."""
+        if self.min_shading > 0:
+            value = shading(brightness)
+            if value < self.min_shading:
+                return (f"flat (shading {value:.3f} < {self.min_shading:g}), "
+                        f"{area} px at ({cog_x:.0f}, {cog_y:.0f})")
+        return ""
 
     def reason(self, area: int, mu20: float, mu02: float, mu11: float, cog_x: float, cog_y: float) -> str:
         """Why a region with these central moments is not a fruit; "" when it may be one."""
@@ -83,6 +96,18 @@ class ShapePriors:
         if self.min_width_px > 0 and width < self.min_width_px:
             return f"thin (width {width:.1f} px < {self.min_width_px:g} px), {where}"
         return ""
+
+
+def shading(brightness: np.ndarray) -> float:
+    """Spread of a region's brightness: standard deviation over mean of its pixels' brightest channel values."""
+    values = np.asarray(brightness, np.float64)
+    mean = float(values.mean()) if values.size else 0.0
+    return float(values.std()) / mean if mean > 0 else 0.0
+
+
+def brightest_channel(rgb: np.ndarray) -> np.ndarray:
+    """(..., 3) RGB -> (...) the largest of the three channels (HSV's value)."""
+    return np.maximum(np.maximum(rgb[..., 0], rgb[..., 1]), rgb[..., 2])
 
 
 def disc(diameter_px: int) -> np.ndarray:
@@ -156,6 +181,11 @@ def _choose(areas: np.ndarray, min_region_px: int, priors: ShapePriors | None,
     return label, 1 + np.flatnonzero(keep), rejected
 
 
+def _need_image(priors: ShapePriors | None, image: np.ndarray | None) -> None:
+    if priors is not None and priors.min_shading > 0 and image is None:
+        raise InputError("the shading prior (min_shading > 0) needs the image the segmentation came from")
+
+
 @dataclass(frozen=True)
 class Components:
     """The labelled regions of one segmentation after the opening (OpenCV's connected components).
@@ -174,8 +204,11 @@ class Components:
 
 
 def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-               priors: ShapePriors | None = None) -> Components:
-    """Open, label (8-neighbourhood) and judge the regions of an (H, W) uint8/bool segmentation."""
+               priors: ShapePriors | None = None, image: np.ndarray | None = None) -> Components:
+    """Open, label (8-neighbourhood) and judge the regions of an (H, W) uint8/bool segmentation.
+
+    ``image``: the (H, W, 3) RGB image the segmentation came from; needed when the priors judge shading."""
+    _need_image(priors, image)
     mask = segmented.view(np.uint8) if segmented.dtype == np.bool_ else segmented
     if opening_diameter_px > 1:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(opening_diameter_px),
@@ -186,23 +219,29 @@ def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: i
 
     def reason_of(index: int) -> str:
         x, y, w, h, area = (int(v) for v in stats[index + 1])
-        m = cv2.moments((labels[y:y + h, x:x + w] == index + 1).view(np.uint8), binaryImage=True)
-        return priors.reason(area, m["mu20"], m["mu02"], m["mu11"], *centroids[index + 1])
+        inside = labels[y:y + h, x:x + w] == index + 1
+        m = cv2.moments(inside.view(np.uint8), binaryImage=True)
+        reason = priors.reason(area, m["mu20"], m["mu02"], m["mu11"], *centroids[index + 1])
+        if not reason and priors.min_shading > 0:
+            brightness = brightest_channel(image[y:y + h, x:x + w][inside])
+            reason = priors.shading_reason(brightness, area, *centroids[index + 1])
+        return reason
 
     label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
     return Components(labels, stats, centroids, label, accepted, rejected)
 
 
 def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-                  want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
+                  want_masks: bool = False, priors: ShapePriors | None = None,
+                  image: np.ndarray | None = None) -> BlobFeatures:
     """Fast path: (H, W) uint8/bool segmentation -> features of the largest region after the opening.
 
     Regions smaller than ``min_region_px`` after the opening are ignored (1 keeps all); regions the
-    ``priors`` refuse are listed in ``rejected`` and not chosen.
+    ``priors`` refuse are listed in ``rejected`` and not chosen (``image``: see :func:`components`).
     """
     start = time.perf_counter()
     height, width = segmented.shape
-    found = components(segmented, opening_diameter_px, min_region_px, priors)
+    found = components(segmented, opening_diameter_px, min_region_px, priors, image)
     labels, stats, centroids = found.labels, found.stats, found.centroids
     label, accepted, rejected = found.chosen, found.accepted, found.rejected
 
@@ -215,9 +254,11 @@ def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px
 
 
 def blob_features_reference(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
-                            want_masks: bool = False, priors: ShapePriors | None = None) -> BlobFeatures:
+                            want_masks: bool = False, priors: ShapePriors | None = None,
+                            image: np.ndarray | None = None) -> BlobFeatures:
     """Reference: the same blob stage with scipy.ndimage (binary_opening, label, bincount)."""
     start = time.perf_counter()
+    _need_image(priors, image)
     mask = np.asarray(segmented, dtype=bool)
     height, width = mask.shape
     if opening_diameter_px > 1:
@@ -232,7 +273,11 @@ def blob_features_reference(segmented: np.ndarray, opening_diameter_px: int, min
     def reason_of(index: int) -> str:
         rows, cols = pixels(index + 1)
         dx, dy = cols - cols.mean(), rows - rows.mean()
-        return priors.reason(rows.size, float(dx @ dx), float(dy @ dy), float(dx @ dy), cols.mean(), rows.mean())
+        reason = priors.reason(rows.size, float(dx @ dx), float(dy @ dy), float(dx @ dy), cols.mean(), rows.mean())
+        if not reason and priors.min_shading > 0:
+            brightness = image[rows.astype(int), cols.astype(int)].max(axis=1)
+            reason = priors.shading_reason(brightness, rows.size, cols.mean(), rows.mean())
+        return reason
 
     label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
 

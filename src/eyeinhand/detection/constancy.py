@@ -19,6 +19,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from eyeinhand.detection.blob import brightest_channel
 from eyeinhand.errors import InputError
 
 METHODS = ("none", "grey_world", "white_patch")
@@ -32,8 +33,7 @@ def _histograms(rgb: np.ndarray) -> np.ndarray:
     height, width = rgb.shape[:2]
     size = (max(1, width // STRIDE), max(1, height // STRIDE))
     sub = cv2.resize(rgb, size, interpolation=cv2.INTER_NEAREST)
-    usable = cv2.inRange(np.maximum(np.maximum(sub[..., 0], sub[..., 1]), sub[..., 2]), DARK_LEVEL,
-                         SATURATED_LEVEL - 1)
+    usable = cv2.inRange(brightest_channel(sub), DARK_LEVEL, SATURATED_LEVEL - 1)
     return np.stack([cv2.calcHist([sub], [c], usable, [256], [0, 256])[:, 0] for c in range(3)]).astype(np.int64)
 
 

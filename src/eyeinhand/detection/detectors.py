@@ -33,6 +33,8 @@ BLOB_PARAMS = (
     Param("max_elongation", float, "regions with a longer major/minor axis ratio are refused; 0 = off", 0, None),
     Param("min_width_px", float, "regions with a narrower equivalent-ellipse minor axis are refused, px; 0 = off",
           0, None),
+    Param("min_shading", float, "regions whose brightness spread (std / mean) is smaller are refused; 0 = off",
+          0, None),
 )
 
 
@@ -56,7 +58,8 @@ class ColourBlobDetector:
             raise ConfigError(f"{self.name}: smoothing_px must be odd, got {self.smoothing_px}")
         self.constancy = str(params["colour_constancy"])
         self.percentile, self.max_gain = float(params["white_patch_percentile"]), float(params["max_gain"])
-        self.priors = ShapePriors(float(params["max_elongation"]), float(params["min_width_px"]))
+        self.priors = ShapePriors(float(params["max_elongation"]), float(params["min_width_px"]),
+                                  float(params["min_shading"]))
         self._lut: colour.ColourTable | None = None
 
     # --- to be provided by subclasses -------------------------------------------------------------
@@ -86,32 +89,49 @@ class ColourBlobDetector:
 
     def segment(self, rgb: np.ndarray) -> np.ndarray:
         """Fast per-pixel segmentation: (H, W) uint8, 1 = fruit colour."""
+        return self.segment_index(colour.pack_rgb(check_rgb(rgb)))
+
+    def segment_index(self, index: np.ndarray) -> np.ndarray:
+        """The segmentation of colours given as (H, W) colour-table indices (:func:`colour.pack_rgb`)."""
         self.prepare()
-        return self._lut.lookup(check_rgb(rgb))
+        return self._lut.table.take(index)
 
     def segment_reference(self, rgb: np.ndarray) -> np.ndarray:
         """Reference per-pixel segmentation computed directly with numpy: (H, W) bool."""
         return np.asarray(self.classify(check_rgb(rgb)), dtype=bool)
 
-    def normalise(self, rgb: np.ndarray) -> np.ndarray:
-        """The image the classifier sees: checked, smoothed (sensor noise) and colour-corrected."""
+    def _normalised(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the checked image smoothed against sensor noise, that image colour-corrected)."""
         rgb = check_rgb(rgb)
         if self.smoothing_px > 1:
             rgb = cv2.blur(rgb, (self.smoothing_px, self.smoothing_px), borderType=cv2.BORDER_REFLECT)
-        return constancy.correct(rgb, self.constancy, self.percentile, self.max_gain)
+        gains = constancy.estimate_gains(rgb, self.constancy, self.percentile, self.max_gain)
+        return rgb, constancy.apply_gains(rgb, gains)
+
+    def normalise(self, rgb: np.ndarray) -> np.ndarray:
+        """The image the classifier sees: checked, smoothed (sensor noise) and colour-corrected."""
+        return self._normalised(rgb)[1]
+
+    def prepared(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the smoothed image, the colour-table index ``pack_rgb(normalise(rgb))``). The shading prior judges the
+        smoothed image: a spread over the mean does not change with the gains."""
+        smoothed, normalised = self._normalised(rgb)
+        return smoothed, colour.pack_rgb(normalised)
 
     def detect(self, rgb: np.ndarray, want_masks: bool = False) -> BlobFeatures:
         """Features of the largest fruit region of an (H, W, 3) RGB image; time_ms covers the whole pipeline."""
         start = time.perf_counter()
-        features = blob_features(self.segment(self.normalise(rgb)), self.opening_diameter_px, self.min_region_px,
-                                 want_masks, self.priors)
+        smoothed, index = self.prepared(rgb)
+        features = blob_features(self.segment_index(index), self.opening_diameter_px, self.min_region_px,
+                                 want_masks, self.priors, smoothed)
         return _stamp(features, self.name, start)
 
     def detect_reference(self, rgb: np.ndarray, want_masks: bool = False) -> BlobFeatures:
         """The same features through the literal numpy conversion and scipy.ndimage."""
         start = time.perf_counter()
-        features = blob_features_reference(self.segment_reference(self.normalise(rgb)), self.opening_diameter_px,
-                                           self.min_region_px, want_masks, self.priors)
+        smoothed, normalised = self._normalised(rgb)
+        features = blob_features_reference(self.segment_reference(normalised), self.opening_diameter_px,
+                                           self.min_region_px, want_masks, self.priors, smoothed)
         return _stamp(features, self.name, start)
 
 

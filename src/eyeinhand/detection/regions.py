@@ -22,7 +22,7 @@ import numpy as np
 from eyeinhand import config
 from eyeinhand.config import Param
 from eyeinhand.detection import registry
-from eyeinhand.detection.blob import check_rgb, components
+from eyeinhand.detection.blob import brightest_channel, check_rgb, components
 from eyeinhand.errors import ConfigError
 
 CLASS_SPEC = (
@@ -87,13 +87,19 @@ def solidity(mask: np.ndarray) -> float:
     return float(np.count_nonzero(mask)) / max(float(np.count_nonzero(hull_mask)), 1.0)
 
 
-def segment(detector, rgb: np.ndarray, cache: dict) -> np.ndarray:
-    """A colour detector's (H, W) uint8 mask of ``rgb``; ``cache`` keeps the smoothed, colour-corrected image
-    per (smoothing, constancy) setting so that detectors with the same setting compute it once per image."""
+def prepared(detector, rgb: np.ndarray, cache: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A colour detector's ``prepared(rgb)`` (smoothed image, colour-table index of the colour-corrected one);
+    ``cache`` keeps it per (smoothing, constancy) setting so that detectors with the same setting compute it
+    once per image."""
     key = (detector.smoothing_px, detector.constancy, detector.percentile, detector.max_gain)
     if key not in cache:
-        cache[key] = detector.normalise(rgb)
-    return detector.segment(cache[key])
+        cache[key] = detector.prepared(rgb)
+    return cache[key]
+
+
+def segment(detector, rgb: np.ndarray, cache: dict) -> np.ndarray:
+    """A colour detector's (H, W) uint8 mask of ``rgb`` (``cache``: see :func:`prepared`)."""
+    return detector.segment_index(prepared(detector, rgb, cache)[1])
 
 
 def read_classes(data: Sequence) -> list[dict]:
@@ -153,12 +159,14 @@ class RegionDetector:
         claimed = np.zeros((height, width), bool)
         regions, rejected = [], []
         for c in self.classes:
-            mask = segment(c.detector, rgb, cache).astype(bool)
             d = c.detector
+            smoothed, index = prepared(d, rgb, cache)
+            mask = d.segment_index(index).astype(bool)
             mask &= ~claimed
             claimed |= mask
             # split classes judge the shape of each part, not of the touching group
-            found = components(mask, d.opening_diameter_px, d.min_region_px, None if c.split else d.priors)
+            found = components(mask, d.opening_diameter_px, d.min_region_px, None if c.split else d.priors,
+                               smoothed)
             rejected += [f"{c.name}: {reason}" for reason in found.rejected]
             mine = []
             for label in found.accepted:
@@ -166,7 +174,7 @@ class RegionDetector:
                 pixels = found.labels[y:y + h, x:x + w] == label
                 parts = split_touching(pixels, c.split_min_radius_fraction) if c.split else [pixels]
                 for part in parts:
-                    region, reason = self._region(c, part, (x, y), rgb, judge_shape=c.split)
+                    region, reason = self._region(c, part, (x, y), rgb, smoothed, judge_shape=c.split)
                     if region is not None:
                         mine.append(region)
                     elif reason:
@@ -175,9 +183,10 @@ class RegionDetector:
         return Detections(tuple(regions), width, height, (time.perf_counter() - start) * 1e3, tuple(rejected))
 
     @staticmethod
-    def _region(c: _Class, pixels: np.ndarray, offset: tuple[int, int], rgb: np.ndarray,
+    def _region(c: _Class, pixels: np.ndarray, offset: tuple[int, int], rgb: np.ndarray, smoothed: np.ndarray,
                 judge_shape: bool) -> tuple[Region | None, str]:
-        """The region of one mask (crop at ``offset``) or (None, why not); the priors only when ``judge_shape``."""
+        """The region of one mask (crop at ``offset``) or (None, why not); the priors only when ``judge_shape``
+        (the shading prior on ``smoothed``, the image the detector smoothed)."""
         d = c.detector
         m = cv2.moments(pixels.view(np.uint8), binaryImage=True)
         area = int(round(m["m00"]))
@@ -186,6 +195,10 @@ class RegionDetector:
         cx, cy = m["m10"] / m["m00"] + offset[0], m["m01"] / m["m00"] + offset[1]
         if judge_shape and d.priors.active:
             reason = d.priors.reason(area, m["mu20"], m["mu02"], m["mu11"], cx, cy)
+            if not reason and d.priors.min_shading > 0:
+                h, w = pixels.shape
+                values = brightest_channel(smoothed[offset[1]:offset[1] + h, offset[0]:offset[0] + w][pixels])
+                reason = d.priors.shading_reason(values, area, cx, cy)
             if reason:
                 return None, reason
         if c.min_solidity > 0:

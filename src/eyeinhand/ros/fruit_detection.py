@@ -13,7 +13,8 @@ Subscribes
 
 Publishes
     ~features (eyeinhand/FruitFeatures): one per streamed image, header copied from the image;
-    ``rejected`` lists the regions the shape priors refused (stems, peduncles, slivers) with the reason.
+    ``rejected`` lists the regions the shape priors refused (stems, peduncles, slivers, flat leaf blades)
+    with the reason.
     ~segmentation (sensor_msgs/Image, rgb8): the image with the segmentation tinted and the chosen
     region outlined (paper Fig. 6/9); only computed while someone subscribes.
     ~detections (eyeinhand/FruitDetections): every fruit region of a streamed image with its ripeness
