@@ -33,6 +33,7 @@ add_service_files(FILES
   PauseRequest.srv
   QueryWorldMap.srv
   SetFruitStatus.srv
+  ResetScene.srv
 )
 
 add_action_files(FILES

@@ -1,8 +1,8 @@
 """Timed scene events (pure Python, no pybullet): when each push of a scene fires and how far it has moved.
 
 An event (:class:`eyeinhand.sim.scene.Event`) pushes fruit ``fruit`` by ``offset_m`` over ``duration_s``
-(linearly; at once when 0), starting ``delay_s`` after the application entered ``after_state`` (at sim
-time ``delay_s`` when ``after_state`` is ''). With ``within_m`` > 0 the delay counts from the first moment
+(linearly; at once when 0), starting ``delay_s`` after the application entered ``after_state`` (``delay_s``
+after the scene started when ``after_state`` is ''). With ``within_m`` > 0 the delay counts from the first moment
 after that at which the hand camera is within ``within_m`` of the fruit centre. Each event runs once.
 
 :meth:`SceneEvents.step` returns the displacements to apply now; the simulator moves the bodies.
@@ -19,8 +19,9 @@ from eyeinhand.sim.scene import Event
 class SceneEvents:
     """The events of one scene and how far each has run. All positions in base, m; times in sim s."""
 
-    def __init__(self, events: Sequence[Event]):
+    def __init__(self, events: Sequence[Event], start_s: float = 0.0):
         self.events = list(events)
+        self.start_s = start_s  # sim time the scene started at: an event without after_state counts from it
         self._state_entered: dict[str, float] = {}
         self._near: dict[int, float] = {}          # event -> sim time the camera first came within its within_m
         self._applied: dict[int, np.ndarray] = {}  # event -> offset applied so far
@@ -40,7 +41,7 @@ class SceneEvents:
         for k, ev in enumerate(self.events):
             if k in self._done:
                 continue
-            t0 = self._state_entered.get(ev.after_state) if ev.after_state else 0.0
+            t0 = self._state_entered.get(ev.after_state) if ev.after_state else self.start_s
             if t0 is None:
                 continue
             if ev.within_m > 0.0:

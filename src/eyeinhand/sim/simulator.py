@@ -14,6 +14,7 @@ Quick start (the ROS-free core API; ``eyeinhand.ros.baxter_sim`` wraps it in Bax
     p, q_xyzw = sim.fk(q, "right_gripper")                          # pose of a link in base
     gt = sim.ground_truth()                                         # GroundTruth (fruit centre, visibility...)
     sim.notify_state("VisualServo")                                 # starts timed scene events
+    sim.reset_scene(Scene.load("config/scenes/paper/loc01_low.yaml"))  # the next trial: new plant, arm at start
     sim.close()
 
 :class:`Simulator` is the front of four parts, each in its own module: :mod:`~eyeinhand.sim.world` (the
@@ -162,35 +163,57 @@ class Simulator:
     def __init__(self, scene: Scene | None = None, params: dict | None = None, urdf: str | Path = URDF_PATH):
         self.params = load_params(params)
         self.scene = scene if scene is not None else Scene.load(self.params["scene"] or None)
-        pb, scene_client = _load_pybullet()
-        self._p = scene_client(pb.DIRECT)
-        self.renderer_name, flag = load_renderer(pb, self._p, self.params["renderer"])  # before any body
+        self._urdf = urdf
         self.kin = Kinematics.from_urdf(urdf, position_tolerance_m=self.params["ik_position_tolerance_m"],
                                         orientation_tolerance_rad=self.params["ik_orientation_tolerance_rad"])
         self._tmp = tempfile.TemporaryDirectory(prefix="eyeinhand-sim-")
-        self.world = World(pb, self._p, self.scene, urdf, self.params["left_positions"], Path(self._tmp.name))
-        self.arm = BaxterArm(RIGHT_ARM_JOINTS, self.params["initial_right_positions"], self.kin.lower, self.kin.upper,
-                             self.kin.velocity_limits, self.params)
-        self.events = SceneEvents(self.scene.events)
         self.time_s = 0.0
         self.camera = PinholeCamera(self.params["camera_width"], self.params["camera_height"],
                                     self.params["camera_fx"], self.params["camera_fy"], self.params["camera_cx"],
                                     self.params["camera_cy"], name="eih_camera_optical")
+        self.mask_step = self.params["ground_truth_mask_step"]
+        self.mask_camera = mask_camera(self.camera, self.mask_step)
+        # the left arm is parked (never commanded): its gripper pose is computed once
+        self.left_endpoint = Kinematics.from_urdf(urdf, joints=LEFT_ARM_JOINTS).fk(self.params["left_positions"],
+                                                                                   "left_gripper")
+        self._p = None
+        self.arm = None
+        self._start_scene()
+
+    def _start_scene(self) -> None:
+        """Build the scene's world in a new pybullet client (with its renderer) and put everything at a trial's
+        start: the right arm at its start posture at rest (enabled as before, or as ``start_enabled`` says at
+        first), the scene's events counted from now, its camera noise and exposure."""
+        pb, scene_client = _load_pybullet()
+        self._p = scene_client(pb.DIRECT)
+        self.renderer_name, flag = load_renderer(pb, self._p, self.params["renderer"])  # before any body
+        self.world = World(pb, self._p, self.scene, self._urdf, self.params["left_positions"], Path(self._tmp.name))
+        self.renderer = Renderer(pb, self._p, self.renderer_name, flag, self.world, self.params["camera_near_m"],
+                                 self.params["camera_far_m"], self.params["camera_reference_exposure_ms"],
+                                 self.params["camera_noise_seed"])
+        enabled = self.arm.enabled if self.arm is not None else None
+        self.arm = BaxterArm(RIGHT_ARM_JOINTS, self.params["initial_right_positions"], self.kin.lower, self.kin.upper,
+                             self.kin.velocity_limits, self.params)
+        if enabled is not None:
+            self.arm.set_enabled(enabled)
+        self.events = SceneEvents(self.scene.events, start_s=self.time_s)
         self.noise_std = self.scene.camera.noise_std if self.scene.camera.noise_std is not None \
             else self.params["camera_noise_std"]
         self.exposure_ms = self.scene.camera.exposure_ms if self.scene.camera.exposure_ms is not None \
             else self.params["camera_exposure_ms"]
-        self.renderer = Renderer(pb, self._p, self.renderer_name, flag, self.world, self.params["camera_near_m"],
-                                 self.params["camera_far_m"], self.params["camera_reference_exposure_ms"],
-                                 self.params["camera_noise_seed"])
         self._last_seg = None   # (sim time, segmentation, pose) of the last render that kept its mask
-        self.mask_step = self.params["ground_truth_mask_step"]
-        self.mask_camera = mask_camera(self.camera, self.mask_step)
         self._fk_cache: dict[str, tuple] = {}
-        # the left arm is parked (never commanded): its gripper pose is computed once
-        self.left_endpoint = Kinematics.from_urdf(urdf, joints=LEFT_ARM_JOINTS).fk(self.params["left_positions"],
-                                                                                   "left_gripper")
         self._sync_robot()
+
+    def reset_scene(self, scene: Scene) -> None:
+        """The next trial without a new simulator: a new pybullet world of ``scene`` (pybullet's EGL renderer keeps
+        removed bodies in its images, so the client goes whole), the right arm back at its start posture with zero
+        velocity and no command (Baxter's commands start over: mode, timeout and speed ratio from the parameters;
+        enabled stays as it was), the scene's events, camera noise and exposure, the renderer's lighting and noise
+        generator as a new simulator has them. Sim time, the kinematics and the parameters stay."""
+        self._close_world()
+        self.scene = scene
+        self._start_scene()
 
     # --- joints -----------------------------------------------------------------------------------
     @property
@@ -407,10 +430,13 @@ class Simulator:
         return GroundTruth(self.time_s, centre, 0.5 * fruit.diameter_m, fraction, in_view, self.stem_contact(),
                            pose, float(np.linalg.norm(centre - pose[:3, 3])))
 
-    def close(self) -> None:
+    def _close_world(self) -> None:
         self.renderer.close()
         try:
             self._p.disconnect()
         except Exception:  # noqa: BLE001 - already disconnected
             pass
+
+    def close(self) -> None:
+        self._close_world()
         self._tmp.cleanup()

@@ -23,6 +23,7 @@ DETACHED_DROP_M = 100.0  # a harvested fruit's bodies go this far down, out of e
 
 
 _MESH_NUMBERS = itertools.count(1)
+_TEXTURE_NUMBERS = itertools.count(1)
 
 
 def _obj_file(mesh: plant.Mesh, folder: Path) -> str:
@@ -145,7 +146,7 @@ class World:
             side = np.exp(-(((v - 0.35 * np.abs(u)) * 10.0) % 1.0 - 0.5) ** 2 / 0.004) * (np.abs(u) > 0.03)
             img = img * (1 + veins * np.maximum(midrib, 0.6 * side))[..., None]
         img = np.clip(img, 0, 1)
-        path = self.folder / f"{name}.png"
+        path = self.folder / f"{name}{next(_TEXTURE_NUMBERS)}.png"  # pybullet keeps a texture per file name
         cv2.imwrite(str(path), (img[..., ::-1] * 255).astype(np.uint8))
         return self._p.loadTexture(str(path))
 
