@@ -25,6 +25,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "exec": ("eyeinhand.cli", "run CMD ARGS... inside the project environment (venv + catkin devel space)"),
     "demo": ("eyeinhand.demo", "run the main job: one simulated harvest cycle, headless"),
     "harvest": ("eyeinhand.eval.harvest", "one simulated harvest cycle on a scene, scored from ground truth (--json)"),
+    "harvest-series": ("eyeinhand.eval.series", "harvest trials one after another in one ROS graph, the scene "
+                       "and the state machine reset between them (one JSON line each)"),
     "harvest-plant": ("eyeinhand.eval.plant", "whole-plant sessions (visits 1..N) on a seeded plant, scored from "
                       "ground truth (--json)"),
     "score": ("eyeinhand.eval.bag_rescore",

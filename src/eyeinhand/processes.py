@@ -177,6 +177,18 @@ class ProcessGroup:
             total += sum(int(v) for v in fields[11:15])  # utime, stime, cutime, cstime (clock ticks)
         return total / os.sysconf("SC_CLK_TCK")
 
+    def end(self, name: str, grace_s: float) -> None:
+        """Stop the process started as ``name`` and its session (SIGINT, then SIGKILL after ``grace_s``)."""
+        proc = self.procs.pop(name)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
     def stop(self, grace_s: float) -> list[int]:
         """Stop every process of the run (see :func:`stop_marked`); the pids that had to be killed."""
         return stop_marked(str(self.folder), grace_s, list(self.procs.values()))

@@ -41,6 +41,7 @@ class CycleWatch:
         self.servo_result: dict | None = None
         self.servo_results = 0  # how many servo results have arrived
         self.requested_s: float | None = None  # sim time of the start request of the cycle being run
+        self.since_s = -float("inf")  # records stamped before this belong to an earlier trial (forget)
         self.closed = False
 
     # --- records (called from the subscriber threads) --------------------------------------------
@@ -51,12 +52,14 @@ class CycleWatch:
 
     def add_truth(self, sample: TruthSample) -> None:
         with self._lock:
-            self.truth.append(sample)
+            if sample.time_s >= self.since_s:
+                self.truth.append(sample)
             self._lock.notify_all()
 
     def add_feature(self, sample: FeatureSample) -> None:
         with self._lock:
-            self.features.append(sample)
+            if sample.time_s >= self.since_s:
+                self.features.append(sample)
 
     def set_servo_result(self, result: dict | None) -> None:
         with self._lock:
@@ -68,6 +71,18 @@ class CycleWatch:
         with self._lock:
             if self.focal is None:
                 self.focal = focal
+
+    def forget(self, since_s: float) -> None:
+        """A new trial starts at sim time ``since_s`` in the same graph (a scene reset): the ground truth, the
+        features and the servo result of the earlier ones are dropped, and so is whatever is stamped before
+        ``since_s`` when it arrives; of the states only the last is kept (the machine is still in it)."""
+        with self._lock:
+            self.since_s = since_s
+            self.states = self.states[-1:]
+            self.truth = [s for s in self.truth if s.time_s >= since_s]
+            self.features = [f for f in self.features if f.time_s >= since_s]
+            self.servo_result = None
+            self.requested_s = None
 
     def close(self) -> None:
         """No more records will come (shutdown): every wait returns False."""

@@ -30,9 +30,13 @@ def build_machine(ports: HarvestPorts, cfg: dict, log=None) -> StateMachine:
     table = load_transitions(transitions_path(cfg["transitions_file"]))
     states = {label: cls(ports, cfg) for label, cls in STATES.items() if label in table.states}
     machine = build_state_machine(table, states, outcomes=("preempted",), log=log)
-    machine.userdata.update({"best_pose": None, "best_area_px": 0, "last_seen_pose": None,
-                             "last_seen_features": None, "recovery_attempts": 0, "error_cause": "",
-                             "servo_result": None, "resume_from_current": False, "view_search": None,
-                             "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
-                             "tried": set(), "approach_line": None, "plan": {}})
+    machine.userdata.update(initial_userdata())
     return machine
+
+
+def initial_userdata() -> dict:
+    """The machine's userdata before its first cycle (and after a reset between trials: nothing carries over)."""
+    return {"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "last_seen_features": None,
+            "recovery_attempts": 0, "error_cause": "", "servo_result": None, "resume_from_current": False,
+            "view_search": None, "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
+            "tried": set(), "approach_line": None, "plan": {}}

@@ -21,7 +21,9 @@ Subscribed
     the plant session's (``detections``, the world map): :mod:`eyeinhand.ros.plant_ports`.
 Services
     ``~start`` (std_srvs/Trigger), ``~pause_request`` (eyeinhand/PauseRequest: the arm holds while
-    paused); uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
+    paused), ``~reset`` (eyeinhand/ResetScene, in Ready only: the next trial of a persistent benchmark run, see
+    :meth:`ApplicationControlNode.reset`; ``seed`` is the simulator's business and not used here);
+    uses ``request_servo_velocity_vector`` (eyeinhand/RequestServoVelocityVector).
     ``ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK): only
     to check that a candidate servo approach is reachable.
 Actions used
@@ -54,7 +56,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from eyeinhand.errors import EyeInHandError, InputError
 from eyeinhand.fsm import FSMError
 from eyeinhand.harvest import plant_session, settings, views
-from eyeinhand.harvest.machine import build_machine
+from eyeinhand.harvest.machine import build_machine, initial_userdata
 from eyeinhand.harvest.ports import Features, HarvestFault, MoveHandle, MoveOutcome
 from eyeinhand.msg import ChangeState, FruitFeatures, MoveArmAction, MoveArmGoal, State
 from eyeinhand.msg import Keyframe as KeyframeMsg
@@ -63,7 +65,13 @@ from eyeinhand.ros.lsd_slam import msg_to_keyframe
 from eyeinhand.ros.params import read_private
 from eyeinhand.ros.plant_ports import RosPlantPorts
 from eyeinhand.ros.services import PersistentService
-from eyeinhand.srv import PauseRequest, PauseRequestResponse, RequestServoVelocityVector
+from eyeinhand.srv import (
+    PauseRequest,
+    PauseRequestResponse,
+    RequestServoVelocityVector,
+    ResetScene,
+    ResetSceneResponse,
+)
 from eyeinhand.viewplan.frames import keyframe_depth_frame
 from eyeinhand.viewplan.grid import FRUIT, OCCUPIED
 
@@ -244,6 +252,17 @@ class RosPorts(RosPlantPorts):
 
     def stop(self) -> None:
         self._stop.set()
+
+    def reset(self) -> None:
+        """Forget the previous trial: queued starts, the last features, depth, endpoint states and SLAM frames
+        (the next come from the new scene)."""
+        with self._lock:
+            self._starts.clear()
+            self._features = None
+            self._recent_features.clear()
+            self._depth = None
+            self._endpoints.clear()
+            self._depth_frames.clear()
 
     # --- ports ------------------------------------------------------------------------------------
     def now(self) -> float:
@@ -431,6 +450,7 @@ class ApplicationControlNode:
         rospy.Subscriber("~change_state", ChangeState, self._on_change_state, queue_size=10)
         rospy.Service("~start", Trigger, self._on_start_srv)
         rospy.Service("~pause_request", PauseRequest, self._on_pause)
+        rospy.Service("~reset", ResetScene, self._on_reset)
         self.thread = threading.Thread(target=self._run, name="state_machine", daemon=True)
         self.thread.start()
 
@@ -491,6 +511,35 @@ class ApplicationControlNode:
         text = "paused: the arm holds" if req.pause else "resumed"
         rospy.loginfo("%s: %s", rospy.get_name(), text)
         return PauseRequestResponse(paused=self.ports.paused(), message=text)
+
+    def _on_reset(self, req) -> ResetSceneResponse:
+        try:
+            message = self.reset(req.scene_file)
+        except EyeInHandError as err:
+            rospy.logwarn("%s: reset refused: %s", rospy.get_name(), err)
+            return ResetSceneResponse(success=False, message=f"reset refused: {err}", time_s=rospy.get_time())
+        rospy.loginfo("%s: %s", rospy.get_name(), message)
+        return ResetSceneResponse(success=True, message=message, time_s=rospy.get_time())
+
+    def reset(self, scene_file: str) -> str:
+        """The next trial in the same launch (in Ready only): the parameters read again (a benchmark sets a trial's
+        approach speed or target tracking there), the plant position and home pose from ``scene_file``, the
+        userdata as before the first cycle, the inputs of the previous trial dropped, and ``~servo_result``
+        cleared (JSON null). EyeInHandError, changing nothing, when a cycle runs, the scene is bad or the
+        transition table would change (that needs a new launch)."""
+        label = self.machine.current_label()
+        if label != "Ready":
+            raise InputError(f"a cycle is running (state {label}): reset in Ready")
+        cfg = settings.placed({**read_private("application_control", settings.SPEC), "scene_file": scene_file})
+        if cfg["transitions_file"] != self.cfg["transitions_file"]:
+            raise InputError(f"transitions_file {cfg['transitions_file']!r} differs from the running machine's "
+                             f"{self.cfg['transitions_file']!r}: that needs a new launch")
+        self.cfg.update(cfg)  # the states share this dict
+        self.machine.userdata.update(initial_userdata())
+        self.ports.reset()
+        self.result_pub.publish(String(data="null"))
+        return (f"reset for {scene_file}: plant at {cfg['plant_position_m']}, approach_max_speed_mps "
+                f"{cfg['approach_max_speed_mps']:g}, track_target {cfg['track_target']}")
 
     def shutdown(self) -> None:
         self.ports.stop()

@@ -56,6 +56,12 @@ Services:
     success says whether one did, message names the fruit. Each call is also published on
     ``/sim/harvest_events`` (std_msgs/String, JSON: time_s, fruit, kind, lateral_m, distance_m, detached;
     evaluation only, like the ground truth).
+    ``/sim/reset_scene`` (eyeinhand/ResetScene): the next trial without relaunching (``Simulator.reset_scene``):
+    the scene file (with ``seed`` >= 0 replacing its seed) replaces the plant, the arm is back at its start
+    posture at rest, pending joint commands are dropped, the camera opens again with the new scene's exposure,
+    and the gripper and digital IO start over (a software stop stays: only ``/robot/set_super_reset`` clears
+    it); ``time_s`` is the sim time of the reset. A scene file that cannot be read or is invalid changes
+    nothing: success false and the one-line reason.
 
 Bad input is rejected or clamped with a warning naming the value and what was expected, throttled per
 cause (one line per kind of problem per 2 s wall); a rejected command or value changes nothing and the
@@ -104,8 +110,8 @@ from std_msgs.msg import Bool, Empty, Float64, Header, String
 from std_srvs.srv import Empty as EmptyService
 from std_srvs.srv import EmptyResponse, Trigger, TriggerResponse
 
-from eyeinhand.config import PACKAGE_ROOT, Param
-from eyeinhand.errors import ConfigError, InputError
+from eyeinhand.config import PACKAGE_ROOT, Param, load_yaml
+from eyeinhand.errors import ConfigError, EyeInHandError, InputError
 from eyeinhand.geometry import matrix_to_quat
 from eyeinhand.msg import SimGroundTruth, State
 from eyeinhand.ros.conversions import array_to_image, arrays_to_pose, model_to_camera_info, pose_to_arrays
@@ -118,6 +124,7 @@ from eyeinhand.sim.kinematics import RESULT_INVALID, Kinematics
 from eyeinhand.sim.peripherals import NAVIGATORS, DigitalIO, EStop, StandInGripper
 from eyeinhand.sim.scene import Scene
 from eyeinhand.sim.simulator import SPEC, Simulator
+from eyeinhand.srv import ResetScene, ResetSceneResponse
 
 NODE_SPEC = [Param("state_topic", str, "application State topic that starts timed scene events"),
              Param("clock", str, "time base: sim (own clock on /clock) or wall (real time)", choices=("sim", "wall")),
@@ -129,8 +136,14 @@ EXPOSURE_RANGE_MS = next((p.low, p.high) for p in SPEC if p.name == "camera_expo
 ENODEV = 19                    # OpenCamera/CloseCamera err for a camera that is not there
 IK_FRAMES = ("base", "/base", "torso", "/torso")  # torso_t0 is a fixed identity joint: torso == base
 HARVEST_WAIT_S = 2.0           # wall time the /sim/harvest service waits for the loop, s
+RESET_WAIT_S = 60.0            # wall time /sim/reset_scene waits for the loop to build the new world, s
 MODES = {JointCommand.POSITION_MODE: "position", JointCommand.RAW_POSITION_MODE: "position",
          JointCommand.VELOCITY_MODE: "velocity"}
+
+
+def package_path(path: str) -> str:
+    """``path`` made absolute against the package's folder when it is relative ('' stays '')."""
+    return str(PACKAGE_ROOT / path) if path and not Path(path).is_absolute() else path
 
 
 class BaxterSimNode:
@@ -146,10 +159,7 @@ class BaxterSimNode:
         self.node_params = read_private("baxter_sim", NODE_SPEC)
         self.wall_clock = self.node_params["clock"] == "wall"
         self._check_clock(rospy.get_param("/use_sim_time", False))
-        scene_path = self.params["scene"]
-        if scene_path and not Path(scene_path).is_absolute():
-            scene_path = str(PACKAGE_ROOT / scene_path)
-        self.scene = Scene.load(scene_path or None)
+        self.scene = Scene.load(package_path(self.params["scene"]) or None)
         # pybullet's EGL context belongs to the thread that created it: build and run the simulator in
         # the loop thread, and wait here until it exists (or failed, with its one-line error)
         self._ready = threading.Event()
@@ -169,6 +179,7 @@ class BaxterSimNode:
         self._pending_states: list[str] = []
         self._pending_pushes: list[np.ndarray] = []
         self._pending_harvests: list[tuple[threading.Event, list]] = []  # (done, [HarvestResult]) for the loop
+        self._pending_reset: tuple[Scene, threading.Event, list] | None = None  # (scene, done, [error or None])
         self._q_snapshot = self.sim.joint_positions()
         self._warned: dict[str, float] = {}
         self.estop = EStop()
@@ -218,6 +229,7 @@ class BaxterSimNode:
                                 rospy.Service("/cameras/close", CloseCamera, self._on_close_camera),
                                 rospy.Service("/cameras/reset", EmptyService, lambda _req: EmptyResponse())]
         self.harvest_service = rospy.Service("/sim/harvest", Trigger, self._on_harvest)
+        self.reset_service = rospy.Service("/sim/reset_scene", ResetScene, self._on_reset_scene)
         rospy.loginfo("baxter_sim: scene %r, renderer %s, camera %dx%d at %.1f Hz, %s",
                       self.scene.name, self.sim.renderer_name, self.sim.camera.width, self.sim.camera.height,
                       self.params["camera_rate_hz"], "wall clock (real time, no /clock)" if self.wall_clock
@@ -310,6 +322,45 @@ class BaxterSimNode:
              "distance_m": result.distance_m, "detached": result.detached})))
         rospy.loginfo("baxter_sim: harvest: %s", result.message)
         return TriggerResponse(success=result.detached, message=result.message)
+
+    def _on_reset_scene(self, req) -> ResetSceneResponse:
+        """The next trial's scene, built by the loop at its next step; a bad scene file changes nothing."""
+        try:
+            data = load_yaml(Path(package_path(req.scene_file)))
+            if req.seed >= 0:
+                data["seed"] = int(req.seed)
+            scene = Scene.from_dict(data, source=Path(req.scene_file).name)
+        except (EyeInHandError, OSError, ValueError, TypeError) as err:
+            rospy.logwarn("baxter_sim: reset_scene refused: %s", err)
+            return ResetSceneResponse(success=False, message=f"scene {req.scene_file!r} refused: {err}")
+        done, slot = threading.Event(), []
+        with self._lock:
+            if self._pending_reset is not None:
+                return ResetSceneResponse(success=False, message="another reset_scene is under way")
+            self._pending_reset = (scene, done, slot)
+        if not done.wait(RESET_WAIT_S) or not slot:
+            return ResetSceneResponse(success=False,
+                                      message=f"the simulation loop did not reset within {RESET_WAIT_S:.0f} s")
+        if slot[0] is not None:
+            return ResetSceneResponse(success=False, message=slot[0])
+        rospy.loginfo("baxter_sim: scene reset to %r (seed %d)", scene.name, scene.seed)
+        return ResetSceneResponse(success=True, message=f"scene {scene.name} (seed {scene.seed})", time_s=slot[1])
+
+    def _reset_scene(self, scene: Scene) -> str | None:
+        """In the loop: rebuild the world for ``scene`` and start the robot's parts over; an error or None."""
+        try:
+            self.sim.reset_scene(scene)
+        except Exception as err:  # noqa: BLE001 - pybullet's errors are plain; the loop must go on
+            return f"the new world could not be built: {type(err).__name__}: {err}"
+        self.scene = scene
+        with self._lock:
+            self._pending_command = self._pending_speed_ratio = self._pending_timeout = None
+            self._pending_pushes = []
+            self._q_snapshot = self.sim.joint_positions()
+            self.gripper = StandInGripper()
+            self.digital_io = DigitalIO()
+            self.camera_open = True
+        return None
 
     # peripherals: applied under the lock at once (the loop only reads them)
     def _on_gripper_command(self, msg: EndEffectorCommand) -> None:
@@ -426,7 +477,14 @@ class BaxterSimNode:
             states, self._pending_states = self._pending_states, []
             pushes, self._pending_pushes = self._pending_pushes, []
             harvests, self._pending_harvests = self._pending_harvests, []
+            reset, self._pending_reset = self._pending_reset, None
             stopped = self.estop.stopped
+        if reset is not None:  # the commands that came before it belong to the previous trial
+            scene, done, slot = reset
+            slot += [self._reset_scene(scene), self.sim.time_s]
+            done.set()
+            cmd = ratio = timeout = None
+            pushes = []
         if enable is not None:
             self.sim.set_enabled(enable and not stopped)
         for name in states:

@@ -102,8 +102,9 @@ def record_command(path: Path, name: str, topics: tuple[str, ...] = RECORD_TOPIC
     return ["rosbag", "record", "-O", str(path), f"__name:={name}", *topics]
 
 
-def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None:
-    """Publish the run info (latched) and record RECORD_TOPICS to ``record``, images throttled."""
+def start_recording(run: Run, record: str, info: dict, timeout_s: float, name: str = "harvest_recorder") -> None:
+    """Publish the run info (latched) and record RECORD_TOPICS to ``record`` as node ``name``, images throttled
+    (the throttle is started once per run)."""
     import rospy
     from std_msgs.msg import String
 
@@ -111,12 +112,64 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float) -> None
     publisher.publish(String(data=json.dumps(info)))
     record_path = Path(record).resolve()
     record_path.parent.mkdir(parents=True, exist_ok=True)
-    run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
-                           str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
-    run.start("rosbag", record_command(record_path, "harvest_recorder"))
-    if not (wait_subscribed(run, "/harvest_recorder", RECORD_TOPICS[:2], timeout_s)
+    if "throttle" not in run.procs:
+        run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
+                               str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
+    run.start(name, record_command(record_path, name))
+    if not (wait_subscribed(run, f"/{name}", RECORD_TOPICS[:2], timeout_s)
             and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), timeout_s)):
         raise EyeInHandError(f"rosbag record or the image throttle did not subscribe within {timeout_s:.0f} s")
+
+
+def launch_command(port: int, launch_args: list[str], strategy: str = "servo", rviz: bool = False,
+                   approach_max_speed_mps: float | None = None, track_target: bool = True,
+                   exposure_control: bool = False, renderer: str | None = None) -> list[str]:
+    """The roslaunch command of harvest_sim.launch for one run on ``port``."""
+    cmd = ["roslaunch", "-p", str(port), "eyeinhand", "harvest_sim.launch",
+           *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}",
+           f"slam:={'true' if strategy in SLAM_STRATEGIES else 'false'}"]
+    if approach_max_speed_mps is not None:
+        cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
+    if not track_target:
+        cmd.append("track_target:=false")
+    if exposure_control:
+        cmd.append("exposure_control:=true")
+    if renderer is not None:
+        cmd.append(f"renderer:={renderer}")
+    return cmd
+
+
+def score_cycle_run(monitor, run: Run, launch, cfg: dict, timeout_s: float) -> dict:
+    """Run one cycle through ``monitor`` and return its score, the problem (if any) in ``failure``."""
+    result, problem = monitor.run_cycle(ready_timeout_wall_s=cfg["ready_timeout_s"], cycle_timeout_wall_s=timeout_s,
+                                        start_timeout_wall_s=cfg["start_timeout_s"])
+    if problem is not None and problem not in (result.get("failure") or ""):
+        result["success"] = False
+        result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
+        if launch.poll() is not None:
+            result["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
+    return result
+
+
+def check_trial(scene: str, strategy: str) -> Path:
+    scene_path = Path(scene)
+    if not scene_path.is_file():
+        raise InputError(f"no scene file {scene_path}")
+    if strategy not in STRATEGIES:
+        raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
+    return scene_path
+
+
+def finish(result: dict, summary: dict, strategy: str, push_cm, t0: float, cpu_s, record: str | None) -> dict:
+    """``result`` with the keys every trial reports besides its score (scene, seed, wall and CPU, bag)."""
+    result.update(summary)
+    result["strategy"] = strategy
+    result["push_cm"] = push_cm
+    result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
+    result["cpu_s"] = cpu_s
+    if record:
+        result["bag"] = str(Path(record).resolve())
+    return result
 
 
 def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float, rviz: bool = False,
@@ -124,11 +177,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
               approach_max_speed_mps: float | None = None, renderer: str | None = None, track_target: bool = True,
               exposure_control: bool = False) -> dict:
     """Run one cycle and return its score (plus scene, seed, and where the logs are when kept)."""
-    scene_path = Path(scene)
-    if not scene_path.is_file():
-        raise InputError(f"no scene file {scene_path}")
-    if strategy not in STRATEGIES:
-        raise InputError(f"unknown strategy {strategy!r}; known: {', '.join(sorted(STRATEGIES))}")
+    scene_path = check_trial(scene, strategy)
     cfg = settings()
     t0 = time.monotonic()
     cpu0 = time.process_time()
@@ -137,17 +186,8 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
     try:
         launch_args, summary = scene_launch_args(scene_path, seed, workdir, push_cm, strategy)
         run = Run(free_port(), workdir)
-        cmd = ["roslaunch", "-p", str(run.port), "eyeinhand", "harvest_sim.launch",
-               *launch_args, f"transitions:={STRATEGIES[strategy]}", f"rviz:={'true' if rviz else 'false'}",
-               f"slam:={'true' if strategy in SLAM_STRATEGIES else 'false'}"]
-        if approach_max_speed_mps is not None:
-            cmd.append(f"approach_max_speed:={approach_max_speed_mps:g}")
-        if not track_target:
-            cmd.append("track_target:=false")
-        if exposure_control:
-            cmd.append("exposure_control:=true")
-        if renderer is not None:
-            cmd.append(f"renderer:={renderer}")
+        cmd = launch_command(run.port, launch_args, strategy, rviz, approach_max_speed_mps, track_target,
+                             exposure_control, renderer)
         launch = start_graph(run, cmd, cfg["master_timeout_s"], "eyeinhand_harvest")
         node = True
         import rospy
@@ -158,13 +198,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
         if record:
             start_recording(run, record, {**summary, "strategy": strategy, "push_cm": push_cm},
                             cfg["recorder_timeout_s"])
-        result, problem = monitor.run_cycle(ready_timeout_wall_s=cfg["ready_timeout_s"], cycle_timeout_wall_s=timeout_s,
-                                            start_timeout_wall_s=cfg["start_timeout_s"])
-        if problem is not None and problem not in (result.get("failure") or ""):
-            result["success"] = False
-            result["failure"] = problem if not result.get("failure") else f"{problem}; {result['failure']}"
-            if launch.poll() is not None:
-                result["failure"] += f" (roslaunch exited: {run.tail('roslaunch', 5)})"
+        result = score_cycle_run(monitor, run, launch, cfg, timeout_s)
     finally:
         with shielded():  # a signal now is raised after the cleanup, not in the middle of it
             if run is not None:  # the cycle's CPU, before the shut-down: the graph's processes and this one
@@ -175,13 +209,7 @@ def run_cycle(scene: str, seed: int | None, record: str | None, timeout_s: float
                 run.stop(cfg["stop_grace_s"])
             if not keep_logs:
                 shutil.rmtree(workdir, ignore_errors=True)
-    result.update(summary)
-    result["strategy"] = strategy
-    result["push_cm"] = push_cm
-    result["total_wall_time_s"] = round(time.monotonic() - t0, 1)
-    result["cpu_s"] = cpu_s
-    if record:
-        result["bag"] = str(Path(record).resolve())
+    result = finish(result, summary, strategy, push_cm, t0, cpu_s, record)
     if keep_logs:
         result["logs"] = str(workdir)
     return result

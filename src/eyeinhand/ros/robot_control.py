@@ -20,7 +20,10 @@ Published
     ``command_rate_hz``, faster than the robot's 0.2 s timeout), ``~servo_status`` (std_msgs/String:
     ``idle``, ``tracking`` or ``ik_failed: ...``).
 Services
-    ``request_right_endpoint_state`` (eyeinhand/RequestEndpointState);
+    ``request_right_endpoint_state`` (eyeinhand/RequestEndpointState); ``~suspend`` (std_srvs/SetBool, between
+    the trials of a persistent benchmark run, while the simulator resets the arm): true stops every joint
+    command (refused while a MoveArm goal runs; the robot's command timeout then holds the arm), false resumes
+    by holding the arm where the first joint state stamped after the call puts it, as at start-up;
     uses ``ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK).
 Parameters
     see config/robot_control.yaml (each documented there, with units).
@@ -39,6 +42,7 @@ from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import SetBool, SetBoolResponse
 
 from eyeinhand.arm import poses, servo, trajectory
 from eyeinhand.config import Param
@@ -120,6 +124,8 @@ class RobotControlNode:
         self._hand_eye: dict[str, np.ndarray] = {}
         self._last_tick: rospy.Time | None = None
         self._status = ""
+        self._suspended = False  # ~suspend: no joint command until resumed
+        self._resume_after = rospy.Time(0)  # ... and then only from a joint state stamped after the resume
 
         self.tf_buffer = tf2_ros.Buffer()
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
@@ -134,6 +140,7 @@ class RobotControlNode:
         self._stream_subs = (rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1),
                              rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1))
         rospy.Service("request_right_endpoint_state", RequestEndpointState, self._on_request_endpoint)
+        rospy.Service("~suspend", SetBool, self._on_suspend)
         if self.cfg["publish_hand_eye"]:
             self._publish_hand_eye()
         self.server = actionlib.SimpleActionServer("robot_control_right_arm", MoveArmAction,
@@ -173,7 +180,7 @@ class RobotControlNode:
             self._joints = q
             self._joint_velocities = np.where(np.isfinite(velocity), velocity, 0.0)
             self._joints_stamp = msg.header.stamp if msg.header.stamp else rospy.Time.now()
-            if self._command is None:
+            if self._command is None and not self._suspended and self._joints_stamp > self._resume_after:
                 self._command = q.copy()  # start by holding where the arm is
             self._state_arrived.notify_all()
 
@@ -230,6 +237,19 @@ class RobotControlNode:
             self._servo_goal = goal
             self._servo_goal_stamp = self._stream_stamp(msg)
             self._servo_sender = msg._connection_header["callerid"]
+
+    def _on_suspend(self, req) -> SetBoolResponse:
+        with self._lock:
+            if req.data and self._action_active:
+                return SetBoolResponse(success=False, message="a MoveArm goal is running: not suspended")
+            self._suspended = bool(req.data)
+            if self._suspended:  # forget the arm's command and every stream: nothing is commanded
+                self._command = self._servo_goal = self._servo_target = self._twist_goal = self._stop = None
+            else:
+                self._resume_after = rospy.Time.now()
+        text = "suspended: no joint commands" if req.data else "resumed: holding the arm where it is"
+        rospy.loginfo("%s: %s", rospy.get_name(), text)
+        return SetBoolResponse(success=True, message=text)
 
     def _on_request_endpoint(self, req) -> RequestEndpointStateResponse:
         with self._lock:
@@ -324,6 +344,8 @@ class RobotControlNode:
             return "no joint_states received yet"
         if self._endpoint is None:
             return "no endpoint_state received yet"
+        if self._joints_stamp <= self._resume_after:
+            return "no joint_states since the node resumed (~suspend false)"
         for topic, stamp in (("joint_states", self._joints_stamp), ("endpoint_state", self._endpoint_stamp)):
             age = (now - stamp).to_sec()
             if age > timeout:
@@ -471,7 +493,7 @@ class RobotControlNode:
     def _execute_move(self, goal_msg) -> None:
         result = MoveArmResult(goal_reached=False, message="")
         name = rospy.get_name()
-        problem = self._wait_for_state()
+        problem = "the node is suspended (~suspend)" if self._suspended else self._wait_for_state()
         if problem is not None:
             result.message = (f"no fresh robot state after {self.cfg['start_state_wait_s']:.1f} s: {problem}; "
                               "is the robot or the simulator running?")
