@@ -25,6 +25,11 @@ harvest:
   quick_scenes: 6           # --quick: this many scenes, spread over the set
   workers: 2                # trials in parallel (one roscore each); this machine has 2 cores
   trial_timeout_s: 300      # wall clock per trial, s; a timeout counts as a failure
+  launch: reset             # reset: each worker runs its trials in one launch (eyeinhand harvest-series), the scene
+                            #   and the state machine reset between them; fresh: a new ROS graph per trial
+                            #   (eyeinhand harvest, the baseline). Trials of another strategy always run fresh.
+  compare_launch: true      # also run the same trials the other way (fresh vs reset), reported side by side
+                            #   (harvest.launch.*); false = only `launch`
 displacement:
   scenes: config/scenes/paper/*medium*.yaml
   seeds: [0]                # full run: each scene once per strategy (20 trials), the push sizes spread over scenes
@@ -32,6 +37,7 @@ displacement:
   quick_scenes: 2
   workers: 2
   trial_timeout_s: 300
+  launch: reset             # as harvest.launch (the look-and-move trials run fresh: another transition table)
   push_cm: [2.0, 3.5, 5.0]  # fruit push during the approach, cm; scene k with seed s uses push_cm[(k + s) % 3]
 cluster:                    # eyeinhand bench --scheduler ADDRESS (a Dask distributed scheduler)
   connect_timeout_s: 10     # wall clock to reach the scheduler, s
@@ -42,6 +48,7 @@ speed:                      # the approach speed trade-off: cycle time vs centri
   quick_scenes: 2           # --quick: 2 scenes x 3 speeds = 6 trials
   workers: 2
   trial_timeout_s: 300
+  launch: reset             # as harvest.launch (a reset sets each trial's approach speed)
   approach_max_speeds_mps: [0.03, 0.10, 0.15]  # --approach-max-speed of each variant, m/s, slowest first
                                                # (0.03 = forward_speed_mps: the paper's constant speed)
 harvest_light:              # harvests under dim and colour-cast light: the default servo vs no target tracking
@@ -52,6 +59,7 @@ harvest_light:              # harvests under dim and colour-cast light: the defa
   quick_scenes: 6           # --quick: 6 scenes spread over the split x each variant
   workers: 2
   trial_timeout_s: 600      # wall clock per trial, s, above the cycle's own 420 s (harvest.yaml) plus start and stop
+  launch: reset             # as harvest.launch (a reset sets each trial's target tracking)
   variants:                 # name: extra `eyeinhand harvest` arguments of each run of a scene
     default: []             # today's defaults (config/*.yaml)
     baseline: [--no-target-tracking]    # the servo before target tracking (VisualServo takes the largest region)

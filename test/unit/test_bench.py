@@ -71,7 +71,7 @@ def test_seeds_option_replaces_the_configured_seeds_over_every_scene(tmp_path, m
     for k in range(4):
         (scenes / f"loc{k}_low.yaml").write_text("name: x\n")
     settings = {"harvest": {"scenes": str(scenes / "*.yaml"), "seeds": [1, 2], "quick_seeds": [1], "quick_scenes": 2,
-                            "workers": 1, "trial_timeout_s": 1}}
+                            "workers": 1, "trial_timeout_s": 1, "launch": "fresh"}}
     monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
     monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": True})
     opts = sections.Options(quick=quick, out_dir=tmp_path / "out", settings=settings, seeds=seeds)
@@ -148,7 +148,8 @@ def test_displacement_spreads_the_push_sizes_over_scenes_with_one_push_per_scene
     for k in range(3):
         (scenes / f"loc{k}_medium.yaml").write_text("name: x\n")
     settings = {"displacement": {"scenes": str(scenes / "*.yaml"), "seeds": [0], "quick_seeds": [1],
-                                 "quick_scenes": 2, "workers": 1, "trial_timeout_s": 1, "push_cm": [2.0, 3.5, 5.0]}}
+                                 "quick_scenes": 2, "workers": 1, "trial_timeout_s": 1, "push_cm": [2.0, 3.5, 5.0],
+                                 "launch": "fresh"}}
     monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
     monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": True})
     opts = sections.Options(quick=False, out_dir=tmp_path / "out", settings=settings)
@@ -236,7 +237,7 @@ def test_an_interrupted_bench_stops_its_trials_and_starts_no_more():
 
 def test_speed_section_quick_fits_six_trials_and_overshoot_is_against_the_slowest_speed(tmp_path, monkeypatch):
     import yaml
-    cfg = yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["speed"]
+    cfg = {**yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["speed"], "launch": "fresh"}
     monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: t)
     opts = sections.Options(quick=True, out_dir=tmp_path / "out", settings={"speed": cfg})
     trials = sections.speed(opts).details["trials"]
@@ -256,7 +257,7 @@ def test_speed_section_quick_fits_six_trials_and_overshoot_is_against_the_slowes
 
 def test_harvest_light_runs_the_test_split_with_and_without_target_tracking(tmp_path, monkeypatch):
     import yaml
-    cfg = yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["harvest_light"]
+    cfg = {**yaml.safe_load((ROOT / "config" / "bench.yaml").read_text())["harvest_light"], "launch": "fresh"}
     assert cfg["split"] == "test"
     outcome = {"default": True, "baseline": False}
     monkeypatch.setattr(sections, "run_trial", lambda t, timeout_s: {**t, "success": outcome[t["variant"]],

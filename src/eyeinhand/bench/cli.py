@@ -21,7 +21,7 @@ SPEC = [
     config.Param("micro", dict, "micro-benchmark settings: timeout_s"),
     config.Param("slam", dict, "bench_slam.py: sequences (name: scene, frames, back_m), compare_rev"),
     config.Param("harvest", dict, "harvest trials: scenes (glob), seeds, quick_seeds, quick_scenes, workers, "
-                 "trial_timeout_s"),
+                 "trial_timeout_s, launch (fresh or reset), compare_launch"),
     config.Param("displacement", dict, "push trials: the harvest keys plus push_cm"),
     config.Param("cluster", dict, "--scheduler: connect_timeout_s"),
     config.Param("speed", dict, "approach speed trials: the harvest keys plus approach_max_speeds_mps"),

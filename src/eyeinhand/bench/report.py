@@ -128,11 +128,32 @@ def _rescored(trials: list[dict], summary: dict) -> str:
     return text + (" Differing keys: " + "; ".join(odd) + "." if odd else "")
 
 
+def _launch_lines(launch: dict) -> list[str]:
+    """The harvest trials run fresh (a new ROS graph each) and reset (one graph per worker), side by side."""
+    per, values = launch["by_launch"], launch["values"]
+    lines = ["", "### Fresh launch vs reset between trials", "",
+             "The same scenes and seeds, each trial once in a new ROS graph (`eyeinhand harvest`) and once in a graph "
+             "kept from the worker's previous trial with the scene and the state machine reset "
+             "(`eyeinhand harvest-series`). CPU-s: the trial's whole process tree from its start (fresh, start-up "
+             "included) or its reset to the cycle's end; wall s likewise.", "",
+             "| launch | trials | success | lateral mm (median) | cycle s (median) | CPU-s per trial (median) | "
+             "wall s per trial (median) |", "|---|---|---|---|---|---|---|"]
+    for name, g in per.items():
+        lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['lateral_error_mm_median'])} | "
+                     f"{_fmt(g['cycle_time_s_median'])} | {_fmt(g['cpu_s_median'])} | {_fmt(g['wall_s_median'])} |")
+    ratio = {k: _fmt(values[f"reset_over_fresh.{k}"]) for k in ("cpu_s", "wall_s", "cycle_time_s")}
+    lines += ["", f"Reset over fresh: CPU {ratio['cpu_s']}, wall {ratio['wall_s']}, cycle {ratio['cycle_time_s']}. "
+              f"Of {values['pairs']} pairs, {_fmt(values['success_agreement'])} agree on success; the lateral "
+              f"errors differ by {_fmt(values['lateral_diff_mm_median'])} mm (median).", ""]
+    return lines
+
+
 def _trial_table(trials: list[dict]) -> list[str]:
-    lines = ["| trial | scene | seed | strategy | push cm | success | lateral mm | stop mm | cycle s | failure |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| trial | scene | seed | launch | strategy | push cm | success | lateral mm | stop mm | cycle s | "
+             "failure |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for t in trials:
-        lines.append(f"| {t['id']} | {t['scene']} | {t['seed']} | {t.get('strategy') or ''} | "
+        lines.append(f"| {t['id']} | {t['scene']} | {t['seed']} | {t.get('launch') or ''} | "
+                     f"{t.get('strategy') or ''} | "
                      f"{_fmt(t.get('push_cm'))} | {t.get('success')} | {_fmt(t.get('lateral_error_mm'))} | "
                      f"{_fmt(t.get('stop_distance_mm'))} | {_fmt(t.get('cycle_time_s'))} | {t.get('failure') or ''} |")
     return lines + [""]
@@ -252,16 +273,19 @@ def write(results: list[SectionResult], out_dir: Path, run: str, date: str | Non
                          f"{_fmt(g['lateral_error_mm_p90'])} | {_fmt(g['stop_distance_mm_median'])} |")
         lines += ["", "Failure causes:", "", "| cause | trials |", "|---|---|"]
         lines += [f"| {c} | {n} |" for c, n in s["failure_causes"].items()] or ["| none | 0 |"]
-        lines += ["", _rescored(harvest.details["trials"], s)]
+        own = [t for t in harvest.details["trials"] if not t.get("compared")]
+        lines += ["", _rescored(own, s)]
+        if harvest.details.get("launch"):
+            lines += _launch_lines(harvest.details["launch"])
         lines += ["", "Every trial, with its seed (rerun one with "
                   "`scripts/eyeinhand harvest --scene SCENE --seed SEED --json`):", ""]
         lines += _trial_table(harvest.details["trials"])
         if _plot_viewpoints(harvest.details, out_dir / "viewpoints.png"):
             lines += ["## Viewpoints", "", "![detection rate: single vs multiple viewpoints](viewpoints.png)", ""]
-        if _plot_hist(harvest.details["trials"], "lateral_error_mm", "final lateral error, mm",
+        if _plot_hist(own, "lateral_error_mm", "final lateral error, mm",
                       out_dir / "lateral_error.png", 10.0):
             lines += ["![lateral error](lateral_error.png)", ""]
-        if _plot_hist([t for t in harvest.details["trials"] if t.get("success")], "cycle_time_s",
+        if _plot_hist([t for t in own if t.get("success")], "cycle_time_s",
                       "cycle time (successful trials), sim s", out_dir / "cycle_time.png", ANCHORS["paper_cycle_s"]):
             lines += ["![cycle time](cycle_time.png)", ""]
     disp = by_name.get("displacement")

@@ -1,12 +1,16 @@
 """The benchmark sections. Each takes the run's options and returns a SectionResult.
 
-Micro-benchmarks are the programs under ``bench/``; harvest-level sections run ``eyeinhand harvest``
-trials as subprocesses (each starts its own roscore on a free port), so a crash in one trial is a
-counted failure, never a dropped trial.
+Micro-benchmarks are the programs under ``bench/``; harvest-level sections run their trials as subprocesses,
+so a crash in one trial is a counted failure, never a dropped trial. A trial section's ``launch`` in
+config/bench.yaml says how: ``fresh``, each trial an ``eyeinhand harvest`` run with its own roscore on a free
+port (the baseline), or ``reset``, the servo trials split over the section's workers and each worker's run by
+one ``eyeinhand harvest-series`` (one launch, the scene and the state machine reset between trials); a trial
+that needs another launch (another strategy) runs fresh either way.
 """
 from __future__ import annotations
 
 import glob
+import itertools
 import json
 import re
 import statistics
@@ -153,10 +157,103 @@ def run_trial(trial: dict, timeout_s: float) -> dict:
     started = time.monotonic()
     result = run_json(args, timeout_s, {"success": False, "reached": False, "failure": None})
     result.setdefault("wall_time_s", time.monotonic() - started)
+    return trial_result(trial, result, "fresh")
+
+
+def trial_result(trial: dict, result: dict, launch: str) -> dict:
+    """The trial's record: the run's result, its bag re-scored, and the trial's own fields (scene path, seed,
+    variant), which win over the run's echo of them; ``launch`` says how it ran (fresh or reset)."""
     if trial.get("bag") and "cycle_time_s" in result:  # the live run scored the cycle: so must its bag
         result["rescore_mismatch"] = rescore(trial["bag"], result)
-    # the trial's own fields (scene path, seed, variant) win over the run's echo of them
-    return {**result, **{k: v for k, v in trial.items() if k != "extra_args"}}
+    return {**result, **{k: v for k, v in trial.items() if k != "extra_args"}, "launch": launch}
+
+
+# eyeinhand harvest options -> the key of an eyeinhand harvest-series trial (with how many values they take)
+SERIES_OPTIONS = {"--approach-max-speed": ("approach_max_speed_mps", float), "--push-cm": ("push_cm", float),
+                  "--no-target-tracking": ("track_target", None), "--strategy": ("strategy", str)}
+SERIES_GRACE_S = 60.0  # wall clock a series gets beyond its trials' limits (its launch's start and stop), s
+
+
+def series_trial(trial: dict) -> dict | None:
+    """The trial as an ``eyeinhand harvest-series`` entry, or None when it needs a launch of its own (another
+    strategy than servo, or an option a reset cannot change)."""
+    out = {"scene": str(PACKAGE_ROOT / trial["scene"]), "seed": trial["seed"], "record": trial.get("bag")}
+    args = list(trial.get("extra_args", []))
+    while args:
+        option = args.pop(0)
+        if option not in SERIES_OPTIONS:
+            return None
+        key, kind = SERIES_OPTIONS[option]
+        value = False if kind is None else kind(args.pop(0))
+        if key == "strategy":
+            if value != "servo":
+                return None
+            continue
+        out[key] = value
+    return out
+
+
+def run_chunk(chunk: list[dict], timeout_s: float, progress: Progress | None) -> list[dict]:
+    """The trials of one worker, run by ``eyeinhand harvest-series`` in one launch; a series that stops early is
+    followed by a new one for the rest, and a series that ran nothing makes its first trial a failure with the
+    cause (so every trial is counted)."""
+    results: list[dict] = []
+    remaining = list(chunk)
+    while remaining:
+        entries = [series_trial(t) for t in remaining]
+        path = Path(remaining[0]["bag"]).parent.parent / "series" / f"{remaining[0]['id']}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(entries))
+        lines, failure = [], None
+        try:
+            proc = CHILDREN.run([EIH, "harvest-series", str(path)], timeout_s * len(remaining) + SERIES_GRACE_S,
+                                cwd=PACKAGE_ROOT)
+            lines = [json.loads(ln) for ln in proc.stdout.strip().splitlines() if ln.startswith("{")]
+            if len(lines) < len(remaining):
+                tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+                failure = f"crashed (exit {proc.returncode}): {tail}"
+        except subprocess.TimeoutExpired:
+            failure = f"trial series timed out after {timeout_s * len(remaining) + SERIES_GRACE_S:.0f} s"
+        except json.JSONDecodeError:
+            failure = "trial series printed malformed JSON"
+        for trial, result in zip(remaining, lines):
+            results.append(trial_result(trial, result, "reset"))
+            if progress is not None:
+                progress.step()
+        remaining = remaining[len(lines):]
+        if remaining and not lines:  # nothing ran: the first trial is a failure with the cause
+            results.append(trial_result(remaining.pop(0), {"success": False, "reached": False, "failure": failure},
+                                        "reset"))
+            if progress is not None:
+                progress.step()
+    return results
+
+
+def run_trials(trials: list[dict], cfg: dict, progress: Progress | None, launch: str | None = None) -> list[dict]:
+    """Every trial of a section, in input order, launched as ``launch`` (default: the section's ``launch``)."""
+    launch = launch or cfg["launch"]
+    if launch not in ("fresh", "reset"):
+        raise EyeInHandError(f"config/bench.yaml: launch must be fresh or reset, got {launch!r}")
+    timeout_s = cfg["trial_timeout_s"]
+    series = [i for i, t in enumerate(trials) if launch == "reset" and series_trial(t) is not None]
+    alone = [i for i in range(len(trials)) if i not in series]
+    workers = max(1, cfg["workers"])
+    chunks = [series[k::workers] for k in range(workers) if series[k::workers]]
+    items = [("series", [trials[i] for i in c]) for c in chunks] + [("fresh", [trials[i]]) for i in alone]
+
+    def work(item):
+        kind, group = item
+        if kind == "series":
+            return run_chunk(group, timeout_s, progress)
+        result = run_trial(group[0], timeout_s)
+        if progress is not None:
+            progress.step()
+        return [result]
+
+    done = parallel_map(work, items, workers)
+    order = [i for c in chunks for i in c] + alone
+    by_index = dict(zip(order, itertools.chain.from_iterable(d or [] for d in done)))
+    return [by_index[i] for i in range(len(trials)) if i in by_index]
 
 
 def rescore(bag: str, live: dict) -> list[str] | None:
@@ -235,16 +332,35 @@ def _trials(opts: Options, section: str, variants: Callable[[int, int], list[tup
                 trials.append({"id": tag, "scene": str(where), "seed": seed,
                                "variant": variant, "occlusion": scene_occlusion(scene),
                                "bag": str(bag_dir / f"{tag}.bag"), "extra_args": extra})
-    progress = Progress(section, len(trials))
-    return parallel_map(lambda t: run_trial(t, cfg["trial_timeout_s"]), trials, cfg["workers"], progress)
+    return trials
+
+
+def _run(opts: Options, section: str, variants, files: list[Path] | None = None) -> list[dict]:
+    """:func:`_trials` of ``section``, run as its ``launch`` says."""
+    trials = _trials(opts, section, variants, files)
+    return run_trials(trials, opts.settings[section], Progress(section, len(trials)))
 
 
 def harvest(opts: Options) -> SectionResult:
-    return harvest_result(_trials(opts, "harvest", lambda seed, k: [("", [])]))
+    """The paper's scenes; with ``compare_launch`` the same trials also run the other way (fresh against reset),
+    reported side by side and kept apart (``compared``) from the section's own numbers."""
+    cfg = opts.settings["harvest"]
+    trials = _trials(opts, "harvest", lambda seed, k: [("", [])])
+    runs = [(cfg["launch"], trials)]
+    if cfg["compare_launch"]:
+        other = "fresh" if cfg["launch"] == "reset" else "reset"
+        runs.append((other, [{**t, "id": f"{t['id']}-{other}", "bag": t["bag"].replace(".bag", f"-{other}.bag"),
+                              "compared": True} for t in trials]))
+    done = []
+    for launch, group in runs:
+        done += run_trials(group, cfg, Progress(f"harvest {launch}", len(group)), launch)
+    return harvest_result(done)
 
 
-def harvest_result(trials: list[dict]) -> SectionResult:
-    """The harvest section's numbers from its trials (also when re-rendering a stored run)."""
+def harvest_result(all_trials: list[dict]) -> SectionResult:
+    """The harvest section's numbers from its trials (also when re-rendering a stored run); the trials run the
+    other way for the comparison (``compared``) only give ``harvest.launch.*`` (:func:`launch_comparison`)."""
+    trials = [t for t in all_trials if not t.get("compared")]
     summary = summarise(trials)
     values = {f"harvest.{k}": summary[k] for k in (
         "trials", "success_rate", "cycle_time_s_median", "lateral_error_mm_median", "lateral_error_mm_p90",
@@ -266,9 +382,44 @@ def harvest_result(trials: list[dict]) -> SectionResult:
         }
     values["viewpoints.single_rate"] = views["all"]["single_rate"]
     values["viewpoints.multi_rate"] = views["all"]["multi_rate"]
-    return SectionResult("harvest", values=values,
-                         details={"summary": summary, "by_occlusion": by_level, "viewpoints": views,
-                                  "trials": trials})
+    details = {"summary": summary, "by_occlusion": by_level, "viewpoints": views, "trials": all_trials}
+    compared = [t for t in all_trials if t.get("compared")]
+    if compared:
+        details["launch"] = launch_comparison(trials + compared)
+        values.update({f"harvest.launch.{k}": v for k, v in details["launch"]["values"].items()})
+    return SectionResult("harvest", values=values, details=details)
+
+
+LAUNCH_KEYS = ("success_rate", "lateral_error_mm_median", "cycle_time_s_median", "cpu_s_median", "wall_s_median")
+
+
+def launch_comparison(trials: list[dict]) -> dict:
+    """The same scenes and seeds run fresh (a new ROS graph each) and reset (one graph per worker): per launch
+    the success, lateral error, cycle time, CPU-s and wall seconds per trial (``total_wall_time_s``: start or
+    reset to the cycle's end), the reset's ratios to fresh, and how the pairs agree (success alike, the median
+    |difference| of the lateral error)."""
+    per = {}
+    for launch in ("fresh", "reset"):
+        group = [t for t in trials if t.get("launch") == launch]
+        summary = summarise(group)
+        wall = [float(t["total_wall_time_s"]) for t in group if t.get("total_wall_time_s") is not None]
+        summary["wall_s_median"] = statistics.median(wall) if wall else None
+        per[launch] = summary
+    values = {f"{launch}.{k}": per[launch][k] for launch in per for k in LAUNCH_KEYS}
+    for key in ("cpu_s_median", "wall_s_median", "cycle_time_s_median"):
+        fresh, reset = per["fresh"][key], per["reset"][key]
+        values[f"reset_over_fresh.{key.removesuffix('_median')}"] = reset / fresh if fresh and reset else None
+    pairs = {}
+    for t in trials:
+        pairs.setdefault((t["scene"], t["seed"], t.get("variant")), {})[t.get("launch")] = t
+    both = [p for p in pairs.values() if "fresh" in p and "reset" in p]
+    diffs = [abs(float(p["fresh"]["lateral_error_mm"]) - float(p["reset"]["lateral_error_mm"])) for p in both
+             if p["fresh"].get("lateral_error_mm") is not None and p["reset"].get("lateral_error_mm") is not None]
+    values["pairs"] = len(both)
+    values["success_agreement"] = (sum(bool(p["fresh"].get("success")) == bool(p["reset"].get("success"))
+                                       for p in both) / len(both)) if both else None
+    values["lateral_diff_mm_median"] = statistics.median(diffs) if diffs else None
+    return {"by_launch": per, "values": values}
 
 
 def displacement(opts: Options) -> SectionResult:
@@ -279,7 +430,7 @@ def displacement(opts: Options) -> SectionResult:
         push = ["--push-cm", str(pushes[(k + seed) % len(pushes)])]
         return [(name, ["--strategy", name, *push]) for name in ("servo", "look-and-move")]
 
-    return displacement_result(_trials(opts, "displacement", variants))
+    return displacement_result(_run(opts, "displacement", variants))
 
 
 def displacement_result(trials: list[dict]) -> SectionResult:
@@ -293,7 +444,7 @@ def displacement_result(trials: list[dict]) -> SectionResult:
 
 def speed(opts: Options) -> SectionResult:
     speeds = opts.settings["speed"]["approach_max_speeds_mps"]
-    return speed_result(_trials(opts, "speed", lambda seed, k: [
+    return speed_result(_run(opts, "speed", lambda seed, k: [
         (f"{v:g}mps", ["--approach-max-speed", str(v)]) for v in speeds]))
 
 
@@ -336,7 +487,7 @@ def harvest_light(opts: Options) -> SectionResult:
         raise EyeInHandError(f"harvest_light: {err}") from None
     lights = {label: light for label, _, light in scene_sets.variants(cfg["set"], cfg["split"])}
     variants = [(name, [str(a) for a in args]) for name, args in cfg["variants"].items()]
-    trials = _trials(opts, "harvest_light", lambda seed, k: variants, files)
+    trials = _run(opts, "harvest_light", lambda seed, k: variants, files)
     for trial in trials:
         trial["light"] = lights.get(Path(trial["scene"]).stem)
     return harvest_light_result(trials)
