@@ -64,6 +64,40 @@ def _call(name: str, srv_type, *args):
         raise SeriesBroken(f"{name}: {err}") from None
 
 
+def reset_graph(monitor, scene_file: Path, approach_max_speed_mps: float | None = None,
+                track_target: bool | None = None, clock_timeout_s: float = 30.0, defaults: dict | None = None) -> float:
+    """Reset a running harvest graph for a trial on ``scene_file`` (steps 1-3 of the module docstring) and make
+    ``monitor`` forget what came before; the sim time of the reset. SeriesBroken, naming the step, if one fails
+    (a bad scene file changes nothing in the simulator and the application)."""
+    import rospy
+    from std_srvs.srv import SetBool
+
+    from eyeinhand.srv import ResetScene
+
+    defaults = defaults or application_settings.defaults()
+    speed = defaults["approach_max_speed_mps"] if approach_max_speed_mps is None else approach_max_speed_mps
+    rospy.set_param(f"{APPLICATION}/approach_max_speed_mps", float(speed))
+    rospy.set_param(f"{APPLICATION}/track_target", bool(defaults["track_target"] if track_target is None
+                                                        else track_target))
+    answer = _call(f"{ARM}/suspend", SetBool, True)
+    if not answer.success:
+        raise SeriesBroken(f"{ARM}/suspend: {answer.message}")
+    reset = _call("/sim/reset_scene", ResetScene, str(scene_file), -1)
+    if not reset.success:
+        _call(f"{ARM}/suspend", SetBool, False)  # the old scene goes on: the arm is held again
+        raise SeriesBroken(f"/sim/reset_scene: {reset.message}")
+    monitor.forget(reset.time_s)
+    if not monitor.wait_until(lambda: monitor.now() >= reset.time_s + RESUME_LAG_S, clock_timeout_s):
+        raise SeriesBroken(f"the sim clock did not pass the reset within {clock_timeout_s:.0f} s")
+    answer = _call(f"{ARM}/suspend", SetBool, False)
+    if not answer.success:
+        raise SeriesBroken(f"{ARM}/suspend: {answer.message}")
+    answer = _call(f"{APPLICATION}/reset", ResetScene, str(scene_file), -1)
+    if not answer.success:
+        raise SeriesBroken(f"{APPLICATION}/reset: {answer.message}")
+    return reset.time_s
+
+
 class Series:
     """One launch and its monitor; :meth:`trial` runs one trial (the first on the fresh launch)."""
 
@@ -85,35 +119,12 @@ class Series:
         self.monitor = CycleMonitor()
 
     def _reset(self, scene_file: Path, trial: dict) -> None:
-        import rospy
-        from std_srvs.srv import SetBool
-
-        from eyeinhand.srv import ResetScene
-
         if self.launch.poll() is not None:
             raise SeriesBroken(f"roslaunch exited: {self.run.tail('roslaunch', 5)}")
         if self.monitor.current() != "Ready":
             raise SeriesBroken(f"the state machine is in {self.monitor.current()}, not Ready")
-        speed = trial.get("approach_max_speed_mps")
-        rospy.set_param(f"{APPLICATION}/approach_max_speed_mps",
-                        float(self.defaults["approach_max_speed_mps"] if speed is None else speed))
-        rospy.set_param(f"{APPLICATION}/track_target", bool(trial.get("track_target", self.defaults["track_target"])))
-        answer = _call(f"{ARM}/suspend", SetBool, True)
-        if not answer.success:
-            raise SeriesBroken(f"{ARM}/suspend: {answer.message}")
-        reset = _call("/sim/reset_scene", ResetScene, str(scene_file), -1)
-        if not reset.success:
-            raise SeriesBroken(f"/sim/reset_scene: {reset.message}")
-        self.monitor.forget(reset.time_s)
-        if not self.monitor.wait_until(lambda: self.monitor.now() >= reset.time_s + RESUME_LAG_S,
-                                       self.cfg["start_timeout_s"]):
-            raise SeriesBroken(f"the sim clock did not pass the reset within {self.cfg['start_timeout_s']:.0f} s")
-        answer = _call(f"{ARM}/suspend", SetBool, False)
-        if not answer.success:
-            raise SeriesBroken(f"{ARM}/suspend: {answer.message}")
-        answer = _call(f"{APPLICATION}/reset", ResetScene, str(scene_file), -1)
-        if not answer.success:
-            raise SeriesBroken(f"{APPLICATION}/reset: {answer.message}")
+        reset_graph(self.monitor, scene_file, trial.get("approach_max_speed_mps"), trial.get("track_target"),
+                    self.cfg["start_timeout_s"], self.defaults)
 
     def trial(self, trial: dict) -> dict:
         """Run ``trial`` (scene, seed, record, push_cm, approach_max_speed_mps, track_target); its result."""
