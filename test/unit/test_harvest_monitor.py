@@ -124,3 +124,18 @@ def test_no_ready_is_a_problem_naming_the_last_state():
     watch.add_state(ev("ColdBoot", 0.0))
     _, problem = watch.run_cycle(0.2, 5.0)
     assert problem == "the state machine did not reach Ready within 0 s (last state ColdBoot)"
+
+
+def test_after_forget_the_next_trial_is_scored_without_the_earlier_records():
+    """A reset at sim time 4.5 (the next trial in the same graph): the earlier ground truth (another fruit) and
+    servo result are gone, a late sample stamped before the reset is dropped, the machine is still in Ready."""
+    watch = machine(CYCLE + [truth(25.0, AT_FRUIT), SERVO_RESULT])
+    watch.add_truth(TruthSample(4.0, np.array([0.5, 0.5, 0.5]), 0.045, np.eye(4), True))  # the old scene
+    watch.set_servo_result({"reason": "an earlier trial"})
+    watch.forget(4.5)
+    watch.add_truth(TruthSample(4.4, np.array([0.5, 0.5, 0.5]), 0.045, np.eye(4), True))  # late, before the reset
+    assert watch.current() == "Ready" and len(watch.states) == 1
+    assert watch.truth == [] and watch.servo_result is None
+    score, problem = watch.run_cycle(1.0, 5.0)
+    assert problem is None and score["success"], score["failure"]
+    assert not score["stem_contact"] and score["servo_result"] == SERVO_RESULT

@@ -23,6 +23,7 @@ from eyeinhand.eval.harvest import MAX_APPROACH_SPEED_MPS, add_timeout_argument
 
 KEYS = {"scene": str, "seed": int, "record": str, "push_cm": float, "approach_max_speed_mps": float,
         "track_target": bool}
+KIND_NAMES = {str: "a string", int: "an integer", float: "a finite number", bool: "true or false"}
 BROKEN_EXIT = 3
 
 
@@ -52,7 +53,7 @@ def check_trials(data) -> list[dict]:
                 isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
                 if kind is float else isinstance(value, kind) and not isinstance(value, bool))
             if not ok:
-                raise InputError(f"{where}: {key} must be a {kind.__name__}, got {value!r}")
+                raise InputError(f"{where}: {key} must be {KIND_NAMES[kind]}, got {value!r}")
             out[key] = float(value) if kind is float and value is not None else value
         speed = out.get("approach_max_speed_mps")
         if speed is not None and not 0.0 <= speed <= MAX_APPROACH_SPEED_MPS:
