@@ -96,5 +96,6 @@ def test_the_report_has_the_side_by_side_table(tmp_path):
     report.write([sections.harvest_result(trials)], tmp_path, "quick")
     text = (tmp_path / "report.md").read_text()
     assert "### Fresh launch vs reset between trials" in text
-    assert "| reset | 2 | 100% | 2 | 20 | 36 | 60 |" in text and "| fresh | 2 | 100% | 2 | 20 | 48 | 60 |" in text
+    assert "| reset | 2 | 100% | 2 | 20 | 36 / 36 | 60 / 60 |" in text
+    assert "| fresh | 2 | 100% | 2 | 20 | 48 / 48 | 60 / 60 |" in text
     assert "Reset over fresh: CPU 0.75" in text

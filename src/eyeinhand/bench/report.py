@@ -136,13 +136,15 @@ def _launch_lines(launch: dict) -> list[str]:
              "kept from the worker's previous trial with the scene and the state machine reset "
              "(`eyeinhand harvest-series`). CPU-s: the trial's whole process tree from its start (fresh, start-up "
              "included) or its reset to the cycle's end; wall s likewise.", "",
-             "| launch | trials | success | lateral mm (median) | cycle s (median) | CPU-s per trial (median) | "
-             "wall s per trial (median) |", "|---|---|---|---|---|---|---|"]
+             "| launch | trials | success | lateral mm (median) | cycle s (median) | CPU-s per trial (mean / median) "
+             "| wall s per trial (mean / median) |", "|---|---|---|---|---|---|---|"]
     for name, g in per.items():
         lines.append(f"| {name} | {g['trials']} | {g['success_rate']:.0%} | {_fmt(g['lateral_error_mm_median'])} | "
-                     f"{_fmt(g['cycle_time_s_median'])} | {_fmt(g['cpu_s_median'])} | {_fmt(g['wall_s_median'])} |")
+                     f"{_fmt(g['cycle_time_s_median'])} | {_fmt(g['cpu_s_mean'])} / {_fmt(g['cpu_s_median'])} | "
+                     f"{_fmt(g['wall_s_mean'])} / {_fmt(g['wall_s_median'])} |")
     ratio = {k: _fmt(values[f"reset_over_fresh.{k}"]) for k in ("cpu_s", "wall_s", "cycle_time_s")}
-    lines += ["", f"Reset over fresh: CPU {ratio['cpu_s']}, wall {ratio['wall_s']}, cycle {ratio['cycle_time_s']}. "
+    lines += ["", f"Reset over fresh: CPU {ratio['cpu_s']}, wall {ratio['wall_s']} (means), "
+              f"cycle {ratio['cycle_time_s']}. "
               f"Of {values['pairs']} pairs, {_fmt(values['success_agreement'])} agree on success; the lateral "
               f"errors differ by {_fmt(values['lateral_diff_mm_median'])} mm (median).", ""]
     return lines

@@ -390,25 +390,30 @@ def harvest_result(all_trials: list[dict]) -> SectionResult:
     return SectionResult("harvest", values=values, details=details)
 
 
-LAUNCH_KEYS = ("success_rate", "lateral_error_mm_median", "cycle_time_s_median", "cpu_s_median", "wall_s_median")
+LAUNCH_KEYS = ("success_rate", "lateral_error_mm_median", "cycle_time_s_median", "cpu_s_median", "cpu_s_mean",
+               "wall_s_median", "wall_s_mean")
 
 
 def launch_comparison(trials: list[dict]) -> dict:
     """The same scenes and seeds run fresh (a new ROS graph each) and reset (one graph per worker): per launch
     the success, lateral error, cycle time, CPU-s and wall seconds per trial (``total_wall_time_s``: start or
-    reset to the cycle's end), the reset's ratios to fresh, and how the pairs agree (success alike, the median
-    |difference| of the lateral error)."""
+    reset to the cycle's end; median, and mean: a series' first trial carries its launch's start-up), the reset's
+    ratios to fresh (of the means for CPU and wall, of the medians for the cycle time), and how the pairs agree
+    (success alike, the median |difference| of the lateral error)."""
     per = {}
     for launch in ("fresh", "reset"):
         group = [t for t in trials if t.get("launch") == launch]
         summary = summarise(group)
+        cpu = [float(t["cpu_s"]) for t in group if t.get("cpu_s") is not None]
         wall = [float(t["total_wall_time_s"]) for t in group if t.get("total_wall_time_s") is not None]
+        summary["cpu_s_mean"] = statistics.mean(cpu) if cpu else None
         summary["wall_s_median"] = statistics.median(wall) if wall else None
+        summary["wall_s_mean"] = statistics.mean(wall) if wall else None
         per[launch] = summary
     values = {f"{launch}.{k}": per[launch][k] for launch in per for k in LAUNCH_KEYS}
-    for key in ("cpu_s_median", "wall_s_median", "cycle_time_s_median"):
+    for name, key in (("cpu_s", "cpu_s_mean"), ("wall_s", "wall_s_mean"), ("cycle_time_s", "cycle_time_s_median")):
         fresh, reset = per["fresh"][key], per["reset"][key]
-        values[f"reset_over_fresh.{key.removesuffix('_median')}"] = reset / fresh if fresh and reset else None
+        values[f"reset_over_fresh.{name}"] = reset / fresh if fresh and reset else None
     pairs = {}
     for t in trials:
         pairs.setdefault((t["scene"], t["seed"], t.get("variant")), {})[t.get("launch")] = t

@@ -112,7 +112,7 @@ class Series:
     def _start(self, launch_args: list[str], trial: dict) -> None:
         self.run = Run(free_port(), self.workdir)
         cmd = launch_command(self.run.port, launch_args, approach_max_speed_mps=trial.get("approach_max_speed_mps"),
-                             track_target=trial.get("track_target", True))
+                             track_target=trial.get("track_target") is not False)
         self.launch = start_graph(self.run, cmd, self.cfg["master_timeout_s"], "eyeinhand_harvest")
         from eyeinhand.ros.harvest_monitor import CycleMonitor
 
