@@ -99,3 +99,27 @@ def test_the_report_has_the_side_by_side_table(tmp_path):
     assert "| reset | 2 | 100% | 2 | 20 | 36 / 36 | 60 / 60 |" in text
     assert "| fresh | 2 | 100% | 2 | 20 | 48 / 48 | 60 / 60 |" in text
     assert "Reset over fresh: CPU 0.75" in text
+
+
+def test_the_comparison_runs_both_launches_at_once_on_half_the_workers_each(tmp_path, monkeypatch):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for k in range(4):
+        (scenes / f"loc{k}_low.yaml").write_text("name: x\n")
+    settings = {"harvest": {"scenes": str(scenes / "*.yaml"), "seeds": [1], "quick_seeds": [1], "quick_scenes": 4,
+                            "workers": 2, "trial_timeout_s": 1, "launch": "reset", "compare_launch": True}}
+    monkeypatch.setattr(sections, "PACKAGE_ROOT", tmp_path)
+    seen = []
+
+    def pool(func, items, workers, progress=None):
+        seen.extend((kind, [t["id"] for t in group]) for kind, group in items)
+        return [[{**t, "launch": "reset" if kind == "series" else "fresh", "success": True} for t in group]
+                for kind, group in items]
+
+    monkeypatch.setattr(sections, "parallel_map", pool)
+    result = sections.harvest(sections.Options(quick=False, out_dir=tmp_path / "out", settings=settings))
+    # one series of the four trials beside the four fresh copies, interleaved so that the pool's two workers
+    # take the series and a fresh trial first
+    assert seen[0][0] == "series" and len(seen[0][1]) == 4 and seen[1][0] == "fresh"
+    assert sorted(kind for kind, _ in seen) == ["fresh"] * 4 + ["series"]
+    assert result.values["harvest.trials"] == 4 and result.values["harvest.launch.pairs"] == 4

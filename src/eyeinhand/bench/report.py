@@ -128,6 +128,10 @@ def _rescored(trials: list[dict], summary: dict) -> str:
     return text + (" Differing keys: " + "; ".join(odd) + "." if odd else "")
 
 
+def _pct(value) -> str:
+    return "n/a" if value is None else f"{value:.0%}"
+
+
 def _launch_lines(launch: dict) -> list[str]:
     """The harvest trials run fresh (a new ROS graph each) and reset (one graph per worker), side by side."""
     per, values = launch["by_launch"], launch["values"]
@@ -145,7 +149,7 @@ def _launch_lines(launch: dict) -> list[str]:
     ratio = {k: _fmt(values[f"reset_over_fresh.{k}"]) for k in ("cpu_s", "wall_s", "cycle_time_s")}
     lines += ["", f"Reset over fresh: CPU {ratio['cpu_s']}, wall {ratio['wall_s']} (means), "
               f"cycle {ratio['cycle_time_s']}. "
-              f"Of {values['pairs']} pairs, {_fmt(values['success_agreement'])} agree on success; the lateral "
+              f"Success agrees in {_pct(values['success_agreement'])} of {values['pairs']} pairs; the lateral "
               f"errors differ by {_fmt(values['lateral_diff_mm_median'])} mm (median).", ""]
     return lines
 

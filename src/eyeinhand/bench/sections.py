@@ -229,31 +229,39 @@ def run_chunk(chunk: list[dict], timeout_s: float, progress: Progress | None) ->
     return results
 
 
-def run_trials(trials: list[dict], cfg: dict, progress: Progress | None, launch: str | None = None) -> list[dict]:
-    """Every trial of a section, in input order, launched as ``launch`` (default: the section's ``launch``)."""
-    launch = launch or cfg["launch"]
+def launch_items(trials: list[dict], launch: str, chunks: int) -> list[tuple[str, list[dict]]]:
+    """The pool's work for ``trials`` launched as ``launch``: with ``reset``, the series trials in ``chunks``
+    series (every chunks-th trial), the others one fresh run each."""
     if launch not in ("fresh", "reset"):
         raise EyeInHandError(f"config/bench.yaml: launch must be fresh or reset, got {launch!r}")
-    timeout_s = cfg["trial_timeout_s"]
-    series = [i for i, t in enumerate(trials) if launch == "reset" and series_trial(t) is not None]
-    alone = [i for i in range(len(trials)) if i not in series]
-    workers = max(1, cfg["workers"])
-    chunks = [series[k::workers] for k in range(workers) if series[k::workers]]
-    items = [("series", [trials[i] for i in c]) for c in chunks] + [("fresh", [trials[i]]) for i in alone]
+    series = [t for t in trials if launch == "reset" and series_trial(t) is not None]
+    groups = [series[k::chunks] for k in range(max(1, chunks)) if series[k::chunks]]
+    return [("series", g) for g in groups] + [("fresh", [t]) for t in trials if t not in series]
 
+
+def run_items(items: list[tuple[str, list[dict]]], cfg: dict, progress: Progress | None) -> list[dict]:
+    """Run the work of :func:`launch_items` on the section's workers; the trials' results, each once."""
     def work(item):
         kind, group = item
         if kind == "series":
-            return run_chunk(group, timeout_s, progress)
-        result = run_trial(group[0], timeout_s)
+            return run_chunk(group, cfg["trial_timeout_s"], progress)
+        result = run_trial(group[0], cfg["trial_timeout_s"])
         if progress is not None:
             progress.step()
         return [result]
 
-    done = parallel_map(work, items, workers)
-    order = [i for c in chunks for i in c] + alone
-    by_index = dict(zip(order, itertools.chain.from_iterable(d or [] for d in done)))
-    return [by_index[i] for i in range(len(trials)) if i in by_index]
+    return [r for done in parallel_map(work, items, cfg["workers"]) for r in done or []]
+
+
+def in_order(trials: list[dict], results: list[dict]) -> list[dict]:
+    by_id = {r["id"]: r for r in results}
+    return [by_id[t["id"]] for t in trials if t["id"] in by_id]
+
+
+def run_trials(trials: list[dict], cfg: dict, progress: Progress | None, launch: str | None = None) -> list[dict]:
+    """Every trial of a section, in input order, launched as ``launch`` (default: the section's ``launch``)."""
+    items = launch_items(trials, launch or cfg["launch"], max(1, cfg["workers"]))
+    return in_order(trials, run_items(items, cfg, progress))
 
 
 def rescore(bag: str, live: dict) -> list[str] | None:
@@ -342,19 +350,21 @@ def _run(opts: Options, section: str, variants, files: list[Path] | None = None)
 
 
 def harvest(opts: Options) -> SectionResult:
-    """The paper's scenes; with ``compare_launch`` the same trials also run the other way (fresh against reset),
-    reported side by side and kept apart (``compared``) from the section's own numbers."""
+    """The paper's scenes; with ``compare_launch`` the same trials also run the other way (fresh against reset) at
+    the same time, reported side by side and kept apart (``compared``) from the section's own numbers."""
     cfg = opts.settings["harvest"]
     trials = _trials(opts, "harvest", lambda seed, k: [("", [])])
-    runs = [(cfg["launch"], trials)]
-    if cfg["compare_launch"]:
-        other = "fresh" if cfg["launch"] == "reset" else "reset"
-        runs.append((other, [{**t, "id": f"{t['id']}-{other}", "bag": t["bag"].replace(".bag", f"-{other}.bag"),
-                              "compared": True} for t in trials]))
-    done = []
-    for launch, group in runs:
-        done += run_trials(group, cfg, Progress(f"harvest {launch}", len(group)), launch)
-    return harvest_result(done)
+    if not cfg["compare_launch"]:
+        return harvest_result(run_trials(trials, cfg, Progress("harvest", len(trials))))
+    # both ways at once, half the workers each, so that both see the same load on the machine
+    other = "fresh" if cfg["launch"] == "reset" else "reset"
+    copies = [{**t, "id": f"{t['id']}-{other}", "bag": t["bag"].replace(".bag", f"-{other}.bag"), "compared": True}
+              for t in trials]
+    half = max(1, cfg["workers"] // 2)
+    mine, theirs = launch_items(trials, cfg["launch"], half), launch_items(copies, other, half)
+    items = [item for pair in itertools.zip_longest(mine, theirs) for item in pair if item is not None]
+    results = run_items(items, cfg, Progress("harvest", 2 * len(trials)))
+    return harvest_result(in_order(trials + copies, results))
 
 
 def harvest_result(all_trials: list[dict]) -> SectionResult:

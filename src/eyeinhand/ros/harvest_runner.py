@@ -20,6 +20,7 @@ import shutil
 import socket
 import tempfile
 import time
+import xmlrpc.client
 from pathlib import Path
 
 import rosgraph
@@ -97,6 +98,22 @@ def wait_subscribed(run: Run, node_prefix: str, topics: tuple[str, ...], timeout
     return False
 
 
+def wait_connected(run: Run, node: str, topics: tuple[str, ...], timeout_s: float) -> bool:
+    """Wait until node ``node`` has an inbound connection on each of ``topics`` (its bus info: the master lists a
+    subscriber before its connection is up, and a latched message such as the current state arrives only then)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            code, _, info = xmlrpc.client.ServerProxy(run.master.lookupNode(node)).getBusInfo("/eyeinhand_harvest")
+            inbound = {i[4] for i in info if i[2] == "i" and (len(i) < 6 or i[5])}
+            if code == 1 and all(t in inbound for t in topics):
+                return True
+        except (OSError, rosgraph.MasterError, xmlrpc.client.Error):
+            pass  # not registered or not answering yet
+        time.sleep(0.2)
+    return False
+
+
 def record_command(path: Path, name: str, topics: tuple[str, ...] = RECORD_TOPICS) -> list[str]:
     """The ``rosbag record`` command line that writes ``topics`` to ``path`` as node ``name``."""
     return ["rosbag", "record", "-O", str(path), f"__name:={name}", *topics]
@@ -116,7 +133,7 @@ def start_recording(run: Run, record: str, info: dict, timeout_s: float, name: s
         run.start("throttle", ["rosrun", "topic_tools", "throttle", "messages", "/camera/image_rect_color",
                                str(RECORD_IMAGE_HZ), RECORD_IMAGE_TOPIC, "__name:=harvest_image_throttle"])
     run.start(name, record_command(record_path, name))
-    if not (wait_subscribed(run, f"/{name}", RECORD_TOPICS[:2], timeout_s)
+    if not (wait_connected(run, f"/{name}", RECORD_TOPICS[:2], timeout_s)
             and wait_subscribed(run, "/harvest_image_throttle", ("/camera/image_rect_color",), timeout_s)):
         raise EyeInHandError(f"rosbag record or the image throttle did not subscribe within {timeout_s:.0f} s")
 
