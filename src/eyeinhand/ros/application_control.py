@@ -244,8 +244,11 @@ class RosPorts(RosPlantPorts):
 
     # --- control of the node ----------------------------------------------------------------------
     def request_start(self, text: str) -> None:
+        """Queue a start; one already waiting absorbs it (a sender repeating its request while the machine is slow
+        to leave Ready must not start a second cycle after the first)."""
         with self._lock:
-            self._starts.append(text)
+            if not self._starts:
+                self._starts.append(text)
 
     def set_paused(self, pause: bool) -> None:
         (self._paused.set if pause else self._paused.clear)()
