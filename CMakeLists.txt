@@ -33,6 +33,7 @@ add_service_files(FILES
   PauseRequest.srv
   QueryWorldMap.srv
   SetFruitStatus.srv
+  ResetScene.srv
 )
 
 add_action_files(FILES
@@ -119,6 +120,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/harvest_fault_kill_perception.test)
   add_rostest(test/integration/harvest_fault_kill_servo.test)
   add_rostest(test/integration/harvest_push.test)
+  add_rostest(test/integration/harvest_reset.test)
   add_rostest(test/integration/harvest_signals.test)
   add_rostest(test/integration/harvest_plant.test)
   add_rostest(test/integration/harvest_views_none.test)

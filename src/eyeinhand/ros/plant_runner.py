@@ -66,7 +66,7 @@ def run_visit(scene_path: Path, workdir: Path, db_path: Path, timeout_s: float, 
         info = {"scene": scene.name, "seed": scene.seed, "visit": scene.visit, "plant": True,
                 "scene_data": yaml.safe_load(scene_path.read_text())}
         if record is not None:
-            start_recording(run, str(record), info, cfg["recorder_timeout_s"], PLANT_RECORD_TOPICS)
+            start_recording(run, str(record), info, cfg["recorder_timeout_s"], topics=PLANT_RECORD_TOPICS)
         _, problem = monitor.run_cycle(ready_timeout_wall_s=cfg["ready_timeout_s"], cycle_timeout_wall_s=timeout_s,
                                        start_timeout_wall_s=cfg["start_timeout_s"])
         states = list(monitor.states)
