@@ -22,12 +22,17 @@ ground_truth_mask_step: 4       # px: the ground truth's visible fraction counts
 # --- robot ---
 start_enabled: true             # the real robot boots disabled; publish true on /robot/set_super_enable to enable
 command_timeout_s: 0.2          # s, 0.01-10: no joint_command for this long -> leave the mode and hold (Baxter: 0.2 s)
+                                # the joint angles of that moment
 speed_ratio: 0.3                # 0-1: POSITION mode speed as a fraction of the joint velocity limits (Baxter default)
 position_gain: 10.0             # motor position servo gain, 1/s (deceleration near the target)
 series_elastic: true            # spring/damper between motor and link (Baxter's SEAs)
 # per joint, order right_s0 s1 e0 e1 w0 w1 w2: spring (1/s^2 = omega_n^2) and damper (1/s = 2 zeta omega_n)
 sea_stiffness: [150.0, 150.0, 150.0, 150.0, 250.0, 250.0, 250.0]
 sea_damping: [5.0, 5.0, 5.0, 5.0, 7.0, 7.0, 7.0]
+# a hold (command timeout, disable) keeps the link angles: the motor is servoed at hold_gain to the held angles
+# minus hold_damping_s x the link velocity, so the links come to rest instead of ringing (0 = no damping)
+hold_gain: 20.0                 # 1/s
+hold_damping_s: 0.1             # s (rad per rad/s)
 initial_right_positions: [0.08, -1.0, 1.19, 1.94, -0.67, 1.03, 0.5]   # rad, Baxter's "untuck" pose
 left_positions: [-0.08, -1.0, -1.19, 1.94, 0.67, 1.03, -0.5]          # rad, the left arm stays untucked
 ik_position_tolerance_m: 0.001  # a valid IK solution is at most this far from the requested position

@@ -55,10 +55,11 @@ def test_command_timeout_outside_its_spec_is_ignored(arm):
 def test_one_velocity_command_moves_for_the_timeout_only(arm):
     for timeout in (arm.command_timeout_s, 0.5):
         arm.set_command_timeout(timeout)
-        start = arm.joints.theta[6]
+        start = arm.joints.q[6]
         arm.command("velocity", ["right_w2"], [1.0], 0.0)
         run(arm, 3.0)
-        assert timeout - 1e-9 <= arm.joints.theta[6] - start <= timeout + 0.01   # ran for the timeout at 1 rad/s
+        # ran for the timeout at 1 rad/s, then held the joint angle of that moment (the link's, within its swing)
+        assert abs(arm.joints.q[6] - start - timeout) <= 0.01 and np.abs(arm.joints.q_dot).max() < 1e-3
 
 
 @pytest.mark.parametrize("mode, names, values, cause, words", [
@@ -83,8 +84,8 @@ def test_bad_joint_commands_are_rejected_whole_and_do_not_refresh_the_timeout(ar
     np.testing.assert_array_equal(arm.joints.velocity_command, [0.5, 0, 0, 0, 0, 0, 0])
     run(arm, 1.0, t0=t)
     assert arm.holding and arm.joints.mode == "position"    # the timeout still ran out from the good command:
-    timeout = arm.command_timeout_s                           # the motor holds where it was then
-    assert 0.5 * timeout <= arm.joints.theta[0] <= 0.5 * (timeout + 0.01)
+    timeout = arm.command_timeout_s                           # the arm holds the joint angles of then
+    assert abs(arm.joints.q[0] - 0.5 * timeout) <= 0.02   # (the link lags the motor by up to 0.02 rad)
 
 
 def test_disabled_arm_rejects_commands(arm):

@@ -74,3 +74,31 @@ def test_hold_stops_where_the_motor_is():
     here = j.q[0]
     j.step(1.0)
     assert abs(j.q[0] - here) < 1e-9 and 0.15 < here < 0.25
+
+
+def _hold_after_motion(hold_damping_s):
+    """A series-elastic joint turning at 0.3 rad/s, then held: (link angle at the hold, link angles and speeds of
+    the 2 s after it, 5 ms apart)."""
+    cfg = config.defaults("baxter_sim")
+    j = JointDynamics([0.0], [-3.0], [3.0], [1.5], cfg["position_gain"], True, cfg["sea_stiffness"][:1],
+                      cfg["sea_damping"][:1], hold_gain=cfg["hold_gain"], hold_damping_s=hold_damping_s)
+    j.set_velocity([0.3])
+    j.step(1.0)
+    held = j.q[0]
+    j.hold()
+    trace = []
+    for _ in range(400):
+        j.step(0.005)
+        trace.append((j.q[0], j.q_dot[0]))
+    return held, np.array(trace)
+
+
+def test_a_hold_keeps_the_link_angle_and_damps_the_links_ringing():
+    held, damped = _hold_after_motion(config.defaults("baxter_sim")["hold_damping_s"])
+    held_plain, plain = _hold_after_motion(0.0)
+    late = slice(100, None)  # from 0.5 s after the hold
+    assert np.max(np.abs(damped[late, 1])) < 1e-3          # at rest (rad/s)
+    assert np.max(np.abs(plain[late, 1])) > 5e-3           # without the damping the link still rings
+    swing, plain_swing = np.max(np.abs(damped[:, 0] - held)), np.max(np.abs(plain[:, 0] - held_plain))
+    assert swing < 0.75 * plain_swing, (swing, plain_swing)  # it swings less past the angle it had (0.0096 / 0.0166)
+    assert abs(damped[-1, 0] - held) < 1e-3

@@ -6,8 +6,8 @@ reference INTERFACE.md), over the joint model of :mod:`eyeinhand.sim.joints`:
 * ``joint_command`` (JointCommand): POSITION_MODE (and RAW_POSITION_MODE, treated alike) moves the
   given joints to their targets at the speed ratio times the velocity limits; VELOCITY_MODE follows
   the given velocities. Joints left out keep their current command. A command must be repeated faster
-  than ``command_timeout_s``: without one for that long the arm leaves the mode and holds where its
-  motors are. A disabled robot ignores commands.
+  than ``command_timeout_s``: without one for that long the arm leaves the mode and holds its joint
+  angles of that moment (damped, see :meth:`JointDynamics.hold`). A disabled robot ignores commands.
 * ``set_speed_ratio`` (Float64): the fraction of the velocity limits for position moves, clipped to
   [0, 1] as Baxter does; it applies from the next position command.
 * ``joint_command_timeout`` (Float64): the command timeout, s.
@@ -38,6 +38,8 @@ SPEC = [
     Param("series_elastic", bool, "spring/damper between motor and link"),
     Param("sea_stiffness", list, "per-joint spring, 1/s^2 (7 values)"),
     Param("sea_damping", list, "per-joint damper, 1/s (7 values)"),
+    Param("hold_gain", float, "joint controller gain of a hold, 1/s", 0.1, 1000.0),
+    Param("hold_damping_s", float, "a hold's motor offset against the link velocity, s (rad per rad/s)", 0.0, 1.0),
 ]
 _RANGES = {p.name: p for p in SPEC}
 
@@ -81,7 +83,8 @@ class BaxterArm:
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.velocity_limits = np.asarray(velocity_limits, float)
         self.joints = JointDynamics(q0, self.lower, self.upper, self.velocity_limits, params["position_gain"],
-                                    params["series_elastic"], params["sea_stiffness"], params["sea_damping"])
+                                    params["series_elastic"], params["sea_stiffness"], params["sea_damping"],
+                                    hold_gain=params["hold_gain"], hold_damping_s=params["hold_damping_s"])
         self.speed_ratio = float(params["speed_ratio"])
         self.joints.speed_ratio = self.speed_ratio
         self.command_timeout_s = float(params["command_timeout_s"])
@@ -91,7 +94,7 @@ class BaxterArm:
 
     # --- robot-level settings ------------------------------------------------------------------------
     def set_enabled(self, enabled: bool) -> None:
-        """Enable or disable the arm; disabling holds where the motors are."""
+        """Enable or disable the arm; disabling holds the joint angles of now."""
         self.enabled = bool(enabled)
         if not self.enabled:
             self.joints.hold()

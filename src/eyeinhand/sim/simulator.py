@@ -256,7 +256,7 @@ class Simulator:
                 [0.0] * len(names))
 
     def set_enabled(self, enabled: bool) -> None:
-        """Enable or disable the arm; disabling holds where the motors are."""
+        """Enable or disable the arm; disabling holds the joint angles of now."""
         self.arm.set_enabled(enabled)
 
     def set_speed_ratio(self, ratio: float) -> list[Notice]:
