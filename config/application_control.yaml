@@ -29,9 +29,8 @@ scan_angles_deg: [0.0, 10.0, -10.0]  # waypoints around the stem from the fronta
 move_timeout_s: 40.0                 # a MoveArm goal without a result after this is a fault, s
 feature_rate_hz: 20.0                # features taken at this rate during moves (paper: detection at 20 Hz), Hz
 feature_timeout_s: 1.5               # no new features this long = detection dead or slow -> Error, s
-stale_features_s: 0.1                # VisualServo: no new features this long (2 frames at 20 Hz) -> the goal stops
-                                     # (from the measured pose along the approach) and holds until they return, s
-stale_stop_s: 0.2                    # ... decelerating from the forward speed to rest over this long (0 = at once), s
+stale_features_s: 0.1                # VisualServo: no new features this long (2 frames at 20 Hz) -> the servo stream
+                                     # stops (servo_stop: robot_control's damped stop, servo_stop_s) until they return, s
 controller_timeout_s: 0.5            # no sign of life (MoveArm action status, 5 Hz) from robot_control_right_arm this
                                      # long, during a move or the servo -> Error naming it, s (below the 0.9 s after
                                      # which a stopped arm reads as fully extended)

@@ -2,7 +2,10 @@
 # streaming for Baxter's right arm, through Baxter's IK service. Units in the comments.
 joint_names: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
 velocity_limits_radps: [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0]  # Baxter URDF limits, rad/s
-speed_ratio: 0.3              # MoveArm peak joint speed = speed_ratio x limit; Baxter oversteers when fast (paper 3.3.1)
+speed_ratio: 0.8              # MoveArm peak joint speed = speed_ratio x limit (the paper kept 0.3: Baxter's springy
+                              # joints oversteer when fast, paper 3.3.1; move_damping_gain_s takes the ringing out)
+move_damping_gain_s: 0.1      # a MoveArm move's command moves against the links' ringing by this much per rad/s of
+                              # measured joint velocity above the trajectory's, s (0 = the plain trajectory)
 servo_speed_ratio: 0.3        # joint speed cap while servo streaming, fraction of the limits
 command_rate_hz: 50.0         # JointCommand rate, Hz (the robot holds 0.2 s after the last command)
 feedback_rate_hz: 20.0        # MoveArm feedback (distance_to_goal) rate, Hz (>= 10)

@@ -142,3 +142,31 @@ def test_a_damped_stop_takes_the_ringing_out_of_a_series_elastic_link():
     assert damped[after:].max() < 0.6e-3       # damped: at rest within 0.5 s
     assert np.allclose(trajectory.damped_stop([1.0], [0.5], 0.3, 0.2, [0.0], 0.0),
                        [1.0] + trajectory.stopping_travel(np.array([0.5]), 0.3, 0.2))  # gain 0: the plain stop
+
+
+def _fast_move_ringing(gain_s: float) -> float:
+    """One series-elastic shoulder joint moved 0.4 rad at speed ratio 0.8 with :func:`trajectory.damped` commands at
+    50 Hz (the measured link velocity against the trajectory's), then held there 1 s; its largest error from 0.5 s
+    after the trajectory's end, rad."""
+    from eyeinhand.sim.joints import JointDynamics
+    dt = 0.02
+    joint = JointDynamics([0.0], [-3.0], [3.0], [1.5], position_gain=10.0, series_elastic=True, stiffness=[150.0],
+                          damping=[5.0])
+    joint.speed_ratio = 1.0
+    traj = trajectory.plan([0.0], [0.4], [1.5], 0.8)
+    errors = []
+    for i in range(int((traj.duration_s + 1.0) / dt)):
+        t = i * dt
+        joint.set_position_target(trajectory.damped(traj.sample(t), traj.velocity(t), joint.q_dot, gain_s))
+        joint.step(dt)
+        if t > traj.duration_s + 0.5:
+            errors.append(abs(joint.q[0] - 0.4))
+    return max(errors)
+
+
+def test_a_damped_move_settles_sooner_than_the_plain_trajectory():
+    plain, damped = _fast_move_ringing(0.0), _fast_move_ringing(0.1)
+    # 5 mm at the gripper is about 6 mrad on a shoulder joint 0.8 m away
+    assert plain > 6e-3
+    assert damped < 0.3 * plain and damped < 3e-3
+    assert np.allclose(trajectory.damped([1.0], [0.2], [0.2], 0.5), [1.0])  # no excess: the command as planned

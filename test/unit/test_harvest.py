@@ -95,6 +95,8 @@ class FakeWorld(HarvestPorts):
         self.move = None
         self.servo_goal = None
         self.servo_goals = []
+        self.servo_goal_times = []
+        self.servo_stops = []  # when the servo stream was stopped (the fake arm stops at once)
         self.features = None
         self.next_frame = 0.0
         self.cancels = 0
@@ -201,6 +203,11 @@ class FakeWorld(HarvestPorts):
             assert np.linalg.norm(target[:3, 3] - prev[:3, 3]) < 0.5
         self.servo_goal = target
         self.servo_goals.append(target.copy())
+        self.servo_goal_times.append(self.t)
+
+    def stop_servo(self):
+        self.servo_goal = None
+        self.servo_stops.append(self.t)
 
     def servo_status(self):
         return "ik_failed: beyond reach" if self.ik_failed else "tracking"
@@ -692,21 +699,20 @@ def test_stale_features_hold_the_arm_instead_of_blind_travel_then_the_servo_goes
     def position(t):
         return next(pose[:3, 3] for s, pose in world.history if s >= t - 1e-9)
 
-    # the last frame came at most one frame period before the freeze: the hold starts stale_features_s after it
-    # (plus a servo tick), then the arm decelerates to rest over stale_stop_s, travelling v stale_stop_s / 2
-    speed, stop_s = cfg["forward_speed_mps"], cfg["stale_stop_s"]
-    travel = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at))
-    assert travel <= speed * (cfg["stale_features_s"] + 0.1 + stop_s / 2) + 1e-3  # blind: 30 mm in the 1 s
+    # the last frame came at most one frame period before the freeze: the stream stops stale_features_s after it
+    # (plus a servo tick), once, and no goal is sent until the features are back; the (fake) arm stops there
     hold_by = frozen_at + cfg["stale_features_s"] + 0.1
-    held = np.linalg.norm(position(frozen_at + freeze_s) - position(hold_by + stop_s))
-    assert held < 1e-6
-    # a stop, not a halt: the arm still moves half-way through it, never backwards along the approach
-    axis = next(pose for t, pose in world.history if t >= frozen_at)[:3, :3] @ world.tip_T_cam[:3, 2]
-    along = [float(np.dot(pose[:3, 3], axis)) for t, pose in world.history if frozen_at <= t <= frozen_at + freeze_s]
-    assert min(np.diff(along)) > -1e-9
-    mid = hold_by + stop_s / 2
-    assert np.linalg.norm(position(mid + 0.02) - position(mid)) > 1e-5
+    stops = [t for t in world.servo_stops if frozen_at <= t <= frozen_at + freeze_s]
+    assert len(stops) == 1 and stops[0] <= hold_by
+    assert not [t for t in world.servo_goal_times if stops[0] <= t < frozen_at + freeze_s]
+    travel = np.linalg.norm(position(frozen_at + freeze_s) - position(frozen_at))
+    assert travel <= cfg["forward_speed_mps"] * (cfg["stale_features_s"] + 0.1) + 1e-3  # blind: 30 mm in the 1 s
+    assert np.linalg.norm(position(frozen_at + freeze_s) - position(hold_by)) < 1e-6
+    # after the thaw the stream starts again from where the arm stopped
+    first = next(g for t, g in zip(world.servo_goal_times, world.servo_goals) if t >= frozen_at + freeze_s)
+    assert np.linalg.norm(first[:3, 3] - position(frozen_at + freeze_s)) < 0.005
     assert any("the arm holds" in m for _, m in world.logs)
+    assert any("features again, servoing on" in m for _, m in world.logs)
 
 
 def test_a_controller_dying_at_full_extension_is_an_error_not_a_stall():

@@ -106,5 +106,11 @@ def damped_stop(q0, dq0, elapsed_s: float, period_s: float, measured_velocity, g
     """
     q0, dq0 = np.asarray(q0, float), np.asarray(dq0, float)
     planned_velocity = dq0 * (max(0.0, 1.0 - elapsed_s / period_s) if period_s > 0.0 else 0.0)
-    excess = np.asarray(measured_velocity, float) - planned_velocity
-    return q0 + stopping_travel(dq0, elapsed_s, period_s) - gain_s * excess
+    return damped(q0 + stopping_travel(dq0, elapsed_s, period_s), planned_velocity, measured_velocity, gain_s)
+
+
+def damped(command, planned_velocity, measured_velocity, gain_s: float) -> np.ndarray:
+    """The joint position ``command`` (rad) less ``gain_s`` times the measured link velocity's excess over the
+    ``planned_velocity`` (rad/s x s = rad): the motor moves against the series-elastic links' ringing."""
+    excess = np.asarray(measured_velocity, float) - np.asarray(planned_velocity, float)
+    return np.asarray(command, float) - gain_s * excess

@@ -101,6 +101,10 @@ class HarvestPorts(ABC):
         """Stream one servo goal (the arm follows in small joint steps)."""
 
     @abstractmethod
+    def stop_servo(self) -> None:
+        """End the servo stream now: the arm decelerates to rest (the robot controller's damped stop) and holds."""
+
+    @abstractmethod
     def servo_status(self) -> str:
         """The robot control node's servo status: idle, tracking, or ik_failed: reason."""
 

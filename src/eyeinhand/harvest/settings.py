@@ -29,10 +29,8 @@ SPEC = [
     Param("feature_rate_hz", float, "rate at which features are taken during scan and servo, Hz", 1.0, 100.0),
     Param("feature_timeout_s", float, "no features for this long means the detection node is dead or slow, s",
           0.05, 10.0),
-    Param("stale_features_s", float, "servo: no new features for this long -> the goal decelerates to a stop and "
-          "holds until they return, s", 0.01, 10.0),
-    Param("stale_stop_s", float, "servo: that stop decelerates from the forward speed to rest over this long, s",
-          0.0, 2.0),
+    Param("stale_features_s", float, "servo: no new features for this long -> the servo stream stops (the robot "
+          "controller's damped stop) until they return, s", 0.01, 10.0),
     Param("controller_timeout_s", float, "servo and moves: robot_control_right_arm silent this long = dead -> "
           "Error, s",
           0.05, 10.0),

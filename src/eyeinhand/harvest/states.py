@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from eyeinhand.arm import servo, trajectory
+from eyeinhand.arm import servo
 from eyeinhand.harvest import geometry, tracking
 from eyeinhand.harvest.base import PREEMPTED, FrameFeed, HarvestState, apparent_radius_px, depth_from_size
 from eyeinhand.harvest.ports import Features, HarvestFault
@@ -303,8 +303,7 @@ class ServoRun:
     jumps: int = 0  # frames refused as a jump to another region
     ik_failed_since: float | None = None  # since when the controller reports ik_failed
     extended_since: float | None = None  # since when the arm reads as fully extended (awaiting the controller)
-    holding: bool = False  # the goal holds where the arm is: no new features for stale_features_s
-    stop_from: tuple | None = None  # the hold's start: (time, goal at the measured pose, forward speed m/s)
+    holding: bool = False  # the stream is stopped: no new features for stale_features_s
 
 
 def approach_speed(remaining_m: float, cfg: dict) -> float:
@@ -487,49 +486,27 @@ class VisualServo(HarvestState):
     def _goal_step(self, run: ServoRun, measured: np.ndarray, now: float) -> None:
         """Integrate the last velocity over one period into the streamed goal (kept near the measured pose).
 
-        With no new features for stale_features_s the last velocity is not integrated any more: the goal
-        decelerates to a stop (:meth:`_stopping_goal`; no blind travel) and holds until a new frame arrives.
+        With no new features for stale_features_s the stream stops (:meth:`HarvestPorts.stop_servo`: the robot
+        controller's damped stop from the measured joints; no blind travel) and sends nothing until a new frame
+        arrives; then it starts again from the measured pose.
         """
         cfg = self.cfg
         stale = run.feed.silent_s() > cfg["stale_features_s"]
         if stale != run.holding:
             run.holding = stale
             if stale:
-                run.stop_from = (now, self._stopped_goal(run, measured), max(float(run.velocity[2]), 0.0))
+                self.ports.stop_servo()
+            else:
+                run.goal = measured.copy()
             self.ports.log("info", f"VisualServo: no new features for {run.feed.silent_s():.2f} s, the arm holds"
                            if stale else "VisualServo: features again, servoing on")
         if run.holding:
-            run.goal = self._stopping_goal(run, now)
-            self.ports.send_servo_goal(run.goal)
             return
         period = 1.0 / cfg["servo_rate_hz"]
         run.commanded += float(run.velocity[2]) * period
         goal = servo.camera_twist_to_ee_pose(run.goal, run.tip_T_cam, run.velocity, period)
         run.goal = servo.clamp_lead(goal, measured, cfg["max_goal_lead_m"])
         self.ports.send_servo_goal(run.goal)
-
-    @staticmethod
-    def _stopped_goal(run: ServoRun, measured: np.ndarray) -> np.ndarray:
-        """The goal moved back along the approach axis to the measured pose: the arm stops where it is.
-
-        Only its lead along the axis goes; its offset across the axis stays, as it carries the links' static
-        deflection (the series-elastic arm sags below a goal at the measured pose itself).
-        """
-        axis = run.start_cam[:3, 2]
-        goal = run.goal.copy()
-        goal[:3, 3] -= axis * float(np.dot(goal[:3, 3] - measured[:3, 3], axis))
-        return goal
-
-    def _stopping_goal(self, run: ServoRun, now: float) -> np.ndarray:
-        """The held goal ``now``: from the measured pose, on along the approach axis from the forward speed of the
-        last frame, decelerating linearly to rest over stale_stop_s (:func:`trajectory.stopping_travel`).
-
-        The goal snapped back to the measured pose stops the motors at once and the series-elastic links ring.
-        """
-        start, goal, speed = run.stop_from
-        goal = goal.copy()
-        goal[:3, 3] += run.start_cam[:3, 2] * trajectory.stopping_travel(speed, now - start, self.cfg["stale_stop_s"])
-        return goal
 
     @staticmethod
     def _pixel_error(run: ServoRun, features: Features) -> float:

@@ -27,7 +27,8 @@ Services
     ``ExternalTools/right/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK): only
     to check that a candidate servo approach is reachable.
 Actions used
-    ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped).
+    ``robot_control_right_arm`` (eyeinhand/MoveArm); streams ``servo_set_goal`` (PoseStamped); ``servo_stop``
+    (std_msgs/Empty) ends the stream at once when the features go stale (the controller's damped stop).
 Parameters
     config/application_control.yaml (documented there); ``~camera_frame``, ``~tip_frame`` name the
     frames of the hand-eye transform; the plant session's: config/plant_session.yaml.
@@ -49,7 +50,7 @@ from baxter_core_msgs.msg import EndpointState
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from sensor_msgs.msg import CameraInfo
-from std_msgs.msg import ColorRGBA, String
+from std_msgs.msg import ColorRGBA, Empty, String
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -166,6 +167,7 @@ class RosPorts(RosPlantPorts):
         self.ik_service_name = "ExternalTools/right/PositionKinematicsNode/IKService"
         self.ik_service = PersistentService(self.ik_service_name, SolvePositionIK)
         self.goal_pub = rospy.Publisher("servo_set_goal", PoseStamped, queue_size=1)
+        self.stop_pub = rospy.Publisher("servo_stop", Empty, queue_size=1, tcp_nodelay=True)
         self.map_pub = rospy.Publisher("~occupancy_markers", MarkerArray, queue_size=1, latch=True)
         rospy.Subscriber("features", FruitFeatures, self._on_features, queue_size=1)
         rospy.Subscriber("camera_info", CameraInfo, self._on_camera_info, queue_size=1)
@@ -354,6 +356,9 @@ class RosPorts(RosPlantPorts):
 
     def send_servo_goal(self, base_T_tip: np.ndarray) -> None:
         self.goal_pub.publish(conversions.matrix_to_pose_stamped(base_T_tip, self.base_frame, rospy.Time.now()))
+
+    def stop_servo(self) -> None:
+        self.stop_pub.publish(Empty())
 
     def servo_status(self) -> str:
         with self._lock:

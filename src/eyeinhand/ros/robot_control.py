@@ -5,20 +5,25 @@ pybullet shim and the real robot.
 
 Action
     ``robot_control_right_arm`` (eyeinhand/MoveArm): goal PoseStamped of ``right_gripper`` in any tf
-    frame -> Baxter IK -> quintic joint-space move within ``speed_ratio`` x the velocity limits.
-    Feedback ``distance_to_goal`` (m) at ``feedback_rate_hz``; a cancel holds the measured joints at
-    once; the goal aborts with the reason when tf, IK or settling fails, and when its client's
-    connection closes (the arm decelerates to rest, as below).
+    frame -> Baxter IK -> quintic joint-space move within ``speed_ratio`` x the velocity limits, its command
+    moved against the links' ringing (``move_damping_gain_s``). Feedback ``distance_to_goal`` (m) at
+    ``feedback_rate_hz``; a cancel freezes the joint command at once (damped for ``stop_damping_s``); the goal
+    aborts with the reason when tf, IK or settling fails, and when its client's connection closes (the arm
+    decelerates to rest, as below).
 Subscribed
     ``robot/joint_states`` (sensor_msgs/JointState), ``robot/limb/right/endpoint_state``
     (baxter_core_msgs/EndpointState), ``servo_set_goal`` (geometry_msgs/PoseStamped, streamed at
-    >= 20 Hz), ``camera_twist`` (geometry_msgs/TwistStamped in the camera optical frame). A stream whose
-    sender closed its connection or was silent for ``servo_goal_timeout_s`` (by the messages' stamps)
-    ends: the joint command decelerates from the measured joints to rest over ``servo_stop_s``.
+    >= 20 Hz), ``camera_twist`` (geometry_msgs/TwistStamped in the camera optical frame), ``servo_stop``
+    (std_msgs/Empty: its sender ends the stream now). A stream that is stopped, or whose sender closed its
+    connection or was silent for ``servo_goal_timeout_s`` (by the messages' stamps), ends: the joint command
+    decelerates from the measured joints to rest over ``servo_stop_s``, damped for ``stop_damping_s``; the
+    next goal starts a new stream.
 Published
     ``robot/limb/right/joint_command`` (baxter_core_msgs/JointCommand, POSITION_MODE, at
-    ``command_rate_hz``, faster than the robot's 0.2 s timeout), ``~servo_status`` (std_msgs/String:
-    ``idle``, ``tracking`` or ``ik_failed: ...``).
+    ``command_rate_hz``, faster than the robot's 0.2 s timeout), ``robot/limb/right/set_speed_ratio``
+    (std_msgs/Float64, latched: the robot's position-mode speed, the larger of ``speed_ratio`` and
+    ``servo_speed_ratio``, at start and on resume, so that the robot's own limit does not lag the planned
+    moves), ``~servo_status`` (std_msgs/String: ``idle``, ``tracking`` or ``ik_failed: ...``).
 Services
     ``request_right_endpoint_state`` (eyeinhand/RequestEndpointState); ``~suspend`` (std_srvs/SetBool, between
     the trials of a persistent benchmark run, while the simulator resets the arm): true stops every joint
@@ -41,7 +46,7 @@ from baxter_core_msgs.msg import EndpointState, JointCommand
 from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Empty, Float64, String
 from std_srvs.srv import SetBool, SetBoolResponse
 
 from eyeinhand.arm import poses, servo, trajectory
@@ -58,6 +63,8 @@ SPEC = [
     Param("joint_names", list, "the 7 right-arm joints, in command order"),
     Param("velocity_limits_radps", list, "per-joint velocity limits, rad/s (Baxter URDF)"),
     Param("speed_ratio", float, "fraction of the velocity limits used by MoveArm moves", 0.01, 1.0),
+    Param("move_damping_gain_s", float, "a MoveArm move's joint command offset against the measured joint velocity's "
+          "excess over the trajectory's, per rad/s (damps the links' ringing), s", 0.0, 1.0),
     Param("servo_speed_ratio", float, "fraction of the velocity limits allowed while servo streaming", 0.01, 1.0),
     Param("command_rate_hz", float, "joint command rate, Hz (> 5 Hz: the robot holds after 0.2 s)", 10.0, 500.0),
     Param("feedback_rate_hz", float, "MoveArm feedback rate, Hz", 10.0, 100.0),
@@ -121,6 +128,7 @@ class RobotControlNode:
         self._servo_goal_stamp = rospy.Time(0)
         self._servo_sender = ""  # the node streaming servo goals or twists
         self._stop: tuple[rospy.Time, np.ndarray, np.ndarray] | None = None  # a servo stop under way: start, q, dq
+        self._stops = 0  # servo stops so far: an IK answer for a goal from before the last one is dropped
         self._servo_target: np.ndarray | None = None  # joints solved for it
         self._twist_goal: np.ndarray | None = None
         self._twist_stamp: rospy.Time | None = None
@@ -137,11 +145,14 @@ class RobotControlNode:
         self.command_pub = rospy.Publisher("robot/limb/right/joint_command", JointCommand, queue_size=1,
                                            tcp_nodelay=True)
         self.status_pub = rospy.Publisher("~servo_status", String, queue_size=1, latch=True)
+        self.speed_ratio_pub = rospy.Publisher("robot/limb/right/set_speed_ratio", Float64, queue_size=1, latch=True)
+        self._publish_speed_ratio()
         rospy.Subscriber("robot/joint_states", JointState, self._on_joints, queue_size=1, tcp_nodelay=True)
         rospy.Subscriber("robot/limb/right/endpoint_state", EndpointState, self._on_endpoint, queue_size=1,
                          tcp_nodelay=True)
         self._stream_subs = (rospy.Subscriber("servo_set_goal", PoseStamped, self._on_servo_goal, queue_size=1),
                              rospy.Subscriber("camera_twist", TwistStamped, self._on_camera_twist, queue_size=1))
+        rospy.Subscriber("servo_stop", Empty, self._on_servo_stop, queue_size=1, tcp_nodelay=True)
         rospy.Service("request_right_endpoint_state", RequestEndpointState, self._on_request_endpoint)
         rospy.Service("~suspend", SetBool, self._on_suspend)
         if self.cfg["publish_hand_eye"]:
@@ -241,6 +252,14 @@ class RobotControlNode:
             self._servo_goal_stamp = self._stream_stamp(msg)
             self._servo_sender = msg._connection_header["callerid"]
 
+    def _on_servo_stop(self, msg: Empty) -> None:
+        sender = msg._connection_header["callerid"]
+        with self._lock:
+            if self._action_active or self._servo_goal is None:
+                return  # no stream runs: nothing to stop
+            self._stop_arm(rospy.Time.now())
+        rospy.loginfo("%s: servo stream stopped by %s: the arm stops", rospy.get_name(), sender)
+
     def _on_suspend(self, req) -> SetBoolResponse:
         with self._lock:
             if req.data and self._action_active:
@@ -250,6 +269,8 @@ class RobotControlNode:
                 self._command = self._servo_goal = self._servo_target = self._twist_goal = self._stop = None
             else:
                 self._resume_after = rospy.Time.now()
+        if not req.data:
+            self._publish_speed_ratio()  # a reset robot starts again at its default speed ratio
         text = "suspended: no joint commands" if req.data else "resumed: holding the arm where it is"
         rospy.loginfo("%s: %s", rospy.get_name(), text)
         return SetBoolResponse(success=True, message=text)
@@ -263,6 +284,10 @@ class RobotControlNode:
         return RequestEndpointStateResponse(valid=True, pose=pose, twist=twist)
 
     # --- helpers ----------------------------------------------------------------------------------
+    def _publish_speed_ratio(self) -> None:
+        """Set the robot's position-mode speed ratio to the fastest this node plans (Baxter's default is 0.3)."""
+        self.speed_ratio_pub.publish(Float64(data=max(self.cfg["speed_ratio"], self.cfg["servo_speed_ratio"])))
+
     @staticmethod
     def _stream_stamp(msg) -> rospy.Time:
         """When a streamed goal or twist was sent: its header stamp, never later than its arrival (0 = arrival)."""
@@ -383,7 +408,8 @@ class RobotControlNode:
         return float(np.linalg.norm([twist.linear.x, twist.linear.y, twist.linear.z]))
 
     def _hold(self, measured: bool = False) -> None:
-        """Stop: freeze the joint command where it is (``measured``: command the measured joints instead).
+        """Stop: freeze the joint command where it is, moved against the links' ringing for stop_damping_s
+        (``measured``: command the measured joints instead, undamped, as their velocity is not to be trusted).
 
         Freezing the command stops Baxter's motors at once; the series-elastic links settle on it.
         Commanding the lagging measured angles instead would pull the motors back and make the links swing.
@@ -395,6 +421,8 @@ class RobotControlNode:
             self._servo_goal = None
             self._twist_goal = None
             self._stop = None
+            if not measured and self._command is not None:  # a stop at rest from the frozen command, damped
+                self._stop = (rospy.Time.now(), self._command.copy(), np.zeros(len(self.names)))
 
     def _stop_arm(self, now: rospy.Time) -> None:
         """Stop the arm when the source of what it follows died (a servo stream, a move's client): the joint command
@@ -409,6 +437,7 @@ class RobotControlNode:
         if self._joints is not None:
             velocity = self._joint_velocities if self._joint_velocities is not None else np.zeros(len(self.names))
             self._stop = (now, self._joints.copy(), velocity.copy())
+        self._stops += 1
         self._servo_target = None
         self._servo_goal = None
         self._twist_goal = None
@@ -475,7 +504,7 @@ class RobotControlNode:
     def _servo_step(self) -> None:
         now = rospy.Time.now()
         with self._lock:
-            goal = self._servo_goal
+            goal, stops = self._servo_goal, self._stops
             fresh = goal is not None and (now - self._servo_goal_stamp).to_sec() < self.cfg["servo_goal_timeout_s"]
             joints = self._joints
             active = self._action_active
@@ -496,7 +525,7 @@ class RobotControlNode:
             rospy.logwarn_throttle(2.0, "%s: servo goal not reachable, holding: %s", rospy.get_name(), err)
             return
         with self._lock:
-            if not self._action_active:
+            if not self._action_active and self._stops == stops:  # not for a stream stopped meanwhile
                 self._servo_target = target
         self._set_status("tracking")
 
@@ -553,8 +582,10 @@ class RobotControlNode:
                 return
             now = rospy.Time.now()
             elapsed = (now - t0).to_sec()
-            with self._lock:
-                self._command = traj.sample(elapsed)
+            with self._lock:  # the trajectory, moved against the links' ringing about it (also while it settles)
+                velocity = self._joint_velocities if self._joint_velocities is not None else traj.velocity(elapsed)
+                self._command = trajectory.damped(traj.sample(elapsed), traj.velocity(elapsed), velocity,
+                                                  self.cfg["move_damping_gain_s"])
             _, endpoint, age = self._state()
             distance = poses.position_distance(endpoint, goal) if endpoint is not None else float("nan")
             if last_feedback is None or (now - last_feedback).to_sec() >= feedback_period * 0.9:
