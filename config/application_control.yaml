@@ -42,8 +42,9 @@ forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis; th
 # approach_max_speed_mps), faded by forward_gate_px; max_linear_speed_mps grows by v - forward_speed_mps.
 # approach_gain_per_s 0.0 or approach_max_speed_mps = forward_speed_mps: the paper's constant speed.
 approach_gain_per_s: 1.5             # 1/s
-approach_max_speed_mps: 0.03         # m/s; 0.03 = forward_speed_mps: the paper's constant speed (the default until
-                                     # VisualServo's hold on stale features decelerates; 0.15 is the measured option)
+approach_max_speed_mps: 0.03         # m/s; 0.03 = forward_speed_mps: the paper's constant speed (the default: after a
+                                     # camera freeze the arm travels about its speed x 0.25 s before the hold stops it,
+                                     # issue 18 allows 5 mm); 0.15 is the measured option
 forward_gate_px: 60.0                # forward speed fades out as the centring error grows to this, px
 centre_tolerance_px: 15.0            # "centred" within this of the image centre, px
 stop_coverage: 0.85                  # fruit covers this fraction of the image = at the stand-off (~40 mm for a 9 cm fruit)
