@@ -29,9 +29,8 @@ scan_angles_deg: [0.0, 10.0, -10.0]  # waypoints around the stem from the fronta
 move_timeout_s: 40.0                 # a MoveArm goal without a result after this is a fault, s
 feature_rate_hz: 20.0                # features taken at this rate during moves (paper: detection at 20 Hz), Hz
 feature_timeout_s: 1.5               # no new features this long = detection dead or slow -> Error, s
-stale_features_s: 0.1                # VisualServo: no new features this long (2 frames at 20 Hz) -> the goal stops
-                                     # (from the measured pose along the approach) and holds until they return, s
-stale_stop_s: 0.2                    # ... decelerating from the forward speed to rest over this long (0 = at once), s
+stale_features_s: 0.1                # VisualServo: no new features this long (2 frames at 20 Hz) -> the servo stream
+                                     # stops (servo_stop: robot_control's damped stop, servo_stop_s) until they return, s
 controller_timeout_s: 0.5            # no sign of life (MoveArm action status, 5 Hz) from robot_control_right_arm this
                                      # long, during a move or the servo -> Error naming it, s (below the 0.9 s after
                                      # which a stopped arm reads as fully extended)
@@ -43,8 +42,9 @@ forward_speed_mps: 0.03              # paper: 0.03 m/s along the camera axis; th
 # approach_max_speed_mps), faded by forward_gate_px; max_linear_speed_mps grows by v - forward_speed_mps.
 # approach_gain_per_s 0.0 or approach_max_speed_mps = forward_speed_mps: the paper's constant speed.
 approach_gain_per_s: 1.5             # 1/s
-approach_max_speed_mps: 0.03         # m/s; 0.03 = forward_speed_mps: the paper's constant speed (the default until
-                                     # VisualServo's hold on stale features decelerates; 0.15 is the measured option)
+approach_max_speed_mps: 0.03         # m/s; 0.03 = forward_speed_mps: the paper's constant speed (the default: after a
+                                     # camera freeze the arm travels about its speed x 0.25 s before the hold stops it,
+                                     # issue 18 allows 5 mm); 0.15 is the measured option
 forward_gate_px: 60.0                # forward speed fades out as the centring error grows to this, px
 centre_tolerance_px: 15.0            # "centred" within this of the image centre, px
 stop_coverage: 0.85                  # fruit covers this fraction of the image = at the stand-off (~40 mm for a 9 cm fruit)
