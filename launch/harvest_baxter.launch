@@ -11,6 +11,8 @@
   <arg name="auto_start" default="false" />
   <arg name="rviz" default="false" />
   <arg name="respawn" default="false" doc="true = a node of the framework that dies is restarted" />
+  <arg name="speed_ratio" default="0.3" doc="MoveArm joint speed, fraction of the limits: the paper's 0.3 (Baxter's
+       springy joints oversteer when fast); the simulator's 0.8 with its ringing damped is not tried on a real robot" />
   <include file="$(find eyeinhand)/launch/harvest_nodes.launch">
     <arg name="camera_source" value="opencv" />
     <arg name="camera_device" value="$(arg device)" />
@@ -21,5 +23,6 @@
     <arg name="respawn" value="$(arg respawn)" />
     <arg name="output" value="screen" />
   </include>
+  <param name="robot_control_right_arm/speed_ratio" value="$(arg speed_ratio)" />
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz" args="-d $(find eyeinhand)/config/harvest.rviz" />
 </launch>
