@@ -5,9 +5,9 @@ The plants are those of config/scenes/plant/plant.yaml's generator (3-8 fruits, 
 clusters of touching fruits, one behind the stem): ``--seeds train`` (its seeds.train, to tune on),
 ``test`` (its seeds.test, the default, to report) or a range such as 1-10. For each plant:
 
-* the scan: the hand camera sweeps the scan of config/application_control.yaml about the scene's stem
-  (home is the scene's robot_home; then the scan angles), ``--frames`` rendered views per leg, as the
-  arm does during MapPlant;
+* the scan: the hand camera sweeps MapPlant's scan (config/plant_session.yaml's scan_waypoints, or
+  ``--scan``) about the scene's stem from home (the scene's robot_home), ``--frames`` rendered views per
+  leg, as the arm does during MapPlant;
 * the approaches (unless ``--scan-only``): for every ripe fruit the map holds after the scan, in id
   order, the camera moves straight at the true fruit from ``start_distance_m`` (config/plant_session.yaml)
   to the stand-off (application_control's nominal_fruit_radius_m + standoff_m) in ``--approach-frames``
@@ -26,7 +26,8 @@ fruit's radius of where it hung. The stem segmentation (eyeinhand.detection.stem
 scored per pixel against the simulator's stem labels, and the mapped stems against the true axes.
 
 Prints one line per seed and a final JSON line. Run: scripts/eyeinhand exec python bench/bench_world.py
-[--seeds test|train|1-10] [--frames 6] [--approach-frames 8] [--scan-only] [--set KEY=VALUE] [--json FILE]
+[--seeds test|train|1-10] [--frames 6] [--approach-frames 8] [--scan-only] [--scan WAYPOINTS] [--set KEY=VALUE]
+[--json FILE]
 """
 from __future__ import annotations
 
@@ -42,7 +43,8 @@ from eyeinhand.detection import evaluate, registry
 from eyeinhand.detection.regions import RegionDetector
 from eyeinhand.detection.stems import StemDetector
 from eyeinhand.geometry import pose_matrix
-from eyeinhand.harvest.geometry import camera_looking_at, scan_camera_poses
+from eyeinhand.harvest.geometry import camera_looking_at
+from eyeinhand.harvest.plant_session import scan_waypoint_cameras
 from eyeinhand.sim import Scene, Simulator
 from eyeinhand.sim.experiment import tip_T_camera
 from eyeinhand.sim.kinematics import Kinematics
@@ -76,19 +78,21 @@ def look(position: np.ndarray, target: np.ndarray) -> np.ndarray:
     return pose
 
 
-def scan_views(scene: Scene, home: np.ndarray, frames_per_leg: int) -> list[np.ndarray]:
-    """Camera poses along the scan: home, then the scan angles of config/application_control.yaml about the stem."""
-    app = config.defaults("application_control")
+def scan_views(scene: Scene, home: np.ndarray, frames_per_leg: int, waypoints) -> list[np.ndarray]:
+    """Camera poses along MapPlant's scan ``waypoints`` (plant_session's scan_waypoints entries) about the stem,
+    from home: ``frames_per_leg`` per leg, each facing the point of the stem between the legs' ends' points."""
     plant = np.asarray(scene.plant.position[:2], float)
     radius = float(np.linalg.norm(plant - home[:2, 3]))
-    waypoints = scan_camera_poses(plant, float(home[2, 3]), home[:2, 3], radius, app["scan_angles_deg"])
-    waypoints[0] = home
-    target = home[:3, 3] + home[:3, 2] * radius  # the point of the stem every waypoint faces
+    stops = [home]
+    for camera in scan_waypoint_cameras(home, plant, waypoints):
+        if np.linalg.norm(camera[:3, 3] - stops[-1][:3, 3]) > 1e-9:  # a waypoint where the camera is: no leg
+            stops.append(camera)
     poses = []
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
+    for a, b in zip(stops[:-1], stops[1:]):
+        ta, tb = (p[:3, 3] + p[:3, 2] * radius for p in (a, b))  # the point of the stem each faces
         for t in np.linspace(0.0, 1.0, frames_per_leg, endpoint=False):
-            poses.append(look((1 - t) * a[:3, 3] + t * b[:3, 3], target))
-    return poses + [waypoints[-1]]
+            poses.append(look((1 - t) * a[:3, 3] + t * b[:3, 3], (1 - t) * ta + t * tb))
+    return poses + [stops[-1]]
 
 
 def approach_line(fruit: np.ndarray, home: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -173,6 +177,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6, help="rendered views per scan leg")
     parser.add_argument("--approach-frames", type=int, default=8, help="rendered views per approach")
     parser.add_argument("--scan-only", action="store_true", help="no approaches: score the scan's map only")
+    parser.add_argument("--scan", metavar="WAYPOINTS", help="MapPlant's scan waypoints over "
+                        "config/plant_session.yaml's (YAML, e.g. '[[0, 0], [10, 0], [-10, -0.1]]'), to tune on train seeds")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                         help="a fusion setting over config/world_model.yaml's (YAML value), to tune on train seeds")
     parser.add_argument("--json", metavar="FILE", help="also write the per-seed results here")
@@ -180,6 +186,8 @@ def main(argv=None) -> int:
     seeds = seed_list(args.seeds, Scene.load(PLANT_SCENE).seeds)
     settings = {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in args.set)}
     world.load_settings(settings)  # a bad key or value: one line before anything is rendered
+    waypoints = yaml.safe_load(args.scan) if args.scan else config.defaults("plant_session")["scan_waypoints"]
+    scan_waypoint_cameras(np.eye(4), [1.0, 0.0], waypoints)  # a bad waypoint: one line, as well
     detection_config = registry.load_config()
     detector, stem_detector = RegionDetector.from_config(detection_config), StemDetector.from_config(detection_config)
     detector.prepare()
@@ -194,7 +202,7 @@ def main(argv=None) -> int:
         sim = Simulator(scene, {"real_time_factor": 0.0})
         try:
             mapper = Mapper(sim, detector, stem_detector, settings)
-            for pose in scan_views(scene, home, args.frames):
+            for pose in scan_views(scene, home, args.frames, waypoints):
                 mapper.view(pose, score_stem_pixels=True)
             scores = {"scan": (score_map(mapper.model.fruits(), scene_truth(scene)), mapper.model.fruits())}
             stems = score_stems(mapper.model.stems(), scene_stems(scene))

@@ -10,7 +10,14 @@ stem_clearance_m: 0.02               # the camera's path from the start to the s
                                      # surface of every stem of the map and of every other fruit, m
 pole_radius_m: 0.008                 # the pole at plant_position_m is a vertical stem this thick; 0 = not known, m
 map_settle_s: 0.5                    # after the scan the world model gets this long to fuse the last frames, s
-revisit_scan_angles_deg: [0.0]       # scan waypoints of a visit that starts from a stored map (deg, as scan_angles_deg)
+# MapPlant's scan waypoints, each [azimuth, height]: the camera on the circle through home about the stem,
+# the azimuth from home's (deg, as application_control's scan_angles_deg), that much above home (negative:
+# below, m), facing the stem horizontally; [0.0, 0.0] is home. The last, lower leg sees the low fruits whole
+# (from home the bottom image border cuts a fruit hanging lower than about 0.11 m below the camera).
+scan_waypoints: [[0.0, 0.0], [10.0, 0.0], [-10.0, 0.0], [0.0, -0.12]]
+revisit_scan_waypoints: [[0.0, 0.0]] # the scan of a visit that starts from a stored map
+rescan_waypoints: [[0.0, 0.0], [10.0, 0.0]]  # the scan when nothing is left to pick after a fruit came off since the
+                                     # last scan (it may have hidden another); [] = never look again
 acquire_gate_px: 120.0               # the target's first region: its centre within this of the map position's
                                      # projection (the map's error seen from the approach's start), px
 target_gate_px: 60.0                 # then: its centre within this of the region tracked in the last frame, px

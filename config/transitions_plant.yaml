@@ -29,7 +29,7 @@
       error: Error
 - state:
     state_label: MapPlant
-    descriptive_name: Scans the plant while the world model maps every fruit (fewer waypoints on a revisit).
+    descriptive_name: Scans the plant while the world model maps every fruit (fewer waypoints on a revisit or when looking again).
     transitions:
       mapped: SelectFruit
       no ripe fruit: Ready
@@ -38,9 +38,10 @@
       error: Error
 - state:
     state_label: SelectFruit
-    descriptive_name: Picks the ripe fruit with the cheapest clear approach the arm reaches; ends the session when none is left.
+    descriptive_name: Picks the ripe fruit with the cheapest clear approach the arm reaches; when none is left, looks again if a fruit came off since the last scan, else ends the session.
     transitions:
       fruit chosen: ApproachFruit
+      look again: MapPlant
       none left: Ready
       budget spent: Ready
       preempted: Ready

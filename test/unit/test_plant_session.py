@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from test_harvest import CX, CY, FX, FakeWorld, H, W, config
 
+from eyeinhand.errors import ConfigError
 from eyeinhand.geometry import invert
 from eyeinhand.harvest import plant_session
 from eyeinhand.harvest.machine import build_machine
@@ -37,6 +38,7 @@ class FakePlant(FakeWorld, PlantPorts):
         self.on_state = None  # called with (label, userdata) as each state starts
         self.renamed = {}  # map id -> the id the map gives that fruit now (a merge renumbered it)
         self.ghosts = []  # map hypotheses the world model did not confirm
+        self.behind: set[int] = set()  # fruits the map does not hold (yet): hidden behind another
 
     # --- the camera: every fruit on the plant is a region ---------------------------------------------
     def _step(self, dt):
@@ -70,7 +72,8 @@ class FakePlant(FakeWorld, PlantPorts):
     # --- PlantPorts --------------------------------------------------------------------------------------
     def map_fruits(self):
         fruits = [MapFruit(self.renamed.get(i + 1, i + 1), self.fruits[i] + self.map_offset, self.radius,
-                           self.kinds[i], self.status[i + 1], True) for i in range(len(self.fruits))]
+                           self.kinds[i], self.status[i + 1], True) for i in range(len(self.fruits))
+                  if i not in self.behind]
         return fruits + list(self.ghosts)
 
     def map_stems(self):
@@ -202,6 +205,48 @@ def test_the_session_follows_a_map_that_renumbers_and_never_approaches_unconfirm
     assert world.detached == {0, 1, 3} and "Error" not in trace
     assert world.status[2] == "harvested"  # recorded on the fruit's new id
     assert len(world.harvest_calls) == 3   # the ghosts, not confirmed by the world model, were never approached
+
+
+def test_a_fruit_uncovered_by_a_harvest_is_found_by_looking_again():
+    world = FakePlant(FRUITS[:2])
+    world.behind = {1}  # behind fruit 0: the map gets it from a scan after fruit 0 came off
+    scans = []
+
+    def scan_reveals(label, ud):
+        if label == "MapPlant":
+            scans.append((world.t, sorted(world.detached), ud["session_start_s"]))
+            if 0 in world.detached:
+                world.behind.discard(1)
+
+    world.on_state = scan_reveals
+    trace = run_session(world)
+    assert world.detached == {0, 1} and "Error" not in trace
+    # the first scan, one after fruit 0 came off (it finds fruit 1), one after fruit 1 (nothing left): then Ready
+    assert [d for _, d, _ in scans] == [[], [0], [0, 1]] and trace[-1] == "Ready"
+    assert len({start for _, _, start in scans[1:]}) == 1  # looking again keeps the session's start (its budget)
+
+
+def test_a_session_that_harvests_nothing_does_not_look_again():
+    world = FakePlant([FRUITS[4]])  # behind the pole: no clear approach
+    trace = run_session(world)
+    assert trace.count("MapPlant") == 1 and world.detached == set() and world.status[1] == "unreachable"
+
+
+def test_scan_waypoints_put_the_camera_around_and_below_home_facing_the_stem():
+    home = plant_session.scan_waypoint_cameras(np.eye(4), [0.0, 0.0], [[0.0, 0.0]])[0]
+    assert np.allclose(home, np.eye(4))
+    home = np.eye(4)
+    home[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]  # optical z along base x, image down = -z
+    home[:3, 3] = [0.7, -0.5, 0.3]
+    low, side = plant_session.scan_waypoint_cameras(home, [1.1, -0.5], [[0.0, -0.12], [10.0, 0.05]])
+    assert np.allclose(low[:3, 3], [0.7, -0.5, 0.18]) and np.allclose(low[:3, 2], [1.0, 0.0, 0.0])
+    assert side[2, 3] == pytest.approx(0.35) and abs(side[2, 2]) < 1e-9          # higher, facing horizontally
+    assert np.linalg.norm(side[:2, 3] - [1.1, -0.5]) == pytest.approx(0.4)       # on home's circle
+    towards_stem = ([1.1, -0.5] - side[:2, 3]) / 0.4
+    assert np.allclose(side[:2, 2], towards_stem)
+    for bad in ([10.0], [95.0, 0.0], [0.0, 0.8], [0.0, float("nan")], "low"):
+        with pytest.raises(ConfigError, match="scan (waypoint|angle)"):
+            plant_session.scan_waypoint_cameras(home, [1.1, -0.5], [bad])
 
 
 def test_budget_ends_the_session():

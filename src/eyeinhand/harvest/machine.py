@@ -39,4 +39,4 @@ def initial_userdata() -> dict:
     return {"best_pose": None, "best_area_px": 0, "last_seen_pose": None, "last_seen_features": None,
             "recovery_attempts": 0, "error_cause": "", "servo_result": None, "resume_from_current": False,
             "view_search": None, "target_id": None, "target_position": None, "session_start_s": 0.0, "attempts": {},
-            "tried": set(), "approach_line": None}
+            "tried": set(), "approach_line": None, "scan_harvests": 0, "rescan": False}

@@ -2,18 +2,21 @@
 
 States (config/transitions_plant.yaml wires them):
 
-* :class:`MapPlant` moves along the scan waypoints while the world model node fuses every fruit
-  region of every frame into its map (a visit that starts from a map an earlier session worked on,
-  some fruit not just ``seen``, scans only ``revisit_scan_angles_deg``: the harvested points need no
-  sensing), then reads the map;
+* :class:`MapPlant` moves along its scan waypoints (``scan_waypoints``: azimuths about the stem and
+  heights, so that a lower leg sees the low fruits whole, :func:`scan_waypoint_cameras`) while the
+  world model node fuses every fruit region of every frame into its map (a visit that starts from a
+  map an earlier session worked on, some fruit not just ``seen``, scans only
+  ``revisit_scan_waypoints``: the harvested points need no sensing), then reads the map; it scans again
+  (``rescan_waypoints``) when SelectFruit finds nothing left after a fruit came off since the last scan
+  (that fruit may have hidden another);
 * :class:`SelectFruit` picks the next of the map's confirmed fruits (the world model confirms a hypothesis
   by its evidence, :meth:`eyeinhand.world.model.WorldModel.confirms`): ripe (``ripe_classes``), not
   harvested, attempted fewer than ``max_attempts`` times in this session, with
   an approach that the robot's IK reaches (start and stand-off) whose camera path keeps
   ``stem_clearance_m`` from every stem of the map (and the pole) and from every other fruit; the
   cheapest approach (camera travel to its start plus the approach itself) first. Fruits with no such
-  approach are marked unreachable. It ends the session when none is left or the ``time_budget_s`` is
-  spent;
+  approach are marked unreachable. When none is left it sends MapPlant to look again if a fruit was
+  harvested since the last scan, else it ends the session, as it does when the ``time_budget_s`` is spent;
 * :class:`ApproachFruit` is :class:`~eyeinhand.harvest.states.VisualServo` on the features of the
   target alone (:class:`TargetFeatures`: of every region of a frame, the one at the target's
   projection, then the one tracked from frame to frame), so a neighbour does not capture the servo;
@@ -24,7 +27,8 @@ States (config/transitions_plant.yaml wires them):
 
 Userdata added to the one-fruit cycle's: ``target_id``, ``target_position`` (base, m),
 ``session_start_s``, ``attempts`` ({fruit id: count}), ``tried`` (set of (fruit id, approach azimuth)),
-``approach_line`` ((start camera, stand-off camera) 4x4 poses).
+``approach_line`` ((start camera, stand-off camera) 4x4 poses), ``scan_harvests`` (fruits harvested since
+the last scan), ``rescan`` (SelectFruit asks MapPlant to look again).
 """
 from __future__ import annotations
 
@@ -37,6 +41,7 @@ import numpy as np
 
 from eyeinhand import config
 from eyeinhand.config import Param
+from eyeinhand.errors import ConfigError
 from eyeinhand.harvest import geometry
 from eyeinhand.harvest.base import PREEMPTED, HarvestState
 from eyeinhand.harvest.ports import Features, HarvestFault, HarvestPorts
@@ -56,7 +61,10 @@ SPEC = (
           0.0, 0.2),
     Param("map_settle_s", float, "after the scan the world model gets this long to fuse the last frames, s",
           0.0, 10.0),
-    Param("revisit_scan_angles_deg", list, "scan waypoints of a visit that starts from a stored map"),
+    Param("scan_waypoints", list, "MapPlant's scan of a first visit: [azimuth about the stem deg, height above home m] "
+                                  "each"),
+    Param("revisit_scan_waypoints", list, "the same, of a visit that starts from a stored map"),
+    Param("rescan_waypoints", list, "the same, looking again when nothing is left after a harvest; [] = never"),
     Param("acquire_gate_px", float, "the target's first region: its centre within this of the map's projection, px",
           1.0, 1000.0),
     Param("target_gate_px", float, "the target's region then: its centre within this of the tracked one, px",
@@ -151,6 +159,38 @@ def required_services(plant: dict) -> list[str]:
 def uses_plant_session(labels) -> bool:
     """Whether a state machine of these state labels runs the plant session's states."""
     return bool(set(labels) & set(STATES))
+
+
+MAX_SCAN_LIFT_M = 0.5  # a scan waypoint lies at most this far above or below home, m
+
+
+def scan_waypoint(entry) -> tuple[float, float]:
+    """(azimuth deg, lift m) of one scan_waypoints entry; ConfigError naming a bad one."""
+    if not (isinstance(entry, (list, tuple)) and len(entry) == 2
+            and all(isinstance(v, (int, float)) and math.isfinite(v) for v in entry)):
+        raise ConfigError(f"scan waypoint {entry!r} must be [azimuth deg, height above home m]")
+    azimuth, lift = geometry.scan_angle_pair(float(entry[0]))[0], float(entry[1])
+    if abs(lift) > MAX_SCAN_LIFT_M:
+        raise ConfigError(f"scan waypoint {list(entry)}: its height is more than {MAX_SCAN_LIFT_M} m from home's")
+    return azimuth, lift
+
+
+def scan_waypoint_cameras(home: np.ndarray, plant_xy, waypoints) -> list[np.ndarray]:
+    """Camera poses (base_T_camera) of MapPlant's scan waypoints, each [azimuth deg, lift m]: the camera on the
+    horizontal circle through ``home`` about the stem at ``plant_xy`` (base, m), ``azimuth`` from home's
+    direction (as scan_angles_deg's), ``lift`` higher than home (negative: lower), facing the stem
+    horizontally at its own height; [0, 0] is home itself."""
+    home = np.asarray(home, float)
+    plant = np.asarray(plant_xy, float)[:2]
+    radius = float(np.linalg.norm(plant - home[:2, 3]))
+    out = []
+    for entry in waypoints:
+        azimuth, lift = scan_waypoint(entry)
+        if abs(azimuth) < 1e-9 and abs(lift) < 1e-9:
+            out.append(home.copy())
+        else:
+            out.append(geometry.scan_camera_poses(plant, float(home[2, 3]) + lift, home[:2, 3], radius, [azimuth])[0])
+    return out
 
 
 def segment_distance(p0, p1, q0, q1) -> float:
@@ -272,23 +312,35 @@ class MapPlant(HarvestState):
 
     def __init__(self, ports: PlantPorts, cfg):
         super().__init__(ports, cfg, ["mapped", "no ripe fruit", "goal not reached", PREEMPTED],
-                         output_keys=["session_start_s", "attempts", "tried", "error_cause"])
+                         input_keys=["rescan", "session_start_s", "attempts", "tried"],
+                         output_keys=["session_start_s", "attempts", "tried", "error_cause", "scan_harvests", "rescan"])
         self.plant = plant_settings(cfg)
+        for key in ("scan_waypoints", "revisit_scan_waypoints", "rescan_waypoints"):  # a bad entry: one line when
+            if not self.plant[key] and key != "rescan_waypoints":                     # the machine is built
+                raise ConfigError(f"{key} is empty: MapPlant needs at least one scan waypoint")
+            for entry in self.plant[key]:
+                scan_waypoint(entry)
 
     def execute(self, ud) -> str:
-        ud.session_start_s = self.ports.now()
-        ud.attempts, ud.tried = {}, set()
-        stored = self.ports.map_fruits()
-        # a map that an earlier session worked on (some status beyond seen): a revisit. The map of a first
-        # visit holds only what the detections of the moves so far added, all seen.
-        revisit = any(f.status != "seen" for f in stored)
-        angles = self.plant["revisit_scan_angles_deg"] if revisit else None
-        on_plant = sum(f.status not in UNAVAILABLE for f in stored)
-        self.ports.log("info", f"MapPlant: revisit, the map knows {on_plant} fruits on the plant; short scan"
-                       if revisit else "MapPlant: first visit; full scan")
+        rescan, ud.rescan, ud.scan_harvests = bool(ud.get("rescan")), False, 0
+        if rescan:  # SelectFruit found nothing left after a harvest: the session goes on, its attempts kept
+            waypoints = self.plant["rescan_waypoints"]
+            self.ports.log("info", "MapPlant: a fruit came off since the last scan and nothing is left; looking again")
+        else:
+            ud.session_start_s = self.ports.now()
+            ud.attempts, ud.tried = {}, set()
+            stored = self.ports.map_fruits()
+            # a map that an earlier session worked on (some status beyond seen): a revisit. The map of a first
+            # visit holds only what the detections of the moves so far added, all seen.
+            revisit = any(f.status != "seen" for f in stored)
+            waypoints = self.plant["revisit_scan_waypoints" if revisit else "scan_waypoints"]
+            on_plant = sum(f.status not in UNAVAILABLE for f in stored)
+            self.ports.log("info", f"MapPlant: revisit, the map knows {on_plant} fruits on the plant; short scan"
+                           if revisit else "MapPlant: first visit; full scan")
         reached = False
         tip_T_cam = self.ports.hand_eye()
-        for index, camera in enumerate(self.scan_cameras(angles)):
+        cameras = scan_waypoint_cameras(self.home_camera(), self.cfg["plant_position_m"], waypoints)
+        for index, camera in enumerate(cameras):
             result = self.move(geometry.tip_for_camera(camera, tip_T_cam), f"MapPlant waypoint {index + 1}")
             if result.preempted:
                 return PREEMPTED
@@ -309,10 +361,10 @@ class SelectFruit(HarvestState):
     """The next fruit and its cheapest clear, reachable approach; ends the session when none is left."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["fruit chosen", "none left", "budget spent", PREEMPTED],
-                         input_keys=["session_start_s", "attempts", "tried"],
+        super().__init__(ports, cfg, ["fruit chosen", "look again", "none left", "budget spent", PREEMPTED],
+                         input_keys=["session_start_s", "attempts", "tried", "scan_harvests"],
                          output_keys=["target_id", "target_position", "best_pose", "approach_line", "attempts",
-                                      "tried", "resume_from_current", "recovery_attempts"])
+                                      "tried", "resume_from_current", "recovery_attempts", "rescan"])
         self.plant = plant_settings(cfg)
 
     def execute(self, ud) -> str:
@@ -340,6 +392,11 @@ class SelectFruit(HarvestState):
                 record_status(self.ports, fruit.id, "unreachable")
                 self.ports.log("info", f"SelectFruit: fruit {fruit.id} has no clear approach the arm reaches")
         if best is None:
+            if ud.get("scan_harvests", 0) > 0 and self.plant["rescan_waypoints"]:
+                ud.rescan = True
+                self.ports.log("info", f"SelectFruit: no ripe reachable fruit left after {elapsed:.1f} s; "
+                                       f"{ud.scan_harvests} came off since the last scan, looking again")
+                return "look again"
             self.ports.log("info", f"SelectFruit: no ripe reachable fruit left after {elapsed:.1f} s")
             return "none left"
         fruit = best.fruit
@@ -417,11 +474,13 @@ class HarvestFruit(HarvestState):
     """The harvest action at the stand-off; the map records harvested, or failed with what happened."""
 
     def __init__(self, ports: PlantPorts, cfg):
-        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id"])
+        super().__init__(ports, cfg, ["harvested", "missed", PREEMPTED], input_keys=["target_id", "scan_harvests"],
+                         output_keys=["scan_harvests"])
 
     def execute(self, ud) -> str:
         detached, message = self.ports.harvest()
         if detached:
+            ud.scan_harvests = ud.get("scan_harvests", 0) + 1
             record_status(self.ports, ud.target_id, "harvested")
             self.ports.log("info", f"HarvestFruit: fruit {ud.target_id}: {message}")
             return "harvested"
