@@ -177,8 +177,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6, help="rendered views per scan leg")
     parser.add_argument("--approach-frames", type=int, default=8, help="rendered views per approach")
     parser.add_argument("--scan-only", action="store_true", help="no approaches: score the scan's map only")
-    parser.add_argument("--scan", metavar="WAYPOINTS", help="MapPlant's scan waypoints over "
-                        "config/plant_session.yaml's (YAML, e.g. '[[0, 0], [10, 0], [0, -0.1]]'), to tune on train seeds")
+    parser.add_argument("--scan", metavar="WAYPOINTS", help="MapPlant's scan waypoints over config/plant_session.yaml's"
+                        " (YAML, e.g. '[[0, 0], [10, 0], [0, -0.1]]'), to tune on train seeds")
     parser.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                         help="a fusion setting over config/world_model.yaml's (YAML value), to tune on train seeds")
     parser.add_argument("--json", metavar="FILE", help="also write the per-seed results here")
