@@ -8,9 +8,6 @@ approach_azimuths_deg: [0.0, -20.0, 20.0, -35.0, 35.0]  # approach directions, a
                                      # one (home camera to fruit), tried for reach and clearance, deg
 stem_clearance_m: 0.02               # the camera's path from the start to the stand-off keeps this far from the
                                      # surface of every stem of the map and of every other fruit, m
-blend_max_fraction: 0.1              # an approach from whose start other ripe fruits touching the target in the image
-                                     # (their regions blend into one) show more than this fraction of the target's
-                                     # area comes after every approach that does not, the least blended first
 pole_radius_m: 0.008                 # the pole at plant_position_m is a vertical stem this thick; 0 = not known, m
 map_settle_s: 0.5                    # after the scan the world model gets this long to fuse the last frames, s
 # MapPlant's scan waypoints, each [azimuth, height]: the camera on the circle through home about the stem,
@@ -18,8 +15,7 @@ map_settle_s: 0.5                    # after the scan the world model gets this 
 # below, m), facing the stem horizontally; [0.0, 0.0] is home. The last, lower leg sees the low fruits whole
 # (from home the bottom image border cuts a fruit hanging lower than about 0.11 m below the camera).
 scan_waypoints: [[0.0, 0.0], [10.0, 0.0], [-10.0, 0.0], [0.0, -0.12]]
-revisit_scan_waypoints: [[0.0, 0.0], [0.0, -0.12]]  # the scan of a visit that starts from a stored map (the
-                                     # lower leg sees a low fruit that ripened since whole)
+revisit_scan_waypoints: [[0.0, 0.0]] # the scan of a visit that starts from a stored map
 rescan_waypoints: [[0.0, 0.0], [10.0, 0.0]]  # the scan when nothing is left to pick after a fruit came off since the
                                      # last scan (it may have hidden another); [] = never look again
 acquire_gate_px: 120.0               # the target's first region: its centre within this of the map position's

@@ -249,38 +249,6 @@ def test_scan_waypoints_put_the_camera_around_and_below_home_facing_the_stem():
             plant_session.scan_waypoint_cameras(home, [1.1, -0.5], [bad])
 
 
-def test_blend_fraction_counts_what_of_other_fruit_touches_the_target_in_the_image():
-    camera = np.zeros(3)
-    target = MapFruit(1, np.array([0.0, 0.0, 0.3]), 0.03, RIPE, "seen", True)
-
-    def at(x, z, radius=0.03):
-        return MapFruit(2, np.array([x, 0.0, z]), radius, RIPE, "seen", True)
-
-    assert plant_session.blend_fraction(camera, target, []) == 0.0
-    assert plant_session.blend_fraction(camera, target, [at(0.2, 0.3)]) == 0.0          # apart in the image
-    assert plant_session.blend_fraction(camera, target, [at(0.0, 0.4, 0.02)]) == pytest.approx(0.0, abs=1e-9)  # hidden
-    beside = plant_session.blend_fraction(camera, target, [at(0.055, 0.3)])             # touching, in full view
-    assert beside == pytest.approx(1.0, rel=0.1)
-    behind = plant_session.blend_fraction(camera, target, [at(0.05, 0.45)])             # behind, half hidden
-    assert 0.05 < behind < beside
-    assert plant_session.blend_fraction(camera, target, [at(0.02, 0.2)]) > 1.0          # nearer: all of it shows
-
-
-def test_select_fruit_prefers_an_approach_from_which_no_other_ripe_fruit_blends_with_the_target():
-    target, behind = (1.05, -0.50, 0.25), (1.13, -0.56, 0.25)  # from +20 deg the second one touches it in the image
-    world = FakePlant([(target, RIPE), (behind, RIPE)], map_offset=(0.0, 0.0, 0.0))
-    select = plant_session.SelectFruit(world, plant_config())
-    fruits = world.map_fruits()
-    options = select.approaches(fruits[0], fruits)
-    limit = plant_config()["plant"]["blend_max_fraction"]
-    assert min(options, key=lambda a: a.cost_m).blend > limit        # the cheapest one blends
-    chosen = min(options, key=select._order)
-    assert chosen.blend <= limit and chosen.azimuth_deg == -20.0   # the cheapest of those that do not
-    world.kinds[1] = UNRIPE  # green does not blend with red: the cheapest approach again
-    fruits = world.map_fruits()
-    assert min(select.approaches(fruits[0], fruits), key=select._order).azimuth_deg == 20.0
-
-
 def test_budget_ends_the_session():
     world = FakePlant(FRUITS[:4])
     trace = run_session(world, plant_config(time_budget_s=5.0))  # the scan and the first approach take longer

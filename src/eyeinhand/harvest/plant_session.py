@@ -15,11 +15,8 @@ States (config/transitions_plant.yaml wires them):
   an approach that the robot's IK reaches (start and stand-off) whose camera path keeps
   ``stem_clearance_m`` from every stem of the map (and the pole) and from every other fruit; the
   cheapest approach (camera travel to its start plus the approach itself) first. Fruits with no such
-  approach are marked unreachable. An approach from whose start other ripe fruits of the map touch the
-  target in the image (their regions would blend: :func:`blend_fraction`) by more than
-  ``blend_max_fraction`` comes after every one that does not, the least blended first. When none is left
-  it sends MapPlant to look again if a fruit was harvested since the last scan, else it ends the session,
-  as it does when the ``time_budget_s`` is spent;
+  approach are marked unreachable. When none is left it sends MapPlant to look again if a fruit was
+  harvested since the last scan, else it ends the session, as it does when the ``time_budget_s`` is spent;
 * :class:`ApproachFruit` is :class:`~eyeinhand.harvest.states.VisualServo` on the features of the
   target alone (:class:`TargetFeatures`: of every region of a frame, the one at the target's
   projection, then the one tracked from frame to frame), so a neighbour does not capture the servo;
@@ -62,8 +59,6 @@ SPEC = (
           0.0, 0.2),
     Param("pole_radius_m", float, "the pole at plant_position_m is a vertical stem of this radius; 0 = none, m",
           0.0, 0.2),
-    Param("blend_max_fraction", float, "an approach is blended when other ripe fruits touching the target in the "
-          "image from its start show more than this fraction of the target's area", 0.0, 10.0),
     Param("map_settle_s", float, "after the scan the world model gets this long to fuse the last frames, s",
           0.0, 10.0),
     Param("scan_waypoints", list, "MapPlant's scan of a first visit: [azimuth about the stem deg, height above home m] "
@@ -229,41 +224,6 @@ class Approach:
     start: np.ndarray  # base_T_camera at the start, 4x4
     end: np.ndarray  # base_T_camera at the stand-off, 4x4
     cost_m: float  # camera travel: from where it is to the start, then to the stand-off, m
-    blend: float = 0.0  # blend_fraction of the target from the start
-
-
-def _disc_overlap(r1: float, r2: float, d: float) -> float:
-    """Area shared by two discs of radii ``r1``, ``r2`` whose centres are ``d`` apart."""
-    if d >= r1 + r2:
-        return 0.0
-    if d <= abs(r1 - r2):
-        return math.pi * min(r1, r2) ** 2
-    a1 = r1 * r1 * math.acos((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
-    a2 = r2 * r2 * math.acos((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
-    return a1 + a2 - 0.5 * math.sqrt(max((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2), 0.0))
-
-
-def blend_fraction(camera, target: MapFruit, others) -> float:
-    """How much of other fruits a region of ``target`` seen from ``camera`` (base, m) takes in: the angular
-    area of every fruit of ``others`` whose disc touches the target's (the detector labels touching regions of
-    one colour as one), less what the target hides of it, over the target's angular area."""
-    camera = np.asarray(camera, float)
-
-    def disc(f: MapFruit) -> tuple[np.ndarray, float, float]:
-        ray = np.asarray(f.position, float) - camera
-        distance = max(float(np.linalg.norm(ray)), 1e-9)
-        return ray / distance, math.asin(min(f.radius_m / distance, 1.0)), distance
-
-    direction, radius, distance = disc(target)
-    foreign = 0.0
-    for other in others:
-        d, r, dist = disc(other)
-        separation = math.acos(float(np.clip(d @ direction, -1.0, 1.0)))
-        if separation >= radius + r:
-            continue  # apart in the image
-        hidden = _disc_overlap(radius, r, separation) if dist > distance else 0.0  # behind the target: partly hidden
-        foreign += math.pi * r * r - hidden
-    return foreign / (math.pi * radius * radius)
 
 
 class TargetFeatures:
@@ -424,8 +384,8 @@ class SelectFruit(HarvestState):
             if not options:
                 blocked.append(fruit)
                 continue
-            cheapest = min(options, key=self._order)
-            if best is None or self._order(cheapest) < self._order(best):
+            cheapest = min(options, key=lambda a: a.cost_m)
+            if best is None or cheapest.cost_m < best.cost_m:
                 best = cheapest
         for fruit in blocked:
             if fruit.status != "unreachable" and attempts.get(fruit.id, 0) == 0:
@@ -449,15 +409,9 @@ class SelectFruit(HarvestState):
         ud.resume_from_current, ud.recovery_attempts = False, 0
         record_status(self.ports, fruit.id, "attempted")
         self.ports.log("info", f"SelectFruit: fruit {fruit.id} at {np.round(fruit.position, 3).tolist()} m, approach "
-                               f"{best.azimuth_deg:+.0f} deg, {best.cost_m:.2f} m of camera travel, "
-                               f"{best.blend:.2f} of other fruit touching it in the image "
+                               f"{best.azimuth_deg:+.0f} deg, {best.cost_m:.2f} m of camera travel "
                                f"(attempt {attempts[fruit.id]})")
         return "fruit chosen"
-
-    def _order(self, approach: Approach) -> tuple:
-        """Unblended approaches first, cheapest first; then the blended ones, least blended first."""
-        blended = approach.blend > self.plant["blend_max_fraction"]
-        return (blended, approach.blend if blended else 0.0, approach.cost_m)
 
     def obstacles(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """The map's stems, and the pole at plant_position_m when pole_radius_m > 0."""
@@ -499,9 +453,7 @@ class SelectFruit(HarvestState):
                     and self.ports.reachable(geometry.tip_for_camera(start, tip_T_cam))):
                 continue
             cost = float(np.linalg.norm(start_position - camera_now) + np.linalg.norm(end_position - start_position))
-            same_colour = [f for f in others if f.ripeness in plant["ripe_classes"]]
-            out.append(Approach(fruit, float(azimuth), start, end, cost,
-                                blend_fraction(start_position, fruit, same_colour)))
+            out.append(Approach(fruit, float(azimuth), start, end, cost))
         return out
 
 
