@@ -20,9 +20,12 @@ unknown_decay_m: 0.15              # a ray through this much unknown space count
 motion_cost_per_m: 0.2             # score = expected gain (fraction of targets seen) - this x camera travel, 1/m
 min_gain: 0.05                     # planning stops when the best view's expected gain is below this
 max_views: 6                       # views the planner (or MoveToSee) may visit per cycle
-max_time_s: 15.0                   # time limit of PlanView / MoveToSee (sim clock), s: a move still under way at
-                                   # it is stopped, a look cut short, and PlanView starts no view whose estimated
+max_time_s: 30.0                   # hard time limit of PlanView / MoveToSee (sim clock), s: a move still under way
+                                   # at it is stopped, a look cut short, and PlanView starts no view whose estimated
                                    # time does not fit in what is left
+unseen_time_s: 20.0                # while neither the scan nor a view has seen the fruit, PlanView starts no view
+                                   # whose estimated time ends after this (and MoveToSee no probe after it), s: a
+                                   # scene no reachable view sees into ends soon, with the reason
 # PlanView's estimate of a view's time: move_s_per_m x camera travel + move_s_per_rad x camera turn +
 # view_overhead_s (the MoveArm settling, looking look_s and the map update).
 move_s_per_m: 9.0                  # s/m
@@ -32,6 +35,9 @@ stem_clearance_m: 0.05             # candidate cameras and their approach lines 
                                    # (plus stem_radius_m), m
 stem_radius_m: 0.008               # m
 revisit_spacing_m: 0.05            # candidates this near a camera already visited are skipped, m
+revisit_angle_deg: 20.0            # until a view sees the fruit, candidates whose direction from the target lies
+                                   # within this of a camera that looked (the scan's waypoints, the views taken) are
+                                   # skipped: a leaf close in front of the fruit hides it from them too, deg
 surface_points: 200                # points on the fruit hypothesis scored for visibility
 roi_targets: 200                   # unknown ROI cells scored for visibility (evenly subsampled)
 # What counts as seen: the detector's fruit area at a view.

@@ -171,3 +171,42 @@ def test_a_fruit_the_scan_saw_well_goes_straight_to_the_servo():
     assert trace[trace.index("PlanView") + 1] == "VisualServo" and "Error" not in trace
     assert machine.userdata.get("view_search")["views"] == 0
     assert any("no views needed" in m for _, m in world.logs)
+
+
+def test_a_search_that_never_sees_the_fruit_ends_at_the_unseen_limit(monkeypatch):
+    original = views.settings
+    monkeypatch.setattr(views, "settings", lambda: {**original(), "max_time_s": 60.0, "unseen_time_s": 8.0})
+    world = LeafWorld()
+    world.hidden = lambda w: True   # no view sees past the leaves
+    machine, trace, _ = run_cycle(world, views_config())
+    assert trace[trace.index("PlanView") + 1] == "Error"
+    reason = [m for _, m in world.logs if m.startswith("PlanView: fruit not found")]
+    assert len(reason) == 1 and "8 s limit for a search that has not seen the fruit" in reason[0]
+    search = machine.userdata.get("view_search")
+    assert search["views"] >= 1 and search["time_s"] <= 8.0   # no view started that its estimate put past the limit
+
+
+def test_once_a_view_has_seen_the_fruit_the_search_may_go_on_to_the_hard_limit(monkeypatch):
+    original = views.settings
+    unseen = 3.0   # about one view of the fake world: the views after the sighting end past it
+    monkeypatch.setattr(views, "settings", lambda: {**original(), "good_area_px": 10_000_000, "unseen_time_s": unseen,
+                                                    "max_time_s": 30.0, "view_overhead_s": 0.0,
+                                                    "move_s_per_m": 0.0, "move_s_per_rad": 0.0})
+    world = LeafWorld()
+    machine, trace, _ = run_cycle(world, views_config())
+    assert trace[trace.index("PlanView") + 1] == "VisualServo"
+    search = machine.userdata.get("view_search")
+    assert search["outcome"] == "fruit found" and unseen < search["time_s"] <= 30.0 and search["views"] >= 2
+
+
+def test_a_fruit_estimate_outside_the_region_moves_along_its_ray_into_it():
+    world = LeafWorld()
+    state = views.PlanView(world, config())
+    centre = np.array(FRUIT)
+    camera = np.eye(4)
+    camera[:3, 3] = centre + np.array([-0.4, 0.1, 0.0])
+    far = camera[:3, 3] + 3.0 * (centre - camera[:3, 3])     # on the ray, far behind the fruit (depth from a part)
+    moved = state.in_region(far, camera, centre)
+    assert np.linalg.norm(moved - centre) < 1e-9            # the ray passes through the centre
+    near = centre + np.array([0.02, 0.0, 0.0])
+    assert np.allclose(state.in_region(near, camera, centre), near)   # within the region: kept

@@ -132,6 +132,17 @@ def test_planner_without_a_fruit_looks_behind_the_leaf():
     assert abs(view.azimuth_deg) >= 45 or abs(view.elevation_deg) >= 45   # round the blade, not through it
 
 
+def test_before_a_sighting_views_near_in_direction_to_a_camera_that_looked_are_skipped():
+    home = camera_at(0, 0, 0.4)[:3, 3]
+    planner = ViewPlanner(home_grid(), FRUIT_C, STRAIGHT_ON, reach_all, looked=[home])
+    kept = {(c.azimuth_deg, c.elevation_deg) for c in planner.candidates()}
+    limit = planner.settings.revisit_angle_deg
+    assert limit > 15 and (0, 0) not in kept and (15, 0) not in kept and (0, 15) not in kept
+    assert (30, 0) in kept and (0, 30) in kept   # farther than the limit from the home camera's direction
+    planner.set_fruit(FRUIT_C, FRUIT_R)          # once the fruit is seen, views near a look are wanted again
+    assert (0, 0) in {(c.azimuth_deg, c.elevation_deg) for c in planner.candidates()}
+
+
 def test_planner_with_a_fruit_hypothesis_prefers_unseen_surface_and_the_view_finds_the_fruit():
     grid = home_grid()
     planner = ViewPlanner(grid, FRUIT_C, STRAIGHT_ON, reach_all)
@@ -190,6 +201,8 @@ def test_planner_starts_no_view_that_would_overrun_the_time_left():
     assert limited is None or planner.view_time_s(limited, here) <= cost - 0.01
     view, why = planner.next_view(here, s.view_overhead_s - 0.01)
     assert view is None and "fits in the" in why and "time budget" in why
+    _, named = planner.next_view(here, s.view_overhead_s - 0.01, "12 s limit")
+    assert named.endswith("left of the 12 s limit")
 
 
 def test_visited_views_are_observed_and_not_proposed_again():

@@ -47,13 +47,17 @@ SPEC = [
     Param("motion_cost_per_m", float, "score penalty per metre of camera travel, 1/m", 0.0, 100.0),
     Param("min_gain", float, "planning stops below this expected gain", 0.0, 1.0),
     Param("max_views", int, "views per cycle", 1, 100),
-    Param("max_time_s", float, "the view search's time limit (moves, settling, looking), s", 1.0, 600.0),
+    Param("max_time_s", float, "the view search's hard time limit (moves, settling, looking), s", 1.0, 600.0),
+    Param("unseen_time_s", float, "while no view has seen the fruit, no view starts that would end after this, s",
+          1.0, 600.0),
     Param("move_s_per_m", float, "planner's move time estimate per metre of camera travel, s/m", 0.0, 1000.0),
     Param("move_s_per_rad", float, "planner's move time estimate per radian of camera turn, s/rad", 0.0, 1000.0),
     Param("view_overhead_s", float, "planner's estimate of settling, looking and mapping at a view, s", 0.0, 600.0),
     Param("stem_clearance_m", float, "cameras and approach lines keep this from the stem surface, m", 0.0, 1.0),
     Param("stem_radius_m", float, "stem radius, m", 0.0, 0.2),
     Param("revisit_spacing_m", float, "candidates this near a visited camera are skipped, m", 0.0, 1.0),
+    Param("revisit_angle_deg", float, "before a sighting, candidates this near in direction to a camera that looked "
+          "(the scan's, the views') are skipped, deg", 0.0, 90.0),
     Param("surface_points", int, "fruit surface points scored", 10, 10000),
     Param("roi_targets", int, "unknown ROI cells scored", 10, 100000),
     Param("good_area_px", int, "fruit area that hands the view to VisualServo at once, px", 1, 10_000_000),
@@ -137,6 +141,16 @@ class ViewSearch(HarvestState):
             centre = distance * ray / np.linalg.norm(ray)
         return camera[:3, :3] @ centre + camera[:3, 3]
 
+    def in_region(self, fruit: np.ndarray, camera: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """``fruit``, or, when it lies more than roi_radius_m from the region's ``centre``, the point of the camera's
+        ray through it nearest that centre: a fruit seen in part looks small, so its depth from the apparent size
+        comes out too far, and views planned around it miss the fruit (or none is reachable)."""
+        if np.linalg.norm(fruit - centre) <= self.views_cfg["roi_radius_m"]:
+            return fruit
+        origin = camera[:3, 3]
+        ray = (fruit - origin) / np.linalg.norm(fruit - origin)
+        return origin + max(float((centre - origin) @ ray), 0.0) * ray
+
     def execute(self, ud) -> str:
         """The search (:meth:`search`); ``view_search`` records how many views it moved to and how long it took
         (application_control_node publishes it with the servo's result)."""
@@ -154,6 +168,14 @@ class ViewSearch(HarvestState):
 
     def search(self, ud) -> str:
         raise NotImplementedError
+
+    def limit(self, t0: float, until: float, seen: bool) -> tuple[float, str]:
+        """(the clock time no new view may end after, its name): the hard limit ``until`` (t0 + max_time_s) once
+        the fruit has been seen (by the scan or a view), else the earlier t0 + unseen_time_s."""
+        vc = self.views_cfg
+        if seen or t0 + vc["unseen_time_s"] >= until:
+            return until, f"time limit of {vc['max_time_s']:.0f} s"
+        return t0 + vc["unseen_time_s"], f"{vc['unseen_time_s']:.0f} s limit for a search that has not seen the fruit"
 
     def hand_off(self, ud, seen: Seen, why: str) -> str:
         """best_pose: the seen view's camera turned to the fruit estimate; VisualServo starts there."""
@@ -186,7 +208,8 @@ class PlanView(ViewSearch):
         grid = OccupancyGrid(centre, vc["grid_size_m"], vc["grid_resolution_m"])
         planner = ViewPlanner(grid, centre, straight_on, self.camera_reachable,
                               stem_segments(self.cfg["plant_position_m"][:2], vc["stem_radius_m"]),
-                              plan_settings(vc, self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"]))
+                              plan_settings(vc, self.cfg["nominal_fruit_radius_m"] + self.cfg["standoff_m"]),
+                              looked=[c[:3, 3] for c in self.scan_cameras()])
         # the frames of the scan before (and of the way home): a move takes at most move_timeout_s
         self._map_start = t0 - self.cfg["move_timeout_s"]
         if not (self._integrate(grid) or self._wait_frames(grid)):
@@ -200,20 +223,24 @@ class PlanView(ViewSearch):
         while True:
             if self.stopping():
                 return PREEMPTED
-            if self.ports.now() >= until:
-                why = f"time limit of {vc['max_time_s']:.0f} s reached"
+            # no view has seen the fruit yet: only views that end within unseen_time_s start
+            limit, name = self.limit(t0, until, best is not None or ud.get("best_pose") is not None)
+            if self.ports.now() >= limit:
+                why = f"{name} reached"
                 if best is not None:
                     return self.hand_off(ud, best, f"best view seen; {why}")
                 return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
             here = self.ports.endpoint()
             current = None if here is None else here @ tip_T_cam
-            view, why = planner.next_view(current, until - self.ports.now())
+            planning = self.ports.now()
+            view, why = planner.next_view(current, limit - self.ports.now(), name)
             if view is None:
                 if best is not None:
                     return self.hand_off(ud, best, f"best view seen; planning stopped: {why}")
                 return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
             self.ports.log("info", f"PlanView: view {len(planner.visited) + 1}: azimuth {view.azimuth_deg:+.0f}, "
                                    f"elevation {view.elevation_deg:+.0f} deg, expected gain {view.gain:.2f}")
+            moving = self.ports.now()
             reached, features, camera, message = self.look(view.camera, f"PlanView view {len(planner.visited) + 1}",
                                                            until)
             if reached is None:
@@ -222,7 +249,15 @@ class PlanView(ViewSearch):
             if not reached:
                 self.ports.log("warn", f"PlanView: view not reached ({message}); planning on")
                 continue
+            mapping = self.ports.now()
             frames = self._integrate(grid) or self._wait_frames(grid, until)
+            travel, turn = planner.motion(view, current)
+            done = self.ports.now()
+            self.ports.log("info", f"PlanView: timing of view {len(planner.visited)}: {done - planning:.1f} s "
+                                   f"(estimated {planner.view_time_s(view, current):.1f}; camera travel "
+                                   f"{travel:.2f} m, turn {turn:.2f} rad): planning {moving - planning:.1f}, move "
+                                   f"and look {mapping - moving:.1f}, map {done - mapping:.1f} s; fruit area "
+                                   f"{0 if features is None else features.size_px} px")
             if not frames and self.ports.now() < until:
                 ud.error_cause = (f"PlanView: the map is stale: no new depth frame within {vc['map_timeout_s']:.1f} s "
                                   "of reaching a view")
@@ -230,7 +265,7 @@ class PlanView(ViewSearch):
                 return "no map"
             if features is None:
                 continue
-            fruit = self.fruit_estimate(features, camera, self._fruit_depth(frames))
+            fruit = self.in_region(self.fruit_estimate(features, camera, self._fruit_depth(frames)), camera, centre)
             seen = Seen(features.size_px, camera, fruit)
             if planner.fruit is not None and np.linalg.norm(fruit - planner.fruit[0]) > vc["fruit_moved_m"]:
                 moved = np.linalg.norm(fruit - planner.fruit[0])
@@ -278,7 +313,8 @@ class MoveToSee(ViewSearch):
 
     def search(self, ud) -> str:
         vc = self.views_cfg
-        until = self.ports.now() + vc["max_time_s"]
+        t0 = self.ports.now()
+        until = t0 + vc["max_time_s"]
         centre, straight_on = self.region()
         distance = float(vc["view_distances_m"][0])
         ascent = GradientAscent(vc["mts_step_deg"], vc["mts_min_improvement_px"], vc["max_views"],
@@ -289,8 +325,9 @@ class MoveToSee(ViewSearch):
         while True:
             if self.stopping():
                 return PREEMPTED
-            if self.ports.now() >= until:
-                return self._end(ud, seen, ascent, f"time limit of {vc['max_time_s']:.0f} s reached")
+            limit, name = self.limit(t0, until, bool(seen) or ud.get("best_pose") is not None)
+            if self.ports.now() >= limit:
+                return self._end(ud, seen, ascent, f"{name} reached")
             probe, why = ascent.next_probe()
             if probe is None:
                 return self._end(ud, seen, ascent, why)

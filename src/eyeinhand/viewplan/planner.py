@@ -11,7 +11,9 @@ azimuth and elevation offsets from the straight-on approach (elevation > 0: from
   attenuated by unknown cells);
 * without one: the fraction of the ROI's unknown cells it would see the same way (exploration),
 
-minus ``motion_cost_per_m`` x the camera's travel from where it is. Candidates are filtered by collision
+minus ``motion_cost_per_m`` x the camera's travel from where it is. Until the fruit has been seen, candidates
+whose direction from the target lies within ``revisit_angle_deg`` of a camera that already looked (the
+scan's waypoints, the views taken) are left out. Candidates are filtered by collision
 (the camera and the approach line from it to the fruit keep ``stem_clearance_m`` from every stem) and
 by the robot's reach: the view itself and the stand-off at the end of the approach from it, both checked
 with the IK callable, best score first, so that only the candidates that could win are checked.
@@ -62,6 +64,7 @@ class PlanSettings:
     stem_clearance_m: float = 0.05
     standoff_m: float = 0.08        # camera to fruit centre at the end of the approach
     revisit_spacing_m: float = 0.05  # candidates this near a visited camera are skipped
+    revisit_angle_deg: float = 20.0  # before a sighting: candidates this near in direction to a camera that looked
     surface_points: int = 200
     roi_radius_m: float = 0.12
     roi_targets: int = 200
@@ -114,7 +117,8 @@ def plan_settings(views_cfg: dict, standoff_m: float) -> PlanSettings:
         distances_m=tuple(float(d) for d in vc["view_distances_m"]),
         unknown_decay_m=vc["unknown_decay_m"], motion_cost_per_m=vc["motion_cost_per_m"], min_gain=vc["min_gain"],
         max_views=vc["max_views"], stem_clearance_m=vc["stem_clearance_m"] + vc["stem_radius_m"],
-        standoff_m=standoff_m, revisit_spacing_m=vc["revisit_spacing_m"], surface_points=vc["surface_points"],
+        standoff_m=standoff_m, revisit_spacing_m=vc["revisit_spacing_m"], revisit_angle_deg=vc["revisit_angle_deg"],
+        surface_points=vc["surface_points"],
         roi_radius_m=vc["roi_radius_m"], roi_targets=vc["roi_targets"], move_s_per_m=vc["move_s_per_m"],
         move_s_per_rad=vc["move_s_per_rad"], view_overhead_s=vc["view_overhead_s"])
 
@@ -146,6 +150,7 @@ class ViewPlanner:
     settings: PlanSettings = field(default_factory=PlanSettings)
     fruit: tuple | None = None      # (centre (3,), radius m) of the fruit hypothesis
     visited: list = field(default_factory=list)  # camera positions of the views taken
+    looked: list = field(default_factory=list)   # camera positions that looked before the search (the scan's)
     observed: np.ndarray | None = None           # per fruit surface point: observed from a view already
     ik_checks: int = 0
 
@@ -178,12 +183,21 @@ class ViewPlanner:
         return points
 
     def candidates(self) -> list[Candidate]:
-        """Every candidate view around the target that keeps clear of the stems (unscored)."""
+        """Every candidate view around the target that keeps clear of the stems (unscored). Before a view has seen
+        the fruit, candidates whose direction from the target lies within ``revisit_angle_deg`` of a camera that
+        looked already (the scan's, the views taken) are skipped too: a leaf close in front of the fruit hides it
+        from them as it did from that camera, whatever the map (semi-dense: a textureless leaf has no depth)
+        says."""
         s, target = self.settings, self.target()
+        near = math.cos(math.radians(s.revisit_angle_deg))
+        looked = [v - target for v in [*self.looked, *self.visited]] if self.fruit is None else []
+        looked = [v / np.linalg.norm(v) for v in looked if np.linalg.norm(v) > 1e-9]
         out = []
         for daz in s.azimuths_deg:
             for el in s.elevations_deg:
                 direction = view_direction(self.straight_on, daz, el)
+                if any(float(direction @ v) > near for v in looked):
+                    continue
                 for dist in s.distances_m:
                     position = target + dist * direction
                     if any(np.linalg.norm(position - v) < s.revisit_spacing_m for v in self.visited):
@@ -247,22 +261,27 @@ class ViewPlanner:
         self.ik_checks += 1
         return bool(self.reachable(candidate.camera) and self.reachable(self.approach_end(candidate)))
 
+    @staticmethod
+    def motion(candidate: Candidate, current_camera: np.ndarray | None) -> tuple[float, float]:
+        """(camera travel m, camera turn rad) from ``current_camera`` to ``candidate`` ((0, 0) when unknown)."""
+        if current_camera is None:
+            return 0.0, 0.0
+        current = np.asarray(current_camera, float)
+        travel = float(np.linalg.norm(candidate.camera[:3, 3] - current[:3, 3]))
+        cos_turn = (np.trace(current[:3, :3].T @ candidate.camera[:3, :3]) - 1.0) / 2.0
+        return travel, math.acos(min(1.0, max(-1.0, float(cos_turn))))
+
     def view_time_s(self, candidate: Candidate, current_camera: np.ndarray | None) -> float:
         """Estimated sim time of taking ``candidate`` from ``current_camera`` (None: unknown, no move counted):
         the move, from the camera's travel and turn, plus settling, looking and the map update."""
         s = self.settings
-        if current_camera is None:
-            return s.view_overhead_s
-        current = np.asarray(current_camera, float)
-        travel = float(np.linalg.norm(candidate.camera[:3, 3] - current[:3, 3]))
-        cos_turn = (np.trace(current[:3, :3].T @ candidate.camera[:3, :3]) - 1.0) / 2.0
-        turn = math.acos(min(1.0, max(-1.0, float(cos_turn))))
+        travel, turn = self.motion(candidate, current_camera)
         return s.view_overhead_s + s.move_s_per_m * travel + s.move_s_per_rad * turn
 
-    def next_view(self, current_camera: np.ndarray | None,
-                  time_left_s: float | None = None) -> tuple[Candidate | None, str]:
+    def next_view(self, current_camera: np.ndarray | None, time_left_s: float | None = None,
+                  budget: str = "time budget") -> tuple[Candidate | None, str]:
         """(best reachable candidate, "") or (None, why there is none); with ``time_left_s`` only candidates
-        whose estimated :meth:`view_time_s` fits in it."""
+        whose estimated :meth:`view_time_s` fits in it (``budget`` names that limit in the reason)."""
         s = self.settings
         if len(self.visited) >= s.max_views:
             return None, f"view budget of {s.max_views} views spent"
@@ -277,7 +296,7 @@ class ViewPlanner:
             worth = [c for c in worth if self.view_time_s(c, current_camera) <= time_left_s]
             if not worth:
                 left = max(time_left_s, 0.0)
-                return None, f"no view with enough gain fits in the {left:.1f} s left of the time budget"
+                return None, f"no view with enough gain fits in the {left:.1f} s left of the {budget}"
         for c in worth:
             if self.reaches(c):
                 return c, ""
