@@ -42,6 +42,9 @@ surface_points: 200                # points on the fruit hypothesis scored for v
 roi_targets: 200                   # unknown ROI cells scored for visibility (evenly subsampled)
 # What counts as seen: the detector's fruit area at a view.
 good_area_px: 2500                 # seen well enough to hand the view to VisualServo at once, px
+min_seen_px: 1500                  # the least area of a view handed to VisualServo (about 8% of the fruit at 0.3 m);
+                                   # less is a glimpse: it places the planner's fruit hypothesis, counts as unseen for
+                                   # unseen_time_s and is not servoed from, px
 look_s: 1.0                        # at each view, take the features and depth frames of this long, s
 map_timeout_s: 3.0                 # no depth frame this long (at the start or after a view) = no map, s
 fruit_moved_m: 0.04                # the fruit estimate moving more than this between views = the fruit moved, m

@@ -210,3 +210,16 @@ def test_a_fruit_estimate_outside_the_region_moves_along_its_ray_into_it():
     assert np.linalg.norm(moved - centre) < 1e-9            # the ray passes through the centre
     near = centre + np.array([0.02, 0.0, 0.0])
     assert np.allclose(state.in_region(near, camera, centre), near)   # within the region: kept
+
+
+def test_a_fruit_seen_only_in_part_is_not_handed_to_the_servo(monkeypatch):
+    original = views.settings
+    # every sighting of the fake world is under min_seen_px: a glimpse that steers the planner only
+    monkeypatch.setattr(views, "settings", lambda: {**original(), "min_seen_px": 9_000_000,
+                                                    "good_area_px": 10_000_000})
+    world = LeafWorld()
+    _, trace, _ = run_cycle(world, views_config())
+    assert trace[trace.index("PlanView") + 1] == "Error" and "VisualServo" not in trace
+    assert any(m.startswith("PlanView: fruit seen only in part") for _, m in world.logs)
+    _, trace, _ = run_cycle(LeafWorld(), config(transitions_file="transitions_mts.yaml"))
+    assert "VisualServo" not in trace

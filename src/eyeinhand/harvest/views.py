@@ -61,6 +61,8 @@ SPEC = [
     Param("surface_points", int, "fruit surface points scored", 10, 10000),
     Param("roi_targets", int, "unknown ROI cells scored", 10, 100000),
     Param("good_area_px", int, "fruit area that hands the view to VisualServo at once, px", 1, 10_000_000),
+    Param("min_seen_px", int, "least fruit area of a view handed to VisualServo (less steers the planner only), px",
+          1, 10_000_000),
     Param("look_s", float, "time spent taking features and depth frames at each view, s", 0.05, 30.0),
     Param("map_timeout_s", float, "no (new) depth frame this long = no map, s", 0.1, 60.0),
     Param("fruit_moved_m", float, "the fruit estimate moving more than this between views = moved, m", 0.001, 1.0),
@@ -169,6 +171,14 @@ class ViewSearch(HarvestState):
     def search(self, ud) -> str:
         raise NotImplementedError
 
+    def not_found(self, views: int, what: str, glimpse: float, why: str) -> str:
+        """The reason a search gives up: nothing seen, or the fruit seen only in part (``glimpse`` px, under
+        min_seen_px: too little for the servo to hold)."""
+        if glimpse > 0:
+            return (f"fruit seen only in part ({glimpse:.0f} px at most, under {self.views_cfg['min_seen_px']} px) "
+                    f"after {views} {what}: {why}")
+        return f"fruit not found after {views} {what}: {why}"
+
     def limit(self, t0: float, until: float, seen: bool) -> tuple[float, str]:
         """(the clock time no new view may end after, its name): the hard limit ``until`` (t0 + max_time_s) once
         the fruit has been seen (by the scan or a view), else the earlier t0 + unseen_time_s."""
@@ -217,7 +227,8 @@ class PlanView(ViewSearch):
                               "(is lsd_slam running in kinematic mode?)")
             self.ports.log("warn", ud.error_cause)
             return "no map"
-        best: Seen | None = None
+        best: Seen | None = None   # the largest sighting of at least min_seen_px
+        glimpse = 0                # the largest fruit area seen below it, px
         tip_T_cam = self.ports.hand_eye()
         until = t0 + vc["max_time_s"]
         while True:
@@ -229,7 +240,7 @@ class PlanView(ViewSearch):
                 why = f"{name} reached"
                 if best is not None:
                     return self.hand_off(ud, best, f"best view seen; {why}")
-                return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
+                return self.give_up(ud, self.not_found(len(planner.visited), "view(s)", glimpse, why))
             here = self.ports.endpoint()
             current = None if here is None else here @ tip_T_cam
             planning = self.ports.now()
@@ -237,7 +248,7 @@ class PlanView(ViewSearch):
             if view is None:
                 if best is not None:
                     return self.hand_off(ud, best, f"best view seen; planning stopped: {why}")
-                return self.give_up(ud, f"fruit not found after {len(planner.visited)} view(s): {why}")
+                return self.give_up(ud, self.not_found(len(planner.visited), "view(s)", glimpse, why))
             self.ports.log("info", f"PlanView: view {len(planner.visited) + 1}: azimuth {view.azimuth_deg:+.0f}, "
                                    f"elevation {view.elevation_deg:+.0f} deg, expected gain {view.gain:.2f}")
             moving = self.ports.now()
@@ -274,9 +285,10 @@ class PlanView(ViewSearch):
             if planner.fruit is None:
                 planner.set_fruit(fruit, self.cfg["nominal_fruit_radius_m"])
                 planner.observe(view.camera)  # what this view saw of the new hypothesis
-            if best is None or seen.area_px > best.area_px:
+            if seen.area_px >= vc["min_seen_px"] and (best is None or seen.area_px > best.area_px):
                 best = seen
-            if best.area_px >= vc["good_area_px"]:
+            glimpse = max(glimpse, seen.area_px) if best is None else glimpse
+            if best is not None and best.area_px >= vc["good_area_px"]:
                 return self.hand_off(ud, best, f"seen well after {len(planner.visited)} view(s)")
 
     def _integrate(self, grid: OccupancyGrid) -> list:
@@ -325,7 +337,8 @@ class MoveToSee(ViewSearch):
         while True:
             if self.stopping():
                 return PREEMPTED
-            limit, name = self.limit(t0, until, bool(seen) or ud.get("best_pose") is not None)
+            sighted = any(s.area_px >= vc["min_seen_px"] for s in seen.values())
+            limit, name = self.limit(t0, until, sighted or ud.get("best_pose") is not None)
             if self.ports.now() >= limit:
                 return self._end(ud, seen, ascent, f"{name} reached")
             probe, why = ascent.next_probe()
@@ -350,10 +363,10 @@ class MoveToSee(ViewSearch):
                     return self.hand_off(ud, seen[probe], f"seen well after {ascent.views} probe(s)")
 
     def _end(self, ud, seen: dict, ascent: GradientAscent, why: str) -> str:
-        if seen:
-            best = max(seen.values(), key=lambda s: s.area_px)
+        best = max(seen.values(), key=lambda s: s.area_px, default=None)
+        if best is not None and best.area_px >= self.views_cfg["min_seen_px"]:
             return self.hand_off(ud, best, f"ascent stopped: {why}")
         if ud.get("best_pose") is not None:
             self.ports.log("info", f"MoveToSee: the scan's view stays the best ({why})")
             return "fruit found"
-        return self.give_up(ud, f"fruit not found after {ascent.views} probe(s): {why}")
+        return self.give_up(ud, self.not_found(ascent.views, "probe(s)", best.area_px if best else 0, why))
