@@ -220,6 +220,25 @@ def test_a_fruit_seen_only_in_part_is_not_handed_to_the_servo(monkeypatch):
     world = LeafWorld()
     _, trace, _ = run_cycle(world, views_config())
     assert trace[trace.index("PlanView") + 1] == "Error" and "VisualServo" not in trace
-    assert any(m.startswith("PlanView: fruit seen only in part") for _, m in world.logs)
+    assert any(m.startswith("PlanView: fruit not found (seen only in part") for _, m in world.logs)
     _, trace, _ = run_cycle(LeafWorld(), config(transitions_file="transitions_mts.yaml"))
     assert "VisualServo" not in trace
+
+
+def test_the_servo_starts_from_the_view_as_seen_when_the_turned_view_is_out_of_reach():
+    from types import SimpleNamespace
+
+    from eyeinhand.harvest import geometry
+
+    world = LeafWorld()
+    state = views.PlanView(world, config())
+    camera = geometry.camera_looking_at(np.array(FRUIT) + np.array([-0.3, 0.1, 0.0]), np.array(FRUIT))
+    seen = views.Seen(5000, camera, np.array(FRUIT) + np.array([0.0, -0.05, 0.0]))   # off the view's axis
+    ud = SimpleNamespace()
+    state.hand_off(ud, seen, "test")
+    turned = ud.best_pose
+    assert not np.allclose(turned, geometry.tip_for_camera(camera, world.tip_T_cam))
+    world.reachable = lambda target: False
+    state.hand_off(ud, seen, "test")
+    assert np.allclose(ud.best_pose, geometry.tip_for_camera(camera, world.tip_T_cam))
+    assert "out of reach" in world.logs[-1][1]

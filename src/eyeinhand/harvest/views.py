@@ -175,8 +175,8 @@ class ViewSearch(HarvestState):
         """The reason a search gives up: nothing seen, or the fruit seen only in part (``glimpse`` px, under
         min_seen_px: too little for the servo to hold)."""
         if glimpse > 0:
-            return (f"fruit seen only in part ({glimpse:.0f} px at most, under {self.views_cfg['min_seen_px']} px) "
-                    f"after {views} {what}: {why}")
+            return (f"fruit not found (seen only in part: {glimpse:.0f} px at most, under "
+                    f"{self.views_cfg['min_seen_px']} px) after {views} {what}: {why}")
         return f"fruit not found after {views} {what}: {why}"
 
     def limit(self, t0: float, until: float, seen: bool) -> tuple[float, str]:
@@ -188,9 +188,13 @@ class ViewSearch(HarvestState):
         return t0 + vc["unseen_time_s"], f"{vc['unseen_time_s']:.0f} s limit for a search that has not seen the fruit"
 
     def hand_off(self, ud, seen: Seen, why: str) -> str:
-        """best_pose: the seen view's camera turned to the fruit estimate; VisualServo starts there."""
-        start = geometry.camera_looking_at(seen.camera[:3, 3], seen.fruit)
-        ud.best_pose = geometry.tip_for_camera(start, self.ports.hand_eye())
+        """best_pose: the seen view's camera turned to the fruit estimate, or, when the IK does not reach that
+        (a view at the edge of the arm's reach), the seen view itself; VisualServo starts there."""
+        tip_T_cam = self.ports.hand_eye()
+        ud.best_pose = geometry.tip_for_camera(geometry.camera_looking_at(seen.camera[:3, 3], seen.fruit), tip_T_cam)
+        if not self.ports.reachable(ud.best_pose):
+            ud.best_pose = geometry.tip_for_camera(seen.camera, tip_T_cam)
+            why += "; the view turned to the fruit is out of reach, the servo starts from the view as seen"
         ud.best_area_px = seen.area_px
         self.ports.log("info", f"{self.label()}: servo start view with fruit area {seen.area_px} px ({why})")
         return "fruit found"
