@@ -23,21 +23,22 @@ max_views: 6                       # views the planner (or MoveToSee) may visit 
 max_time_s: 30.0                   # hard time limit of PlanView / MoveToSee (sim clock), s: a move still under way
                                    # at it is stopped, a look cut short, and PlanView starts no view whose estimated
                                    # time does not fit in what is left
-unseen_time_s: 20.0                # while neither the scan nor a view has seen the fruit, PlanView starts no view
+unseen_time_s: 13.0                # while neither the scan nor a view has seen the fruit, PlanView starts no view
                                    # whose estimated time ends after this (and MoveToSee no probe after it), s: a
                                    # scene no reachable view sees into ends soon, with the reason
-# PlanView's estimate of a view's time: move_s_per_m x camera travel + move_s_per_rad x camera turn +
-# view_overhead_s (the MoveArm settling, looking look_s and the map update).
-move_s_per_m: 9.0                  # s/m
-move_s_per_rad: 3.7                # s/rad
-view_overhead_s: 4.5               # s
+# PlanView's estimate of a view's time (from planning it to the map update after looking, fitted to views of the
+# training scenes): move_s_per_m x camera travel + move_s_per_rad x camera turn + view_overhead_s.
+move_s_per_m: 7.3                  # s/m
+move_s_per_rad: 6.1                # s/rad
+view_overhead_s: 1.3               # s
 stem_clearance_m: 0.05             # candidate cameras and their approach lines keep this from the stem axis
                                    # (plus stem_radius_m), m
 stem_radius_m: 0.008               # m
 revisit_spacing_m: 0.05            # candidates this near a camera already visited are skipped, m
-revisit_angle_deg: 20.0            # until a view sees the fruit, candidates whose direction from the target lies
-                                   # within this of a camera that looked (the scan's waypoints, the views taken) are
-                                   # skipped: a leaf close in front of the fruit hides it from them too, deg
+revisit_angle_deg: 20.0            # until a view sees the fruit (a glimpse under min_seen_px does not count),
+                                   # candidates whose direction from the target lies within this of a camera that
+                                   # looked (the scan's waypoints, the views taken) are skipped: a leaf close in
+                                   # front of the fruit hides it from them too, deg
 surface_points: 200                # points on the fruit hypothesis scored for visibility
 roi_targets: 200                   # unknown ROI cells scored for visibility (evenly subsampled)
 # What counts as seen: the detector's fruit area at a view.

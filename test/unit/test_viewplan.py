@@ -139,7 +139,9 @@ def test_before_a_sighting_views_near_in_direction_to_a_camera_that_looked_are_s
     limit = planner.settings.revisit_angle_deg
     assert limit > 15 and (0, 0) not in kept and (15, 0) not in kept and (0, 15) not in kept
     assert (30, 0) in kept and (0, 30) in kept   # farther than the limit from the home camera's direction
-    planner.set_fruit(FRUIT_C, FRUIT_R)          # once the fruit is seen, views near a look are wanted again
+    planner.set_fruit(FRUIT_C, FRUIT_R)          # a glimpse placed the hypothesis: still skipped
+    assert (0, 0) not in {(c.azimuth_deg, c.elevation_deg) for c in planner.candidates()}
+    planner.sighted = True                       # once the fruit is seen, views near a look are wanted again
     assert (0, 0) in {(c.azimuth_deg, c.elevation_deg) for c in planner.candidates()}
 
 

@@ -291,6 +291,7 @@ class PlanView(ViewSearch):
                 planner.observe(view.camera)  # what this view saw of the new hypothesis
             if seen.area_px >= vc["min_seen_px"] and (best is None or seen.area_px > best.area_px):
                 best = seen
+                planner.sighted = True
             glimpse = max(glimpse, seen.area_px) if best is None else glimpse
             if best is not None and best.area_px >= vc["good_area_px"]:
                 return self.hand_off(ud, best, f"seen well after {len(planner.visited)} view(s)")

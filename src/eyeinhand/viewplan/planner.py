@@ -11,7 +11,7 @@ azimuth and elevation offsets from the straight-on approach (elevation > 0: from
   attenuated by unknown cells);
 * without one: the fraction of the ROI's unknown cells it would see the same way (exploration),
 
-minus ``motion_cost_per_m`` x the camera's travel from where it is. Until the fruit has been seen, candidates
+minus ``motion_cost_per_m`` x the camera's travel from where it is. Until a view has seen the fruit, candidates
 whose direction from the target lies within ``revisit_angle_deg`` of a camera that already looked (the
 scan's waypoints, the views taken) are left out. Candidates are filtered by collision
 (the camera and the approach line from it to the fruit keep ``stem_clearance_m`` from every stem) and
@@ -68,9 +68,9 @@ class PlanSettings:
     surface_points: int = 200
     roi_radius_m: float = 0.12
     roi_targets: int = 200
-    move_s_per_m: float = 9.0       # estimated move time per metre of camera travel, s/m
-    move_s_per_rad: float = 3.7     # ... and per radian of camera turn, s/rad
-    view_overhead_s: float = 4.5    # ... plus settling, looking and the map update at the view, s
+    move_s_per_m: float = 7.3       # estimated view time per metre of camera travel, s/m
+    move_s_per_rad: float = 6.1     # ... and per radian of camera turn, s/rad
+    view_overhead_s: float = 1.3    # ... plus what every view takes (planning, looking, the map update), s
 
 
 def sphere_points(n: int) -> np.ndarray:
@@ -151,6 +151,7 @@ class ViewPlanner:
     fruit: tuple | None = None      # (centre (3,), radius m) of the fruit hypothesis
     visited: list = field(default_factory=list)  # camera positions of the views taken
     looked: list = field(default_factory=list)   # camera positions that looked before the search (the scan's)
+    sighted: bool = False                        # a view has seen the fruit well enough (not just a glimpse)
     observed: np.ndarray | None = None           # per fruit surface point: observed from a view already
     ik_checks: int = 0
 
@@ -183,14 +184,14 @@ class ViewPlanner:
         return points
 
     def candidates(self) -> list[Candidate]:
-        """Every candidate view around the target that keeps clear of the stems (unscored). Before a view has seen
-        the fruit, candidates whose direction from the target lies within ``revisit_angle_deg`` of a camera that
-        looked already (the scan's, the views taken) are skipped too: a leaf close in front of the fruit hides it
-        from them as it did from that camera, whatever the map (semi-dense: a textureless leaf has no depth)
-        says."""
+        """Every candidate view around the target that keeps clear of the stems (unscored). Until a view has seen
+        the fruit (``sighted``; a glimpse that only placed the hypothesis does not count), candidates whose
+        direction from the target lies within ``revisit_angle_deg`` of a camera that looked already (the scan's,
+        the views taken) are skipped too: a leaf close in front of the fruit hides it from them as it did from
+        that camera, whatever the map (semi-dense: a textureless leaf has no depth) says."""
         s, target = self.settings, self.target()
         near = math.cos(math.radians(s.revisit_angle_deg))
-        looked = [v - target for v in [*self.looked, *self.visited]] if self.fruit is None else []
+        looked = [v - target for v in [*self.looked, *self.visited]] if not self.sighted else []
         looked = [v / np.linalg.norm(v) for v in looked if np.linalg.norm(v) > 1e-9]
         out = []
         for daz in s.azimuths_deg:
