@@ -20,22 +20,32 @@ unknown_decay_m: 0.15              # a ray through this much unknown space count
 motion_cost_per_m: 0.2             # score = expected gain (fraction of targets seen) - this x camera travel, 1/m
 min_gain: 0.05                     # planning stops when the best view's expected gain is below this
 max_views: 6                       # views the planner (or MoveToSee) may visit per cycle
-max_time_s: 15.0                   # time limit of PlanView / MoveToSee (sim clock), s: a move still under way at
-                                   # it is stopped, a look cut short, and PlanView starts no view whose estimated
+max_time_s: 30.0                   # hard time limit of PlanView / MoveToSee (sim clock), s: a move still under way
+                                   # at it is stopped, a look cut short, and PlanView starts no view whose estimated
                                    # time does not fit in what is left
-# PlanView's estimate of a view's time: move_s_per_m x camera travel + move_s_per_rad x camera turn +
-# view_overhead_s (the MoveArm settling, looking look_s and the map update).
-move_s_per_m: 9.0                  # s/m
-move_s_per_rad: 3.7                # s/rad
-view_overhead_s: 4.5               # s
+unseen_time_s: 13.0                # while neither the scan nor a view has seen the fruit, PlanView starts no view
+                                   # whose estimated time ends after this (and MoveToSee no probe after it), s: a
+                                   # scene no reachable view sees into ends soon, with the reason
+# PlanView's estimate of a view's time (from planning it to the map update after looking, fitted to views of the
+# training scenes): move_s_per_m x camera travel + move_s_per_rad x camera turn + view_overhead_s.
+move_s_per_m: 7.3                  # s/m
+move_s_per_rad: 6.1                # s/rad
+view_overhead_s: 1.3               # s
 stem_clearance_m: 0.05             # candidate cameras and their approach lines keep this from the stem axis
                                    # (plus stem_radius_m), m
 stem_radius_m: 0.008               # m
 revisit_spacing_m: 0.05            # candidates this near a camera already visited are skipped, m
+revisit_angle_deg: 20.0            # until a view sees the fruit (a glimpse under min_seen_px does not count),
+                                   # candidates whose direction from the target lies within this of a camera that
+                                   # looked (the scan's waypoints, the views taken) are skipped: a leaf close in
+                                   # front of the fruit hides it from them too, deg
 surface_points: 200                # points on the fruit hypothesis scored for visibility
 roi_targets: 200                   # unknown ROI cells scored for visibility (evenly subsampled)
 # What counts as seen: the detector's fruit area at a view.
 good_area_px: 2500                 # seen well enough to hand the view to VisualServo at once, px
+min_seen_px: 1500                  # the least area of a view handed to VisualServo (about 8% of the fruit at 0.3 m);
+                                   # less is a glimpse: it places the planner's fruit hypothesis, counts as unseen for
+                                   # unseen_time_s and is not servoed from, px
 look_s: 1.0                        # at each view, take the features and depth frames of this long, s
 map_timeout_s: 3.0                 # no depth frame this long (at the start or after a view) = no map, s
 fruit_moved_m: 0.04                # the fruit estimate moving more than this between views = the fruit moved, m
