@@ -7,7 +7,9 @@ swept around its start pose, two frames per pose: ``Simulator.render(effects=Fal
 renderer costs: colour, depth and the segmentation mask) and ``Simulator.render()`` (the frame as the
 node makes it, with the exposure and noise effects, which are the same code for both renderers).
 CPU time is ``time.process_time`` over the frames (the whole process, every thread: llvmpipe
-rasterises on its own threads). Prints per renderer ms/frame and a final JSON line with
+rasterises on its own threads), with one OpenBLAS thread as in the simulator node (eyeinhand.ros sets
+it): OpenBLAS's idle workers busy-wait and would bill their spinning to whichever frame runs. Prints
+per renderer ms/frame and a final JSON line with
 render_cpu_ms_pybullet, render_cpu_ms_gl, render_speedup_vs_pybullet (CPU-time ratio of the renders),
 frame_cpu_ms_pybullet, frame_cpu_ms_gl (with the effects), seg_agreement_min (smallest fraction of
 pixels with the same label in both, over the frames), frames and load_average.
@@ -21,9 +23,11 @@ import json
 import os
 import time
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from eyeinhand.sim import Scene, Simulator
+import numpy as np  # noqa: E402
+
+from eyeinhand.sim import Scene, Simulator  # noqa: E402
 
 
 def main() -> int:

@@ -28,6 +28,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pybullet
 from pybullet_utils import bullet_client
 
 from eyeinhand.errors import ConfigError
@@ -37,8 +38,14 @@ CYLINDER_STEPS = 32        # pybullet's tessellation of cylinders and capsules
 HULL_MARGIN_M = 0.001      # the collision margin pybullet gives the convex shapes it renders
 AMBIENT = 0.5              # pybullet's OpenGL shaders: fixed ambient, specular colour and shininess
 SPECULAR = 0.5
-SHININESS = 41.0
+SHININESS = 41             # an integer: the shader raises to it by repeated squaring
 BACKGROUND = (0.7, 0.7, 0.8)  # pybullet's clear colour, where nothing is hit
+# shapes with texels (largest extent / texture width) at least this large, m (the floor's and the backdrop's,
+# 1-2 cm), and untextured ones are drawn with bilinear filtering: the hand camera (fx 517 px) sees 1 cm as
+# more than a pixel out to 5 m, so their textures are magnified, where trilinear filtering (pybullet's) is
+# bilinear, and llvmpipe skips its level-of-detail computation (~1 ms per 640x480 frame). Smaller texels
+# (leaves, fruit) keep mipmaps.
+MAGNIFIED_TEXEL_M = 0.01
 AWAY_FROM_LIGHT = 0.7      # 1 - pybullet's shadow intensity 0.3, applied to surfaces facing away from the light
 
 
@@ -180,6 +187,14 @@ def _pose(position, quaternion) -> np.ndarray:
     return t
 
 
+def _power_statements(exponent: int) -> str:
+    """GLSL statements returning x^exponent by repeated squaring: llvmpipe's pow (exp2 of log2) costs more."""
+    statements, bits = ["float p = 1.0;"], bin(exponent)[:1:-1]
+    for k, bit in enumerate(bits):
+        statements += (["p *= x;"] if bit == "1" else []) + (["x *= x;"] if k < len(bits) - 1 else [])
+    return " ".join(statements + ["return p;"])
+
+
 VERTEX_SHADER = """
 #version 330
 uniform sampler2D frames;   // row k: the 4x4 world pose of frame k, one column per texel
@@ -214,7 +229,7 @@ void main() {
 FRAGMENT_SHADER = f"""
 #version 330
 uniform sampler2DArray textures;
-uniform vec3 light;
+uniform vec3 light;  // the light direction, a unit vector; pybullet also puts its point light there
 uniform vec3 camera_position;
 in vec3 world_position;
 in vec3 world_normal;
@@ -225,17 +240,19 @@ flat in int body;
 layout(location = 0) out vec4 out_colour;
 layout(location = 1) out int out_body;
 layout(location = 2) out float out_inverse_z;
+float shininess_power(float x) {{
+    {_power_statements(SHININESS)}
+}}
 void main() {{
     vec3 texel = colour.rgb * texture(textures, vec3(uv, float(layer))).rgb;
-    vec3 l = normalize(light);
     vec3 n = normalize(world_normal);
-    float facing = dot(n, l);
+    float facing = dot(n, light);
     float intensity = 0.5 + 0.5 * clamp(facing, -1.0, 1.0);
     float specular = 0.0;
     if (facing >= 0.0) {{
         vec3 to_light = normalize(light - world_position);
         vec3 to_camera = normalize(camera_position - world_position);
-        specular = pow(max(0.0, dot(to_camera, reflect(-to_light, n))), {SHININESS:.1f}) * {SPECULAR:.3f};
+        specular = shininess_power(max(0.0, dot(to_camera, reflect(-to_light, n)))) * {SPECULAR:.3f};
     }} else {{
         intensity *= {AWAY_FROM_LIGHT:.3f};
     }}
@@ -367,14 +384,19 @@ class GLRenderer:
                 record = np.empty((n, 15), "f4")
                 record[:, :12] = floats
                 record[:, 12:] = ints.view("f4")
-                parts.append((float(np.ptp(verts, axis=0).max()), len(parts), record, tris))
-        # small shapes first: what hides the large ones (floor, backdrop) is then drawn before them, and the
-        # depth test skips shading their hidden pixels
+                parts.append((float(np.ptp(verts, axis=0).max()), layer, record, tris))
+        images = self._texture_images(textures)
+        # the shapes that need mipmaps first, then the rest; each group small shapes first: what hides the
+        # large ones (floor, backdrop) is then drawn before them, and the depth test skips shading their
+        # hidden pixels
+        mipmapped = [layer > 0 and extent / images.shape[2] < MAGNIFIED_TEXEL_M for extent, layer, _, _ in parts]
         offset, records, indices = 0, [], []
-        for _, _, record, tris in sorted(parts):
-            records.append(record)
-            indices.append(np.asarray(tris, "i4") + offset)
-            offset += len(record)
+        for k in sorted(range(len(parts)), key=lambda k: (not mipmapped[k], parts[k][0], k)):
+            records.append(parts[k][2])
+            indices.append(np.asarray(parts[k][3], "i4") + offset)
+            offset += len(parts[k][2])
+        self._mipmapped_indices = sum(np.size(tris) for (_, _, _, tris), m in zip(parts, mipmapped) if m)  # drawn first
+        self._indices = sum(i.size for i in indices)
         vbo = self.ctx.buffer(np.vstack(records).tobytes())
         ibo = self.ctx.buffer(np.vstack(indices).tobytes())
         self._vao = self.ctx.vertex_array(
@@ -388,23 +410,26 @@ class GLRenderer:
         self._bodies = sorted({body for body, _ in self._frames})
         self._frame_texture = self.ctx.texture((4, len(self._frames)), 4, dtype="f4")
         self._frame_texture.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
-        images = self._texture_images(textures)
         self._textures = self.ctx.texture_array((images.shape[2], images.shape[1], images.shape[0]), 4,
                                                 images.tobytes())
         self._textures.build_mipmaps()
+        linear = self.ctx.LINEAR
+        self._samplers = [self.ctx.sampler(filter=f, texture=self._textures)  # trilinear, bilinear
+                          for f in ((self.ctx.LINEAR_MIPMAP_LINEAR, linear), (linear, linear))]
         self._program["frames"].value = 0
         self._program["textures"].value = 1
 
     def _frame_poses(self) -> np.ndarray:
         """(frames, 4, 4) world poses of the shapes' frames, those pybullet's visual frames refer to: a link's
         URDF frame (getLinkState's worldLinkFrame), a base's pose (getBasePositionAndOrientation)."""
-        c = self._client
+        cid = self._client._client  # pybullet's own functions: BulletClient's per-call wrapping costs ~0.4 ms a frame
         pos, orn = {}, {}
         for body in self._bodies:
-            pos[(body, -1)], orn[(body, -1)] = c.getBasePositionAndOrientation(body)
+            pos[(body, -1)], orn[(body, -1)] = pybullet.getBasePositionAndOrientation(body, physicsClientId=cid)
             links = self._links.get(body)
             if links:
-                for link, state in zip(links, c.getLinkStates(body, links, computeForwardKinematics=1)):
+                states = pybullet.getLinkStates(body, links, computeForwardKinematics=1, physicsClientId=cid)
+                for link, state in zip(links, states):
                     pos[(body, link)], orn[(body, link)] = state[4], state[5]
         poses = np.zeros((len(self._frames), 4, 4))
         poses[:, :3, :3] = _quat_matrices(np.array([orn[f] for f in self._frames]))
@@ -428,6 +453,7 @@ class GLRenderer:
         """(rgb uint8 HxWx3, depth float32 HxW along the optical axis (inf = nothing), body id int32 HxW
         (-1 = nothing) or None) for OpenGL ``view`` and ``proj`` matrices given as getCameraImage takes
         them (16 values each, column-major)."""
+        import cv2
         import moderngl
 
         view = np.asarray(view, float).reshape(4, 4).T
@@ -445,13 +471,18 @@ class GLRenderer:
             self.ctx.front_face = "cw"  # the flip above mirrors the winding
             self._frame_texture.write(frames.tobytes())
             self._frame_texture.use(0)
-            self._textures.use(1)
             prog["view_proj"].write((flip @ proj @ view).T.astype("f4").tobytes())
-            prog["light"].value = tuple(float(x) for x in light_direction)
+            light = np.asarray(light_direction, float)
+            prog["light"].value = tuple(float(x) for x in light / np.linalg.norm(light))
             prog["camera_position"].value = tuple(float(x) for x in np.linalg.inv(view)[:3, 3])
-            self._vao.render(moderngl.TRIANGLES)
-            rgb = np.empty((height, width, 3), np.uint8)
-            fbo.read_into(rgb, components=3, attachment=0)
+            split = self._mipmapped_indices
+            trilinear, bilinear = self._samplers
+            for sampler, first, count in ((trilinear, 0, split), (bilinear, split, self._indices - split)):
+                if count:
+                    sampler.use(1)
+                    self._vao.render(moderngl.TRIANGLES, vertices=count, first=first)
+            rgba = np.empty((height, width, 4), np.uint8)  # Mesa reads 4-byte pixels ~7x faster than 3-byte ones
+            fbo.read_into(rgba, components=4, attachment=0)
             depth = np.empty((height, width), np.float32)
             fbo.read_into(depth, components=1, attachment=2, dtype="f4")
             seg = None
@@ -461,7 +492,7 @@ class GLRenderer:
                 seg -= 1
         with np.errstate(divide="ignore"):
             np.reciprocal(depth, out=depth)
-        return rgb, depth, seg
+        return cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB), depth, seg
 
     def release(self) -> None:
         self.ctx.release()
