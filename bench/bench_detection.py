@@ -8,7 +8,9 @@ Times, in one run on the same frames:
   skimage    the straightforward scikit-image pipeline: rgb2lab + binary_opening + label + regionprops
              (textbook L*a*b* with sRGB gamma, so its mask differs; it is timed as the usual baseline).
 and prints the medians, the ratios, and a final JSON line with detection_ms, reference_ms, skimage_ms,
-detection_speedup_vs_reference, detection_speedup_vs_skimage.
+detection_speedup_vs_reference, detection_speedup_vs_skimage (wall-clock medians) and detection_cpu_ms
+(the median CPU time of the same calls, every thread: on a loaded machine the wall clock counts the
+time other processes hold the cores).
 
 Run: scripts/eyeinhand exec python bench/bench_detection.py [--frames N] [--repeats N] [--images FILE...]
 """
@@ -61,14 +63,16 @@ def skimage_pipeline(rgb: np.ndarray, a_min: float = 25.0, a_max: float = 70.0, 
     return largest.centroid, largest.area, largest.bbox
 
 
-def median_ms(function, frames, repeats: int) -> float:
-    times = []
+def median_ms(function, frames, repeats: int) -> tuple[float, float]:
+    """(median wall-clock ms, median CPU ms) per call."""
+    wall, cpu = [], []
     for _ in range(repeats):
         for frame in frames:
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             function(frame)
-            times.append((time.perf_counter() - start) * 1e3)
-    return statistics.median(times)
+            wall.append((time.perf_counter() - start) * 1e3)
+            cpu.append((time.process_time() - start_cpu) * 1e3)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main(argv: list[str]) -> int:
@@ -86,19 +90,20 @@ def main(argv: list[str]) -> int:
     detector = default_detector()  # builds or loads the colour table; not part of the per-frame time
     for frame in frames[:3]:
         detector.detect(frame)  # warm-up
-    detection = median_ms(detector.detect, frames, args.repeats)
-    reference = median_ms(detector.detect_reference, frames, args.slow_repeats)
-    skimage = median_ms(skimage_pipeline, frames, args.slow_repeats)
+    detection, detection_cpu = median_ms(detector.detect, frames, args.repeats)
+    reference = median_ms(detector.detect_reference, frames, args.slow_repeats)[0]
+    skimage = median_ms(skimage_pipeline, frames, args.slow_repeats)[0]
     agree = sum(detector.detect(f) == detector.detect_reference(f) for f in frames)
     print(f"frames: {len(frames)} x 640x480, detector {detector.name}; fast and reference features equal on "
           f"{agree}/{len(frames)} frames")
-    print(f"detection (default pipeline): median {detection:.3f} ms/frame over {args.repeats * len(frames)} runs")
+    print(f"detection (default pipeline): median {detection:.3f} ms/frame ({detection_cpu:.3f} CPU-ms) over "
+          f"{args.repeats * len(frames)} runs")
     print(f"reference (literal numpy eq. 2-6 + scipy.ndimage): median {reference:.3f} ms/frame "
           f"-> detection is {reference / detection:.1f}x faster")
     print(f"skimage (rgb2lab + binary_opening + label + regionprops): median {skimage:.3f} ms/frame "
           f"-> detection is {skimage / detection:.1f}x faster")
-    print(json.dumps({"detection_ms": round(detection, 4), "reference_ms": round(reference, 4),
-                      "skimage_ms": round(skimage, 4),
+    print(json.dumps({"detection_ms": round(detection, 4), "detection_cpu_ms": round(detection_cpu, 4),
+                      "reference_ms": round(reference, 4), "skimage_ms": round(skimage, 4),
                       "detection_speedup_vs_reference": round(reference / detection, 2),
                       "detection_speedup_vs_skimage": round(skimage / detection, 2)}))
     return 0

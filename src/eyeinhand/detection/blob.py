@@ -11,6 +11,7 @@ and :func:`blob_features_reference` (scipy.ndimage, straightforward); they give 
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -190,17 +191,58 @@ def _need_image(priors: ShapePriors | None, image: np.ndarray | None) -> None:
 class Components:
     """The labelled regions of one segmentation after the opening (OpenCV's connected components).
 
-    ``labels`` (H, W) int32 (0 = background), ``stats`` (N + 1, 5) x, y, w, h, area per label,
-    ``centroids`` (N + 1, 2) column, row; ``chosen`` the largest accepted label (0 = none),
-    ``accepted`` the labels the size limit and the shape priors kept, ``rejected`` the priors' reasons.
+    ``stats`` (N + 1, 5) x, y, w, h, area per label and ``centroids`` (N + 1, 2) column, row, in image
+    coordinates (row 0, the background, is not filled in); ``chosen`` the largest accepted label (0 =
+    none), ``accepted`` the labels the size limit and the shape priors kept, ``rejected`` the priors'
+    reasons. The labels are kept for the window that holds every region (``window_labels`` at
+    ``origin``); :attr:`labels` gives them over the whole image.
     """
 
-    labels: np.ndarray
+    window_labels: np.ndarray
+    origin: tuple[int, int]
+    shape: tuple[int, int]
     stats: np.ndarray
     centroids: np.ndarray
     chosen: int
     accepted: np.ndarray
     rejected: list
+
+    @property
+    def labels(self) -> np.ndarray:
+        """(H, W) int32 labels, 0 = background."""
+        labels = np.zeros(self.shape, np.int32)
+        x0, y0 = self.origin
+        h, w = self.window_labels.shape
+        labels[y0:y0 + h, x0:x0 + w] = self.window_labels
+        return labels
+
+    def pixels(self, label: int) -> np.ndarray:
+        """(h, w) bool: which pixels of region ``label``'s bounding box (``stats[label]``) belong to it."""
+        x, y, w, h = (int(v) for v in self.stats[label, :4])
+        x, y = x - self.origin[0], y - self.origin[1]
+        return self.window_labels[y:y + h, x:x + w] == label
+
+
+def _label(mask: np.ndarray):
+    """OpenCV's labelling (8-neighbourhood) of the smallest window with every foreground pixel: (window labels,
+    origin, stats and centroids in image coordinates). The window starts at an even row and column, so
+    Grana's 2x2 blocks fall as on the whole image and the labels are numbered the same; the background
+    pixels around it cost no labelling time."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:  # no foreground
+        return np.zeros((0, 0), np.int32), (0, 0), np.zeros((1, 5), np.int32), np.zeros((1, 2))
+    x0, y0 = x - x % 2, y - y % 2
+    window = mask[y0:y + h, x0:x + w]
+    # Grana's block-based labelling: the same labels and stats as OpenCV's default (Spaghetti), in less time here
+    _, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(window, 8, cv2.CV_32S, cv2.CCL_GRANA)
+    if x0 or y0:
+        area = stats[1:, cv2.CC_STAT_AREA].astype(np.float64)[:, None]
+        # the centroid as OpenCV computes it on the whole image: the sum of the pixels' coordinates over the area
+        centroids[1:] = (np.rint(centroids[1:] * area) + area * np.array([x0, y0], np.float64)) / area
+        stats[1:, cv2.CC_STAT_LEFT] += x0
+        stats[1:, cv2.CC_STAT_TOP] += y0
+    stats[0], centroids[0] = 0, 0.0
+    return labels, (x0, y0), stats, centroids
 
 
 def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
@@ -213,13 +255,13 @@ def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: i
     if opening_diameter_px > 1:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(opening_diameter_px),
                                 borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    # Grana's block-based labelling: the same labels and stats as OpenCV's default (Spaghetti), in less time here
-    count, labels, stats, centroids = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_GRANA)
+    labels, origin, stats, centroids = _label(mask)
+    found = Components(labels, origin, mask.shape, stats, centroids, 0, np.zeros(0, int), [])
     areas = stats[1:, cv2.CC_STAT_AREA]
 
     def reason_of(index: int) -> str:
         x, y, w, h, area = (int(v) for v in stats[index + 1])
-        inside = labels[y:y + h, x:x + w] == index + 1
+        inside = found.pixels(index + 1)
         m = cv2.moments(inside.view(np.uint8), binaryImage=True)
         reason = priors.reason(area, m["mu20"], m["mu02"], m["mu11"], *centroids[index + 1])
         if not reason and priors.min_shading > 0:
@@ -228,7 +270,7 @@ def components(segmented: np.ndarray, opening_diameter_px: int, min_region_px: i
         return reason
 
     label, accepted, rejected = _choose(areas, min_region_px, priors, reason_of)
-    return Components(labels, stats, centroids, label, accepted, rejected)
+    return dataclasses.replace(found, chosen=label, accepted=accepted, rejected=rejected)
 
 
 def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,
@@ -242,15 +284,15 @@ def blob_features(segmented: np.ndarray, opening_diameter_px: int, min_region_px
     start = time.perf_counter()
     height, width = segmented.shape
     found = components(segmented, opening_diameter_px, min_region_px, priors, image)
-    labels, stats, centroids = found.labels, found.stats, found.centroids
+    stats, centroids = found.stats, found.centroids
     label, accepted, rejected = found.chosen, found.accepted, found.rejected
 
     def features():
         x, y, w, h, area = (int(v) for v in stats[label])
         return float(centroids[label, 0]), float(centroids[label, 1]), area, (x, y, w, h)
 
-    return _result(label, rejected, len(accepted), width, height, start, (lambda: labels) if want_masks else None,
-                   accepted, features)
+    return _result(label, rejected, len(accepted), width, height, start,
+                   (lambda: found.labels) if want_masks else None, accepted, features)
 
 
 def blob_features_reference(segmented: np.ndarray, opening_diameter_px: int, min_region_px: int = 1,

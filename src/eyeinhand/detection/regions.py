@@ -170,8 +170,8 @@ class RegionDetector:
             rejected += [f"{c.name}: {reason}" for reason in found.rejected]
             mine = []
             for label in found.accepted:
-                x, y, w, h, _ = (int(v) for v in found.stats[label])
-                pixels = found.labels[y:y + h, x:x + w] == label
+                x, y = (int(v) for v in found.stats[label, :2])
+                pixels = found.pixels(label)
                 parts = split_touching(pixels, c.split_min_radius_fraction) if c.split else [pixels]
                 for part in parts:
                     region, reason = self._region(c, part, (x, y), rgb, smoothed, judge_shape=c.split)
