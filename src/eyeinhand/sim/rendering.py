@@ -124,14 +124,18 @@ class Renderer:
             -> np.ndarray:
         """Exposure gain x per-channel ``colour_gains`` (the light's level and colour: the shading is linear in
         it; saturating) and additive sensor noise (std, fraction of full scale) on ``rgb``."""
+        import cv2
+
         gain = np.asarray(colour_gains, np.float32) * np.float32(exposure_ms / self.reference_exposure_ms)
-        if np.all(gain == 1.0) and noise_std <= 0:
+        if not np.all(gain == 1.0):
+            # one look-up per channel: each level's product, rounded and saturated, in the float32 of the gain
+            levels = np.arange(256, dtype=np.int16)[:, None]
+            table = np.minimum(np.rint(levels * gain), 255).astype(np.uint8)
+            rgb = cv2.LUT(rgb, table.reshape(256, 1, 3))
+        if noise_std <= 0:
             return rgb
         img = rgb.astype(np.int16)
-        if not np.all(gain == 1.0):
-            img = np.minimum(np.rint(img * gain), 255).astype(np.int16)
-        if noise_std > 0:
-            img += self._noise_frame(img.shape, noise_std)
+        img += self._noise_frame(img.shape, noise_std)
         np.clip(img, 0, 255, out=img)
         return img.astype(np.uint8)
 
