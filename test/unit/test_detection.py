@@ -7,7 +7,7 @@ import pytest
 from scipy import ndimage
 
 from eyeinhand.detection import BlobFeatures, colour, create, detect
-from eyeinhand.detection.blob import blob_features, blob_features_reference, check_rgb, disc
+from eyeinhand.detection.blob import blob_features, blob_features_reference, check_rgb, components, disc
 from eyeinhand.detection.overlay import draw_overlay
 from eyeinhand.errors import InputError
 
@@ -234,6 +234,25 @@ def test_blob_stage_implementations_agree_on_random_masks():
             reference.found, reference.size_px, reference.bbox, reference.num_regions)
         if fast.found:
             assert fast.cog_x == pytest.approx(reference.cog_x) and fast.cog_y == pytest.approx(reference.cog_y)
+
+
+def test_window_labelling_equals_labelling_the_whole_image():
+    """components() labels only the window around the regions; labels, stats and centroids must be OpenCV's on
+    the whole image, wherever the regions lie (odd and even offsets, touching the borders, none at all)."""
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        mask = np.zeros((120, 160), np.uint8)
+        for _ in range(trial % 5):
+            centre = (int(rng.integers(-10, 170)), int(rng.integers(-10, 130)))
+            axes = (int(rng.integers(1, 30)), int(rng.integers(1, 20)))
+            cv2.ellipse(mask, centre, axes, float(rng.uniform(0, 180)), 0, 360, 1, -1)
+        found = components(mask, 1)
+        count, labels, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=cv2.CV_32S)
+        assert np.array_equal(found.labels, labels)
+        assert np.array_equal(found.stats[1:], stats[1:]) and np.array_equal(found.centroids[1:], centroids[1:])
+        for label in range(1, count):
+            x, y, w, h = stats[label, :4]
+            assert np.array_equal(found.pixels(label), labels[y:y + h, x:x + w] == label)
 
 
 def test_disc_element():
